@@ -1,0 +1,1 @@
+# Benchmarks (not tests). Each writes its table under docs/results/.
