@@ -3,7 +3,7 @@
 add_library(relief_shaders
   range/interval.cpp
   range/linear_approx.cpp
-  range/noise.cpp
+  range/noise_core.cpp
 )
 add_library(relief::shaders ALIAS relief_shaders)
 target_include_directories(relief_shaders PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
@@ -12,6 +12,9 @@ target_link_libraries(relief_shaders PRIVATE relief::warnings)
 if(RELIEF_BUILD_TESTS)
   relief_add_test(range_test
     SOURCES range/interval_test.cpp range/affine_test.cpp range/containment_test.cpp
-            range/noise_test.cpp range/dual_test.cpp range/alloc_test.cpp
+            range/noise_test.cpp range/dual_test.cpp
     LIBS relief::shaders LABELS range)
+  # Replaces the global operator new, so it is a binary of its own.
+  relief_add_test(range_alloc_test SOURCES range/alloc_test.cpp LIBS relief::shaders
+    LABELS range)
 endif()
