@@ -1,1 +1,8 @@
 # Benchmarks (not tests). Each writes its table under docs/results/.
+if(NOT RELIEF_BUILD_BENCH)
+  return()
+endif()
+
+add_executable(range_bench range_bench.cpp)
+target_link_libraries(range_bench PRIVATE relief::shaders benchmark::benchmark relief::warnings)
+target_compile_definitions(range_bench PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

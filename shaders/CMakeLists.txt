@@ -14,6 +14,8 @@ if(RELIEF_BUILD_TESTS)
     SOURCES range/interval_test.cpp range/affine_test.cpp range/containment_test.cpp
             range/noise_test.cpp range/dual_test.cpp
     LIBS relief::shaders LABELS range)
+  relief_add_test(noise_core_test SOURCES range/noise_core_test.cpp LIBS relief::shaders
+    LABELS range)
   # Replaces the global operator new, so it is a binary of its own.
   relief_add_test(range_alloc_test SOURCES range/alloc_test.cpp LIBS relief::shaders
     LABELS range)

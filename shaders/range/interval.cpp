@@ -19,10 +19,14 @@ namespace {
 /// of an end counts as inside.
 bool may_contain_multiple(double a, double b, double o, double p) {
   if (!std::isfinite(a) || !std::isfinite(b)) return true;
-  Interval pi = pi_interval();
-  Interval t_lo = (Interval(a) - pi * o) / (pi * p);
-  Interval t_hi = (Interval(b) - pi * o) / (pi * p);
-  return std::ceil(t_lo.lo) <= std::floor(t_hi.hi);
+  // t = (x - o*pi) / (p*pi) in double: pi carries a relative error below
+  // 2^-52 and each of the four operations one rounding, so the computed t is
+  // within (|x| + |o|*4) / (p*pi) * 2^-49 + 2^-1000 of the exact one.
+  const double inv = 1.0 / (p * kPiLo);
+  double ta = (a - o * kPiLo) * inv, tb = (b - o * kPiLo) * inv;
+  double ea = (std::fabs(a) + std::fabs(o) * 4.0) * inv * 0x1p-49 + 0x1p-1000;
+  double eb = (std::fabs(b) + std::fabs(o) * 4.0) * inv * 0x1p-49 + 0x1p-1000;
+  return std::ceil(ta - ea) <= std::floor(tb + eb);
 }
 
 Interval clamp_to(const Interval& r, double lo, double hi) {

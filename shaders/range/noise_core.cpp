@@ -84,8 +84,9 @@ std::int64_t effective_period(double p) {
 
 // x must be finite. floor(x) is converted to int64 only below 2^60 in magnitude; beyond, fmod
 // reduces it exactly (IEEE fmod is exact), so every finite x has a defined, exact cell index.
-// The fraction x - floor(x) is exact for x >= 0; for x < 0 it is rounded once (error <= 2^-53,
-// and it may round up to 1.0, where the noise is continuous with the next cell).
+// The fraction x - floor(x) is exact (Sterbenz) except for -1 < x < 0, where 1 + x is rounded
+// once (error <= 2^-54) and may round up to 1.0; the noise is continuous there, so f = 1 in
+// cell -1 is the same point as f = 0 in cell 0.
 Axis make_axis(double x, std::int64_t period) {
   const double fl = std::floor(x);
   std::int64_t r;

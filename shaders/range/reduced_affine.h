@@ -143,9 +143,11 @@ inline ReducedAffine apply(const ReducedAffine& x, const LinearApprox& la) {
     r.flags |= f;
     return r;
   }
-  ReducedAffine z = x * la.alpha + la.zeta;
-  z.err = fp::sum_up(z.err + la.delta);
-  z.flags = f;
+  double p0 = x.x0 * la.alpha;
+  ReducedAffine z(p0 + la.zeta, x.xu * la.alpha, x.xv * la.alpha, 0.0, f);
+  double rnd = (std::fabs(p0) + std::fabs(z.x0) + std::fabs(z.xu) + std::fabs(z.xv)) * fp::kStep +
+               3 * fp::kTiny;
+  z.err = fp::sum_up(x.err * std::fabs(la.alpha) * (1.0 + fp::kStep) + la.delta + rnd);
   return z.normalize();
 }
 
