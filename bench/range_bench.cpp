@@ -71,13 +71,20 @@ const char* bop_name(BOp o) {
 template <class T>
 T run(BOp op, const T& x, const T& y) {
   switch (op) {
-    case BOp::kAdd: return x + y;
-    case BOp::kMul: return x * y;
-    case BOp::kDiv: return x / y;
-    case BOp::kSqrt: return sqrt(x);
-    case BOp::kExp: return exp(x);
-    case BOp::kSin: return sin(x);
-    case BOp::kNoise: return noise(x, y, x);
+    case BOp::kAdd:
+      return x + y;
+    case BOp::kMul:
+      return x * y;
+    case BOp::kDiv:
+      return x / y;
+    case BOp::kSqrt:
+      return sqrt(x);
+    case BOp::kExp:
+      return exp(x);
+    case BOp::kSin:
+      return sin(x);
+    case BOp::kNoise:
+      return noise(x, y, x);
   }
   return x;
 }
@@ -113,13 +120,19 @@ void register_all() {
   }
 }
 
-/// Collects each run's time per iteration while printing as usual.
+/// Collects each benchmark's median time per iteration (or its single run
+/// without repetitions) while printing as usual.
 class Collector : public benchmark::ConsoleReporter {
  public:
   std::map<std::string, double> ns;
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& r : runs) {
-      if (r.run_type == Run::RT_Iteration) ns[r.benchmark_name()] = r.GetAdjustedRealTime();
+      std::string name = r.run_name.function_name;
+      if (r.run_type == Run::RT_Iteration && !ns.count(name)) {
+        ns[name] = r.GetAdjustedRealTime();
+      } else if (r.run_type == Run::RT_Aggregate && r.aggregate_name == "median") {
+        ns[name] = r.GetAdjustedRealTime();
+      }
     }
     ConsoleReporter::ReportRuns(runs);
   }
@@ -133,10 +146,12 @@ void write_table(const std::map<std::string, double>& ns, const std::string& pat
   std::strftime(date, sizeof date, "%Y-%m-%d", std::gmtime(&t));
   out << "# Range arithmetic: cost per operation\n\n"
       << "Produced by `" << cmd << "` on " << date
-      << " (2-core CI-class machine, RelWithDebInfo, Debian's libbenchmark).\n"
+      << " (2-core shared machine, RelWithDebInfo, Debian's libbenchmark;\n"
+      << "medians of 5 repetitions).\n"
       << "Each cell is ns per operation, and in brackets the ratio to `Interval` for the same\n"
       << "operation in the same run. Operands are realistic mid-evaluation values: functions of\n"
-      << "the cell's (u, v) that have been through a few operations (see `bench/range_bench.cpp`).\n"
+      << "the cell's (u, v) that have been through a few operations (see "
+         "`bench/range_bench.cpp`).\n"
       << "Targets: ReducedAffine <= 4x Interval, Affine (K=16) <= 20x Interval.\n\n"
       << "| op |";
   for (const char* d : kDomains) out << " " << d << " |";
@@ -159,8 +174,10 @@ void write_table(const std::map<std::string, double>& ns, const std::string& pat
       std::snprintf(cell, sizeof cell, " %.1f (%.2fx) |", jt->second,
                     base > 0 ? jt->second / base : 0.0);
       out << cell;
-      if (base > 0 && std::string(d) == "ReducedAffine") worst_ra = std::max(worst_ra, jt->second / base);
-      if (base > 0 && std::string(d) == "Affine16") worst_af = std::max(worst_af, jt->second / base);
+      if (base > 0 && std::string(d) == "ReducedAffine")
+        worst_ra = std::max(worst_ra, jt->second / base);
+      if (base > 0 && std::string(d) == "Affine16")
+        worst_af = std::max(worst_af, jt->second / base);
     }
     out << "\n";
   }
@@ -190,6 +207,15 @@ int main(int argc, char** argv) {
       args.push_back(argv[i]);
       if (i > 0) cmd += std::string(" ") + argv[i];
     }
+  }
+  // Medians of 5 repetitions unless told otherwise: the machines are shared.
+  static char reps[] = "--benchmark_repetitions=5";
+  static char only_aggregates[] = "--benchmark_report_aggregates_only=true";
+  bool has_reps = false;
+  for (char* a : args) has_reps |= std::strncmp(a, "--benchmark_repetitions", 23) == 0;
+  if (!has_reps) {
+    args.push_back(reps);
+    args.push_back(only_aggregates);
   }
   int n = static_cast<int>(args.size());
   relief::register_all();

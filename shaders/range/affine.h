@@ -41,9 +41,9 @@ class AffineK {
   static constexpr int kCapacity = K;
 
   double x0 = 0.0;
-  std::uint8_t n = 0;  ///< number of terms in use
+  int n = 0;  ///< number of terms in use
   RangeFlags flags = kNoFlags;
-  bool unbounded_ = false;
+  std::uint32_t unbounded_ = 0;
   std::uint32_t id[K];
   double c[K];
 
@@ -53,7 +53,7 @@ class AffineK {
   }
   static AffineK unbounded(RangeFlags f = kNoFlags) {
     AffineK a;
-    a.unbounded_ = true;
+    a.unbounded_ = 1;
     a.flags = f;
     return a;
   }
@@ -113,17 +113,18 @@ struct Terms {
   std::uint32_t id[2 * K];
   double c[2 * K];
   int n = 0;
+  /// Appends a term; a zero coefficient is written and then dropped.
   void push(std::uint32_t i, double v) {
-    if (v != 0.0) {
-      id[n] = i;
-      c[n] = v;
-      ++n;
-    }
+    id[n] = i;
+    c[n] = v;
+    n += (v != 0.0);
   }
 };
 
 /// Builds the result from its centre, its terms (sorted by id) and an error
-/// bound err >= 0 that goes into one fresh symbol, condensing past K.
+/// bound err >= 0 that goes into one fresh symbol, condensing past K. Every
+/// operation adds the magnitude of each coefficient it computed into err, so
+/// a coefficient that overflowed shows up here as an infinite err.
 template <int K>
 AffineK<K> finish(double x0, Terms<K>& t, double err, RangeFlags f) {
   AffineK<K> z;
@@ -133,14 +134,15 @@ AffineK<K> finish(double x0, Terms<K>& t, double err, RangeFlags f) {
   int room = err > 0.0 ? K - 1 : K;
   if (t.n > room) {
     // Keep the K-1 largest terms (inputs first), merge the rest with err.
-    int keep = K - 1;
+    constexpr int keep = K - 1;
     int order[2 * K];
-    for (int i = 0; i < t.n; ++i) order[i] = i;
-    auto key = [&](int i) {
-      return t.id[i] < kFirstFreshSymbol ? fp::kInf : std::fabs(t.c[i]);
-    };
+    double key[2 * K];
+    for (int i = 0; i < t.n; ++i) {
+      order[i] = i;
+      key[i] = t.id[i] < kFirstFreshSymbol ? fp::kInf : std::fabs(t.c[i]);
+    }
     std::nth_element(order, order + keep, order + t.n,
-                     [&](int a, int b) { return key(a) > key(b) || (key(a) == key(b) && a < b); });
+                     [&](int a, int b) { return key[a] > key[b] || (key[a] == key[b] && a < b); });
     double merged = 0.0;
     for (int i = keep; i < t.n; ++i) merged += std::fabs(t.c[order[i]]);
     std::sort(order, order + keep);
@@ -148,17 +150,12 @@ AffineK<K> finish(double x0, Terms<K>& t, double err, RangeFlags f) {
       z.id[i] = t.id[order[i]];
       z.c[i] = t.c[order[i]];
     }
-    z.n = static_cast<std::uint8_t>(keep);
+    z.n = keep;
     err = fp::sum_up(merged + err);
   } else {
-    for (int i = 0; i < t.n; ++i) {
-      z.id[i] = t.id[i];
-      z.c[i] = t.c[i];
-    }
-    z.n = static_cast<std::uint8_t>(t.n);
-  }
-  for (int i = 0; i < z.n; ++i) {
-    if (!std::isfinite(z.c[i])) return AffineK<K>::unbounded(f);
+    std::copy(t.id, t.id + t.n, z.id);
+    std::copy(t.c, t.c + t.n, z.c);
+    z.n = t.n;
   }
   if (err > 0.0) {
     z.id[z.n] = AffineSymbols::fresh();
@@ -177,25 +174,28 @@ AffineK<K> add(const AffineK<K>& a, const AffineK<K>& b, double s) {
   double x0 = a.x0 + s * b.x0;
   double rnd = std::fabs(x0);
   int i = 0, j = 0;
-  while (i < a.n || j < b.n) {
-    double v;
-    std::uint32_t sym;
-    if (j >= b.n || (i < a.n && a.id[i] < b.id[j])) {
-      sym = a.id[i];
-      v = a.c[i++];
-      t.push(sym, v);
-      continue;
+  const int na = a.n, nb = b.n;
+  while (i < na && j < nb) {
+    std::uint32_t ia = a.id[i], ib = b.id[j];
+    if (ia == ib) {
+      double v = a.c[i++] + s * b.c[j++];
+      rnd += std::fabs(v);
+      t.push(ia, v);
+    } else if (ia < ib) {
+      t.id[t.n] = ia;
+      t.c[t.n++] = a.c[i++];
+    } else {
+      t.id[t.n] = ib;
+      t.c[t.n++] = s * b.c[j++];
     }
-    if (i >= a.n || b.id[j] < a.id[i]) {
-      sym = b.id[j];
-      v = s * b.c[j++];
-      t.push(sym, v);
-      continue;
-    }
-    sym = a.id[i];
-    v = a.c[i++] + s * b.c[j++];
-    rnd += std::fabs(v);
-    t.push(sym, v);
+  }
+  for (; i < na; ++i, ++t.n) {
+    t.id[t.n] = a.id[i];
+    t.c[t.n] = a.c[i];
+  }
+  for (; j < nb; ++j, ++t.n) {
+    t.id[t.n] = b.id[j];
+    t.c[t.n] = s * b.c[j];
   }
   return finish(x0, t, rnd == 0.0 ? 0.0 : fp::sum_up(rnd * fp::kStep), f);
 }
@@ -263,8 +263,7 @@ AffineK<K> operator*(const AffineK<K>& a, double s) {
     rnd += std::fabs(v);
     t.push(a.id[i], v);
   }
-  return affine_detail::finish(x0, t, fp::sum_up(rnd * fp::kStep + (a.n + 1) * fp::kTiny),
-                               a.flags);
+  return affine_detail::finish(x0, t, fp::sum_up(rnd * fp::kStep + (a.n + 1) * fp::kTiny), a.flags);
 }
 template <int K>
 AffineK<K> operator*(double s, const AffineK<K>& a) {
@@ -283,30 +282,45 @@ AffineK<K> operator*(const AffineK<K>& a, const AffineK<K>& b) {
   double rnd = std::fabs(p0);
   double ra = 0.0, rb = 0.0, dpos = 0.0, dneg = 0.0;
   int i = 0, j = 0, shared = 0;
-  while (i < a.n || j < b.n) {
-    if (j >= b.n || (i < a.n && a.id[i] < b.id[j])) {
-      double v = b.x0 * a.c[i];
-      rnd += std::fabs(v);
-      ra += std::fabs(a.c[i]);
-      t.push(a.id[i++], v);
-    } else if (i >= a.n || b.id[j] < a.id[i]) {
-      double v = a.x0 * b.c[j];
-      rnd += std::fabs(v);
-      rb += std::fabs(b.c[j]);
-      t.push(b.id[j++], v);
-    } else {
+  const int na = a.n, nb = b.n;
+  while (i < na && j < nb) {
+    std::uint32_t ia = a.id[i], ib = b.id[j];
+    if (ia == ib) {
       double v1 = b.x0 * a.c[i], v2 = a.x0 * b.c[j];
       double v = v1 + v2;
       rnd += std::fabs(v1) + std::fabs(v2) + std::fabs(v);
       double d = a.c[i] * b.c[j];
-      (d > 0.0 ? dpos : dneg) += d;
+      dpos += d > 0.0 ? d : 0.0;
+      dneg += d < 0.0 ? d : 0.0;
       ra += std::fabs(a.c[i]);
       rb += std::fabs(b.c[j]);
-      t.push(a.id[i], v);
+      t.push(ia, v);
       ++shared;
       ++i;
       ++j;
+    } else if (ia < ib) {
+      double v = b.x0 * a.c[i];
+      rnd += std::fabs(v);
+      ra += std::fabs(a.c[i++]);
+      t.push(ia, v);
+    } else {
+      double v = a.x0 * b.c[j];
+      rnd += std::fabs(v);
+      rb += std::fabs(b.c[j++]);
+      t.push(ib, v);
     }
+  }
+  for (; i < na; ++i) {
+    double v = b.x0 * a.c[i];
+    rnd += std::fabs(v);
+    ra += std::fabs(a.c[i]);
+    t.push(a.id[i], v);
+  }
+  for (; j < nb; ++j) {
+    double v = a.x0 * b.c[j];
+    rnd += std::fabs(v);
+    rb += std::fabs(b.c[j]);
+    t.push(b.id[j], v);
   }
   // Squares: sum d_k e_k^2 in [dneg, dpos]; the rest: |sum_{k!=l} a_k b_l e_k e_l|
   // <= ra*rb - sum |d_k|.
@@ -318,8 +332,7 @@ AffineK<K> operator*(const AffineK<K>& a, const AffineK<K>& b) {
   // The shift's own error: each of the `shared` rounded products and sums
   // errs by at most 2^-53 of sd.
   rnd += std::fabs(shift) + std::fabs(x0) + sd_up * (shared + 1);
-  double err =
-      fp::sum_up(0.5 * sd_up + off + rnd * fp::kStep + (2 * (a.n + b.n) + 2) * fp::kTiny);
+  double err = fp::sum_up(0.5 * sd_up + off + rnd * fp::kStep + (2 * (a.n + b.n) + 2) * fp::kTiny);
   return affine_detail::finish(x0, t, err, f);
 }
 

@@ -125,10 +125,10 @@ A atan2(const A& y, const A& x) {
   using interval_constants::kPiHi;
   using interval_constants::kPiLo;
   if (rx.lo > 0.0) return atan(y / x);
-  if (ry.lo > 0.0) return affine_detail::constant_interval<A>(0.5 * kPiLo, 0.5 * kPiHi) -
-                          atan(x / y);
-  if (ry.hi < 0.0) return -affine_detail::constant_interval<A>(0.5 * kPiLo, 0.5 * kPiHi) -
-                          atan(x / y);
+  if (ry.lo > 0.0)
+    return affine_detail::constant_interval<A>(0.5 * kPiLo, 0.5 * kPiHi) - atan(x / y);
+  if (ry.hi < 0.0)
+    return -affine_detail::constant_interval<A>(0.5 * kPiLo, 0.5 * kPiHi) - atan(x / y);
   return affine_detail::from_result<A>(atan2(ry, rx), x.flags | y.flags);
 }
 

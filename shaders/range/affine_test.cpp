@@ -53,8 +53,8 @@ TEST(ReducedAffine, ErrorTermDoesNotCancel) {
 
 TEST(Affine, XMinusXIsZeroEvenAfterNonlinearOps) {
   AffineSymbols::reset();
-  Affine lin = Affine::variable(0.3, 0.9, kSymbolU) * 1.7 +
-               Affine::variable(-1, 2, kSymbolV) * 0.25 + 0.125;
+  Affine lin =
+      Affine::variable(0.3, 0.9, kSymbolU) * 1.7 + Affine::variable(-1, 2, kSymbolV) * 0.25 + 0.125;
   EXPECT_EQ((lin - lin).range().lo, 0.0);
   EXPECT_EQ((lin - lin).range().hi, 0.0);
   AffineSymbols::reset();
@@ -190,13 +190,15 @@ TEST(Affine, CondensationKeepsTheBoundAndTheInputs) {
 template <class T>
 T smooth_expr(int which, const T& u, const T& v) {
   switch (which) {
-    case 0: return u * (1.0 - u) + v * v;  // polynomial
-    case 1: {                              // the wave shader: distance reused twice
+    case 0:
+      return u * (1.0 - u) + v * v;  // polynomial
+    case 1: {                        // the wave shader: distance reused twice
       T d = sqrt(u * u + v * v);
       return exp(-d * 3.0) * sin(d * 10.0);
     }
-    case 2: return sqrt(u * u + v * v + 1.0) - u * 0.5;  // distance
-    case 3: {                                            // a reused nonlinear term
+    case 2:
+      return sqrt(u * u + v * v + 1.0) - u * 0.5;  // distance
+    case 3: {                                      // a reused nonlinear term
       T t = sin(u * 6.0) * cos(v * 4.0);
       return t - t * t * 0.5 + u * v;
     }
@@ -210,8 +212,8 @@ T smooth_expr(int which, const T& u, const T& v) {
 TEST(ReducedAffine, StaysCloseToFullAffineOnSmoothExpressions) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> c(0.2, 1);
-  const char* names[] = {"u(1-u)+v^2", "exp(-3d) sin(10d)", "sqrt(u^2+v^2+1)-u/2",
-                         "t-t^2/2+uv", "normalize(u,v,1).(1,.5,1)"};
+  const char* names[] = {"u(1-u)+v^2", "exp(-3d) sin(10d)", "sqrt(u^2+v^2+1)-u/2", "t-t^2/2+uv",
+                         "normalize(u,v,1).(1,.5,1)"};
   for (double w : {0.1, 0.01, 0.001}) {
     for (int e = 0; e < 5; ++e) {
       double worst = 0, sum = 0;

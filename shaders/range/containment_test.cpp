@@ -58,10 +58,14 @@ class Sampler {
   }
   double coef() {
     switch (pick(6)) {
-      case 0: return 0.0;
-      case 1: return 1.0;
-      case 2: return -1.0;
-      default: return uniform(-3.0, 3.0);
+      case 0:
+        return 0.0;
+      case 1:
+        return 1.0;
+      case 2:
+        return -1.0;
+      default:
+        return uniform(-3.0, 3.0);
     }
   }
   Case make_case() {
@@ -140,8 +144,8 @@ std::string describe(const char* domain, const char* op, const Case& k, double u
   std::snprintf(buf, sizeof buf,
                 "%s %s cell u[%.17g,%.17g] v[%.17g,%.17g] x=%.17g%+.17g*u%+.17g*v "
                 "y=%.17g%+.17g*u%+.17g*v at u=%.17g v=%.17g: bound [%.17g,%.17g] exact %.20Lg",
-                domain, op, k.u0, k.u1, k.v0, k.v1, k.xa, k.xb, k.xc, k.ya, k.yb, k.yc, u, v,
-                r.lo, r.hi, exact);
+                domain, op, k.u0, k.u1, k.v0, k.v1, k.xa, k.xb, k.xc, k.ya, k.yb, k.yc, u, v, r.lo,
+                r.hi, exact);
   return buf;
 }
 
@@ -196,8 +200,8 @@ TYPED_TEST(Containment, EveryOperation) {
         }
       }
     }
-    EXPECT_EQ(t.violations, 0) << t.violations << " of " << t.samples << " violate; first: "
-                               << t.first;
+    EXPECT_EQ(t.violations, 0) << t.violations << " of " << t.samples
+                               << " violate; first: " << t.first;
     total += t.samples;
   }
   std::printf("[containment] %s: %ld samples over %d operations\n", domain_name<T>(), total,
@@ -213,11 +217,12 @@ struct Node {
 };
 
 /// Ops safe to nest (no rare-path only ops); every op appears at some depth.
-const Op kTreeOps[] = {Op::kAdd,  Op::kSub,   Op::kMul,  Op::kDiv,    Op::kSqr,  Op::kSqrt,
-                       Op::kExp,  Op::kLog,   Op::kSin,  Op::kCos,    Op::kAtan, Op::kAbs,
-                       Op::kMin,  Op::kMax,   Op::kNeg,  Op::kFloor,  Op::kMod,  Op::kPow17,
-                       Op::kTan,  Op::kAsin,  Op::kStep, Op::kSnoise2, Op::kRecip, Op::kAtan2,
-                       Op::kPowHalf, Op::kSmoothConst, Op::kCellnoise1, Op::kInverseSqrt};
+const Op kTreeOps[] = {Op::kAdd,         Op::kSub,        Op::kMul,        Op::kDiv,   Op::kSqr,
+                       Op::kSqrt,        Op::kExp,        Op::kLog,        Op::kSin,   Op::kCos,
+                       Op::kAtan,        Op::kAbs,        Op::kMin,        Op::kMax,   Op::kNeg,
+                       Op::kFloor,       Op::kMod,        Op::kPow17,      Op::kTan,   Op::kAsin,
+                       Op::kStep,        Op::kSnoise2,    Op::kRecip,      Op::kAtan2, Op::kPowHalf,
+                       Op::kSmoothConst, Op::kCellnoise1, Op::kInverseSqrt};
 
 struct Tree {
   std::vector<Node> nodes;  // children before parents; root last
@@ -305,15 +310,15 @@ TYPED_TEST(Containment, RandomExpressionTrees) {
       long before = t.violations;
       check(r, exact, t, "");
       if (t.violations == 1 && before == 0) {
-        t.first = describe(domain_name<T>(), "tree", k, pu, pv, r, exact) + " tree #" +
-                  std::to_string(i);
+        t.first =
+            describe(domain_name<T>(), "tree", k, pu, pv, r, exact) + " tree #" + std::to_string(i);
       }
     }
   }
   std::printf("[containment] %s trees: %ld samples (%ld more at poles, skipped)\n",
               domain_name<T>(), t.samples, poles);
-  EXPECT_EQ(t.violations, 0) << t.violations << " of " << t.samples << " violate; first: "
-                             << t.first;
+  EXPECT_EQ(t.violations, 0) << t.violations << " of " << t.samples
+                             << " violate; first: " << t.first;
 }
 
 }  // namespace

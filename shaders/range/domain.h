@@ -22,8 +22,7 @@ namespace relief {
 
 /// True for the domains whose values stand for a set of reals.
 template <class T>
-inline constexpr bool is_range_domain_v =
-    std::is_same_v<T, Interval> || is_affine_form<T>::value;
+inline constexpr bool is_range_domain_v = std::is_same_v<T, Interval> || is_affine_form<T>::value;
 
 /// The range of a value as an Interval (a point for float and Dual).
 template <std::floating_point T>

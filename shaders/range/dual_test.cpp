@@ -13,11 +13,23 @@ namespace {
 
 bool smooth_at(Op op) {
   switch (op) {
-    case Op::kSign: case Op::kFloor: case Op::kCeil: case Op::kRound: case Op::kStepConst:
-    case Op::kStep: case Op::kCellnoise1: case Op::kCellnoise2: case Op::kMod:
-    case Op::kFaceforwardX: case Op::kMin: case Op::kMax: case Op::kAbs: case Op::kClamp:
+    case Op::kSign:
+    case Op::kFloor:
+    case Op::kCeil:
+    case Op::kRound:
+    case Op::kStepConst:
+    case Op::kStep:
+    case Op::kCellnoise1:
+    case Op::kCellnoise2:
+    case Op::kMod:
+    case Op::kFaceforwardX:
+    case Op::kMin:
+    case Op::kMax:
+    case Op::kAbs:
+    case Op::kClamp:
       return false;
-    default: return true;
+    default:
+      return true;
   }
 }
 

@@ -20,6 +20,10 @@ enum RangeFlag : std::uint8_t {
   kMaybeNaN = 2,
 };
 
-using RangeFlags = std::uint8_t;
+/// Stored in 64 bits: a byte-wide field next to doubles makes the compiler
+/// copy structs with wide loads over a narrow store, which stalls store
+/// forwarding on every operation (measured: about 2x on the affine
+/// built-ins).
+using RangeFlags = std::uint64_t;
 
 }  // namespace relief

@@ -118,8 +118,8 @@ Interval pow(const Interval& x, double y) {
       double l = std::fabs(x.lo), h = std::fabs(x.hi);
       double mx = std::max(l, h);
       double mn = (x.lo <= 0.0 && x.hi >= 0.0) ? 0.0 : std::min(l, h);
-      return Interval(std::max(0.0, fp::libm_down(std::pow(mn, y))),
-                      fp::libm_up(std::pow(mx, y)), f);
+      return Interval(std::max(0.0, fp::libm_down(std::pow(mn, y))), fp::libm_up(std::pow(mx, y)),
+                      f);
     }
     return Interval(fp::libm_down(std::pow(x.lo, y)), fp::libm_up(std::pow(x.hi, y)), f);
   }
@@ -218,9 +218,8 @@ Interval acos(const Interval& x) {
 }
 
 Interval atan(const Interval& x) {
-  return clamp_to(
-      Interval(fp::libm_down(std::atan(x.lo)), fp::libm_up(std::atan(x.hi)), x.flags),
-      -0.5 * kPiHi, 0.5 * kPiHi);
+  return clamp_to(Interval(fp::libm_down(std::atan(x.lo)), fp::libm_up(std::atan(x.hi)), x.flags),
+                  -0.5 * kPiHi, 0.5 * kPiHi);
 }
 
 Interval atan2(const Interval& y, const Interval& x) {

@@ -25,7 +25,8 @@ Interval point(double v) { return Interval(fp::libm_down(v), fp::libm_up(v)); }
 
 /// Builds (alpha, zeta, delta) from a rigorous enclosure [glo, ghi] of
 /// f(x) - alpha*x over X.
-LinearApprox from_error_band(double alpha, double glo, double ghi, const Interval& range) {
+[[gnu::always_inline]] inline LinearApprox from_error_band(double alpha, double glo, double ghi,
+                                                           const Interval& range) {
   LinearApprox la;
   la.range = range;
   if (!std::isfinite(alpha) || !std::isfinite(glo) || !std::isfinite(ghi)) return la;
@@ -131,201 +132,44 @@ constexpr ConvexFn kIsqrtFn{f_isqrt, df_isqrt, t_isqrt};
 constexpr ConvexFn kRecipFn{f_recip, df_recip, t_recip};
 constexpr ConvexFn kPowFn{f_pow, df_pow, t_pow};
 
-
-// ---- fast paths ----
-// The same lines as above for the functions a bounding evaluation meets most,
-// computed in midpoint-radius "balls" of doubles instead of intervals: each
-// Ball {m, r} holds the exact value of the quantity it stands for within r.
-// Every operation adds its own rounding (|m| * 2^-52 >= one rounding of m)
-// and scales the sum of radii by kGrow >= 1/(1-2^-53)^30, which covers the
-// rounding of the radius computation itself.
-struct Ball {
-  double m, r;
-};
-constexpr double kGrow = 1.0 + 0x1p-48;
-constexpr double kLibmRel = (fp::kLibmUlps + 1.0) * fp::kStep;
-inline Ball exact(double v) { return {v, 0.0}; }
-/// A libm result: within kLibmUlps ulps of the exact value.
-inline Ball libm(double v) { return {v, std::fabs(v) * kLibmRel + fp::kTiny}; }
-/// A correctly rounded result (sqrt, or one division of exact operands).
-inline Ball rounded(double v) { return {v, std::fabs(v) * fp::kStep + fp::kTiny}; }
-inline Ball operator+(Ball a, Ball b) {
-  double m = a.m + b.m;
-  return {m, ((a.r + b.r) + std::fabs(m) * fp::kStep) * kGrow};
-}
-inline Ball operator-(Ball a, Ball b) {
-  double m = a.m - b.m;
-  return {m, ((a.r + b.r) + std::fabs(m) * fp::kStep) * kGrow};
-}
-inline Ball operator-(Ball a) { return {-a.m, a.r}; }
-inline Ball operator*(Ball a, Ball b) {
-  double m = a.m * b.m;
-  return {m, (std::fabs(a.m) * b.r + std::fabs(b.m) * a.r + a.r * b.r + std::fabs(m) * fp::kStep +
-              fp::kTiny) *
-                 kGrow};
-}
-/// 1/d for a ball that does not hold 0.
-inline Ball recip(Ball d) {
-  double m = 1.0 / d.m;
-  double ad = std::fabs(d.m);
-  return {m, (d.r / (ad * (ad - d.r) * (1.0 - 0x1p-50)) + std::fabs(m) * fp::kStep + fp::kTiny) *
-                 kGrow};
-}
-inline double lower(Ball b) { return fp::add_down(b.m - b.r); }
-inline double upper(Ball b) { return fp::add_up(b.m + b.r); }
-
-/// The Chebyshev line from the error g = f - alpha*x at the ends and at a
-/// point u inside: for convex f, max g is at an end and, with `slope` the
-/// error's derivative at u, min g >= g(u) - |slope| * reach; for concave f
-/// the other way round.
-LinearApprox chebyshev_line(bool convex, double alpha, Ball ga, Ball gb, Ball gu, Ball slope,
-                            double reach) {
-  Ball tilt{0.0, (std::fabs(slope.m) + slope.r) * reach * kGrow};
-  double glo, ghi;
-  if (convex) {
-    ghi = std::max(upper(ga), upper(gb));
-    glo = lower(gu - tilt);
-  } else {
-    glo = std::min(lower(ga), lower(gb));
-    ghi = upper(gu + tilt);
-  }
-  return from_error_band(alpha, glo, ghi, Interval());
-}
-
-inline double clamp_in(double u, double a, double b) {
-  if (!(u >= a)) return a;  // NaN too
-  return u <= b ? u : b;
-}
-inline double reach_of(double u, double a, double b) {
-  return std::max(fp::add_up(u - a), fp::add_up(b - u));
-}
-
-/// Fast lines; `ok` false means "use the general path".
-LinearApprox fast_line(UnaryFn fn, double a, double b, bool& ok) {
-  ok = true;
-  switch (fn) {
-    case UnaryFn::kExp: {
-      Ball ea = libm(std::exp(a)), eb = libm(std::exp(b));
-      double alpha = (eb.m - ea.m) / (b - a);
-      if (!(std::isfinite(alpha) && alpha > 0.0) || eb.m > 1e300) break;
-      double u = clamp_in(std::log(alpha), a, b);
-      Ball eu = libm(std::exp(u));
-      Ball al = exact(alpha);
-      return chebyshev_line(true, alpha, ea - al * exact(a), eb - al * exact(b),
-                            eu - al * exact(u), eu - al, reach_of(u, a, b));
-    }
-    case UnaryFn::kLog: {
-      if (!(a > 0.0)) break;
-      Ball la = libm(std::log(a)), lb = libm(std::log(b));
-      double alpha = (lb.m - la.m) / (b - a);
-      if (!(std::isfinite(alpha) && alpha > 0.0)) break;
-      double u = clamp_in(1.0 / alpha, a, b);
-      Ball al = exact(alpha);
-      return chebyshev_line(false, alpha, la - al * exact(a), lb - al * exact(b),
-                            libm(std::log(u)) - al * exact(u), rounded(1.0 / u) - al,
-                            reach_of(u, a, b));
-    }
-    case UnaryFn::kSqrt: {
-      if (!(a >= 0.0)) break;
-      Ball sa = rounded(std::sqrt(a)), sb = rounded(std::sqrt(b));
-      double sum = sa.m + sb.m;
-      if (!(sum > 0.0)) break;
-      double alpha = 1.0 / sum;  // (sqrt b - sqrt a) / (b - a)
-      double h = 0.5 * sum;
-      double u = clamp_in(h * h, a, b);
-      Ball su = rounded(std::sqrt(u));
-      Ball al = exact(alpha);
-      return chebyshev_line(false, alpha, sa - al * exact(a), sb - al * exact(b),
-                            su - al * exact(u), exact(0.5) * recip(su) - al, reach_of(u, a, b));
-    }
-    case UnaryFn::kInverseSqrt: {
-      if (!(a > 0.0)) break;
-      Ball fa = recip(rounded(std::sqrt(a))), fb = recip(rounded(std::sqrt(b)));
-      double alpha = (fb.m - fa.m) / (b - a);
-      if (!std::isfinite(alpha)) break;
-      double u = clamp_in(0.5 * a + 0.5 * b, a, b);
-      Ball fu = recip(rounded(std::sqrt(u)));
-      Ball al = exact(alpha);
-      return chebyshev_line(true, alpha, fa - al * exact(a), fb - al * exact(b),
-                            fu - al * exact(u), exact(-0.5) * fu * fu * fu - al,
-                            reach_of(u, a, b));
-    }
-    case UnaryFn::kRecip: {
-      bool neg = b < 0.0;
-      if (!(a > 0.0) && !neg) break;
-      // 1/x for x < 0 is -(1/(-x)): the same line mirrored.
-      double pa = neg ? -b : a, pb = neg ? -a : b;
-      Ball fa = rounded(1.0 / pa), fb = rounded(1.0 / pb);
-      double alpha = -(fa.m * fb.m);  // (1/b - 1/a) / (b - a)
-      double u = clamp_in(std::sqrt(pa) * std::sqrt(pb), pa, pb);
-      Ball fu = rounded(1.0 / u);
-      Ball al = exact(alpha);
-      LinearApprox la = chebyshev_line(true, alpha, fa - al * exact(pa), fb - al * exact(pb),
-                                       fu - al * exact(u), -(fu * fu) - al, reach_of(u, pa, pb));
-      if (neg) la.zeta = -la.zeta;
-      return la;
-    }
-    case UnaryFn::kSin:
-    case UnaryFn::kCos: {
-      double c = 0.5 * a + 0.5 * b;
-      double r = reach_of(c, a, b);
-      double sc, cc;
-      sincos(c, &sc, &cc);
-      Ball f = libm(fn == UnaryFn::kSin ? sc : cc);
-      Ball df = libm(fn == UnaryFn::kSin ? cc : -sc);
-      // |f''| = |f| <= |f(c)| + |x - c| on the box, and <= 1.
-      double m2 = std::min(1.0, std::fabs(f.m) + f.r + r);
-      double alpha = df.m;
-      Ball k = f - exact(alpha) * exact(c);
-      double delta0 = (df.r * r + 0.5 * m2 * r * r) * kGrow;
-      LinearApprox la = from_error_band(alpha, lower(k - Ball{0.0, delta0}),
-                                        upper(k + Ball{0.0, delta0}), Interval());
-      // Worth it when the remainder is small against the slope's share; near
-      // an extremum (alpha ~ 0) the general path compares with the interval.
-      if (la.use_line && la.delta <= 0.5 * std::fabs(alpha) * r) return la;
-      break;
-    }
-    default: break;
-  }
-  ok = false;
-  return LinearApprox();
-}
-
 }  // namespace
 
 Interval apply_interval(UnaryFn fn, const Interval& x) {
   switch (fn) {
-    case UnaryFn::kSqrt: return sqrt(x);
-    case UnaryFn::kInverseSqrt: return inversesqrt(x);
-    case UnaryFn::kExp: return exp(x);
-    case UnaryFn::kLog: return log(x);
-    case UnaryFn::kRecip: return Interval(1.0) / x;
-    case UnaryFn::kSin: return sin(x);
-    case UnaryFn::kCos: return cos(x);
-    case UnaryFn::kTan: return tan(x);
-    case UnaryFn::kAsin: return asin(x);
-    case UnaryFn::kAcos: return acos(x);
-    case UnaryFn::kAtan: return atan(x);
-    case UnaryFn::kAbs: return abs(x);
-    case UnaryFn::kRelu: return max(x, Interval(0.0));
+    case UnaryFn::kSqrt:
+      return sqrt(x);
+    case UnaryFn::kInverseSqrt:
+      return inversesqrt(x);
+    case UnaryFn::kExp:
+      return exp(x);
+    case UnaryFn::kLog:
+      return log(x);
+    case UnaryFn::kRecip:
+      return Interval(1.0) / x;
+    case UnaryFn::kSin:
+      return sin(x);
+    case UnaryFn::kCos:
+      return cos(x);
+    case UnaryFn::kTan:
+      return tan(x);
+    case UnaryFn::kAsin:
+      return asin(x);
+    case UnaryFn::kAcos:
+      return acos(x);
+    case UnaryFn::kAtan:
+      return atan(x);
+    case UnaryFn::kAbs:
+      return abs(x);
+    case UnaryFn::kRelu:
+      return max(x, Interval(0.0));
   }
   return Interval::entire(kMaybeNaN);
 }
 
-LinearApprox approximate(UnaryFn fn, const Interval& xin) {
+LinearApprox approximate_general(UnaryFn fn, const Interval& xin) {
   // `range` carries only the flags f itself adds; the input's travel with x.
   Interval x = xin;
   x.flags = kNoFlags;
-  if (x.lo < x.hi && x.bounded()) {
-    bool ok;
-    LinearApprox la = fast_line(fn, x.lo, x.hi, ok);
-    if (ok && la.use_line) {
-      // The fast functions add no flags on their fast domains (x > 0 for
-      // log, recip and inversesqrt, x >= 0 for sqrt).
-      la.range = Interval(-fp::kInf, fp::kInf);
-      return la;
-    }
-  }
   Interval range = apply_interval(fn, x);
   LinearApprox none;
   none.range = range;
@@ -372,7 +216,8 @@ LinearApprox approximate(UnaryFn fn, const Interval& xin) {
       Interval gb = Interval(b) - Interval(alpha) * b;
       return from_error_band(alpha, 0.0, std::max(ga.hi, gb.hi), range);
     }
-    default: break;
+    default:
+      break;
   }
 
   // Taylor forms.
@@ -402,7 +247,8 @@ LinearApprox approximate(UnaryFn fn, const Interval& xin) {
       Interval den = 1.0 + sqr(x);
       return taylor(atan(xc), d, -2.0 * x / sqr(den), c, r, range);
     }
-    default: break;
+    default:
+      break;
   }
   return none;
 }

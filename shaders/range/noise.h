@@ -22,6 +22,37 @@ namespace relief {
 
 namespace noise_detail {
 
+/// c0 + sum_j g_j x_j +- err in one pass: one rounding account, one fresh
+/// error term, instead of 2D+1 operations each with its own.
+template <class T, int D>
+T linear_combination(double c0, const double* g, const T* x, double err) {
+  if constexpr (std::is_same_v<T, Interval>) {
+    Interval r(c0);
+    for (int j = 0; j < D; ++j) r = r + x[j] * g[j];
+    return r + Interval(-err, err);
+  } else if constexpr (std::is_same_v<T, ReducedAffine>) {
+    ReducedAffine z(c0);
+    double rnd = 0.0, e = err;
+    for (int j = 0; j < D; ++j) {
+      if (!x[j].bounded()) return ReducedAffine::unbounded(z.flags);
+      double p0 = x[j].x0 * g[j], pu = x[j].xu * g[j], pv = x[j].xv * g[j];
+      z.x0 += p0;
+      z.xu += pu;
+      z.xv += pv;
+      rnd += std::fabs(p0) + std::fabs(pu) + std::fabs(pv) + std::fabs(z.x0) + std::fabs(z.xu) +
+             std::fabs(z.xv);
+      e += x[j].err * std::fabs(g[j]) * (1.0 + fp::kStep);
+      z.flags |= x[j].flags;
+    }
+    z.err = fp::sum_up(e + rnd * fp::kStep + 4 * D * fp::kTiny);
+    return z.normalize();
+  } else {
+    T z = T(c0);
+    for (int j = 0; j < D; ++j) z = z + x[j] * g[j];
+    return z + T::from_interval(Interval(-err, err));
+  }
+}
+
 /// Signed noise and its gradient at a point; period == nullptr: not periodic.
 template <int D>
 double at(const double* p, double* g, const double* period) {
@@ -88,6 +119,8 @@ Interval cell_hull(const Interval* box, const double* period, bool& ok) {
     total *= cnt[j];
     if (total > kMaxCells) return Interval(-1.0, 1.0);
   }
+  // Within one cell the piece is the whole box: the Taylor form has it.
+  if (total == 1) return Interval(-1.0, 1.0);
   ok = true;
   Interval acc(fp::kInf, -fp::kInf);
   for (long k = 0; k < total; ++k) {
@@ -134,10 +167,17 @@ T snoise_range(const T* x, const double* period) {
     double h = perlin::kHessBound[D - 1], e = perlin::kEvalError[D - 1];
     double rem = fp::sum_up(0.5 * h * sr * sr + e * (1.0 + sr));
     if (rem < 1.0) {
-      // n(c) + sum g_j (x_j - c_j) +- rem, in the domain's own arithmetic.
-      taylor = T(n);
-      for (int j = 0; j < D; ++j) taylor = taylor + (x[j] - c[j]) * g[j];
-      taylor = taylor + T::from_interval(Interval(-rem, rem));
+      // (n(c) - sum g_j c_j) + sum g_j x_j +- rem, in one pass of the
+      // domain's own arithmetic.
+      double c0 = n;
+      double c0err = 0.0;
+      for (int j = 0; j < D; ++j) {
+        double p = g[j] * c[j];
+        double s = c0 - p;
+        c0err += (std::fabs(p) + std::fabs(s)) * fp::kStep + fp::kTiny;
+        c0 = s;
+      }
+      taylor = linear_combination<T, D>(c0, g, x, fp::sum_up(rem + c0err));
       have_taylor = true;
       Interval rt = range_of(taylor);
       if (rt.lo > best.lo || rt.hi < best.hi) {

@@ -47,8 +47,8 @@ TEST(RangeNoise, SmallBoxesAreTight) {
     for (int i = 0; i < n; ++i) {
       double x = c(rng), y = c(rng);
       AffineSymbols::reset();
-      Interval ra = range_of(snoise(ReducedAffine::variable(x, x + w, 0),
-                                    ReducedAffine::variable(y, y + w, 1)));
+      Interval ra = range_of(
+          snoise(ReducedAffine::variable(x, x + w, 0), ReducedAffine::variable(y, y + w, 1)));
       Interval truth = sampled2(x, x + w, y, y + w);
       EXPECT_LE(ra.lo, truth.lo);
       EXPECT_GE(ra.hi, truth.hi);
@@ -93,9 +93,11 @@ TEST(RangeNoise, DualNoiseHasTheAnalyticGradient) {
   Dual n = snoise(u * 2.0, v);
   double h = 1e-6;
   double du = (perlin::snoise2(2 * (1.37 + h), -0.42, nullptr) -
-               perlin::snoise2(2 * (1.37 - h), -0.42, nullptr)) / (2 * h);
+               perlin::snoise2(2 * (1.37 - h), -0.42, nullptr)) /
+              (2 * h);
   double dv = (perlin::snoise2(2 * 1.37, -0.42 + h, nullptr) -
-               perlin::snoise2(2 * 1.37, -0.42 - h, nullptr)) / (2 * h);
+               perlin::snoise2(2 * 1.37, -0.42 - h, nullptr)) /
+              (2 * h);
   EXPECT_NEAR(n.du, du, 1e-6);
   EXPECT_NEAR(n.dv, dv, 1e-6);
 }

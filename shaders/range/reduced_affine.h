@@ -47,9 +47,7 @@ class ReducedAffine {
 
   bool bounded() const { return err != fp::kInf; }
   /// Sum of the absolute coefficients and the error, rounded up.
-  double radius() const {
-    return fp::sum_up(std::fabs(xu) + std::fabs(xv) + err);
-  }
+  double radius() const { return fp::sum_up(std::fabs(xu) + std::fabs(xv) + err); }
   Interval range() const {
     double r = radius();
     if (!(r <= fp::kMaxFinite) || !std::isfinite(x0)) return Interval::entire(flags);
@@ -124,8 +122,7 @@ inline ReducedAffine operator*(const ReducedAffine& a, const ReducedAffine& b) {
   // Rounding: each product and sum above errs by at most 2^-52 of its size.
   double rnd = (std::fabs(p0) + std::fabs(shift) + std::fabs(z.x0) + std::fabs(pu1) +
                 std::fabs(pu2) + std::fabs(z.xu) + std::fabs(pv1) + std::fabs(pv2) +
-                std::fabs(z.xv) + std::fabs(duu) + std::fabs(dvv) + std::fabs(c1) +
-                std::fabs(c2)) *
+                std::fabs(z.xv) + std::fabs(duu) + std::fabs(dvv) + std::fabs(c1) + std::fabs(c2)) *
                    fp::kStep +
                16 * fp::kTiny;
   z.err = fp::sum_up(nonlin * (1.0 + 4 * fp::kStep) + rnd);
