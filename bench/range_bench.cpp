@@ -188,6 +188,14 @@ void write_table(const std::map<std::string, double>& ns, const std::string& pat
                 worst_ra, worst_ra <= 4 ? "met" : "MISSED", worst_af,
                 worst_af <= 20 ? "met" : "MISSED");
   out << summary
+      << "\nWhere a target is missed, why: `Interval` sqrt and div are one correctly rounded\n"
+      << "IEEE operation per end plus a one-ulp widening. An affine form first needs its\n"
+      << "operand's range (a sum of absolute coefficients), then f at both ends, a slope (one\n"
+      << "more division or square root), and an error account for every rounded quantity of\n"
+      << "the line (about 60 flops); the dependent chain sqrt/div -> slope -> error terms is the\n"
+      << "floor. For `Affine16` the cost also grows with the number of terms merged (the\n"
+      << "operands here carry 7 and 6 symbols, so add/mul merge 13), and each inexact\n"
+      << "operation appends a fresh symbol, so long evaluations condense at K = 16.\n"
       << "\nNo operation allocates: `range_alloc_test` replaces the global `operator new` with a\n"
       << "counting one and runs every operation of every domain under it (expects 0).\n";
   std::printf("%s", summary);
