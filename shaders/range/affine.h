@@ -106,6 +106,8 @@ class AffineK {
 
 namespace affine_detail {
 
+using fp::two_sum;
+
 /// Scratch for one operation's terms before condensation: two full operands
 /// merged.
 template <int K>
@@ -171,15 +173,19 @@ AffineK<K> add(const AffineK<K>& a, const AffineK<K>& b, double s) {
   RangeFlags f = a.flags | b.flags;
   if (!a.bounded() || !b.bounded()) return AffineK<K>::unbounded(f);
   Terms<K> t;
-  double x0 = a.x0 + s * b.x0;
-  double rnd = std::fabs(x0);
+  // Rounding errors taken exactly (TwoSum): an exact sum adds no symbol.
+  double x0, rnd;
+  two_sum(a.x0, s * b.x0, x0, rnd);
+  rnd = std::fabs(rnd);
   int i = 0, j = 0;
   const int na = a.n, nb = b.n;
   while (i < na && j < nb) {
     std::uint32_t ia = a.id[i], ib = b.id[j];
     if (ia == ib) {
-      double v = a.c[i++] + s * b.c[j++];
-      rnd += std::fabs(v);
+      double v, e;
+      two_sum(a.c[i++], s * b.c[j++], v, e);
+      rnd += std::fabs(e);
+      if (!std::isfinite(v)) rnd = fp::kInf;
       t.push(ia, v);
     } else if (ia < ib) {
       t.id[t.n] = ia;
@@ -197,7 +203,7 @@ AffineK<K> add(const AffineK<K>& a, const AffineK<K>& b, double s) {
     t.id[t.n] = b.id[j];
     t.c[t.n] = s * b.c[j];
   }
-  return finish(x0, t, rnd == 0.0 ? 0.0 : fp::sum_up(rnd * fp::kStep), f);
+  return finish(x0, t, rnd == 0.0 ? 0.0 : fp::sum_up(rnd), f);
 }
 
 }  // namespace affine_detail
@@ -231,9 +237,9 @@ AffineK<K> operator+(const AffineK<K>& a, double s) {
   if (!a.bounded()) return a;
   affine_detail::Terms<K> t;
   for (int i = 0; i < a.n; ++i) t.push(a.id[i], a.c[i]);
-  double x0 = a.x0 + s;
-  double err = (s == 0.0) ? 0.0 : fp::round_err(x0);
-  return affine_detail::finish(x0, t, err, a.flags);
+  double x0, err;
+  fp::two_sum(a.x0, s, x0, err);
+  return affine_detail::finish(x0, t, std::fabs(err), a.flags);
 }
 template <int K>
 AffineK<K> operator+(double s, const AffineK<K>& a) {
@@ -254,6 +260,14 @@ AffineK<K> operator*(const AffineK<K>& a, double s) {
     AffineK<K> z(0.0);
     z.flags = a.flags;
     return z;
+  }
+  if (a.n == 0) {  // a constant: the exact rounding error of the product
+    double p, e;
+    fp::two_prod(a.x0, s, p, e);
+    if (fp::two_prod_ok(a.x0, s, p)) {
+      affine_detail::Terms<K> t0;
+      return affine_detail::finish(p, t0, std::fabs(e), a.flags);
+    }
   }
   affine_detail::Terms<K> t;
   double x0 = a.x0 * s;
@@ -277,6 +291,11 @@ template <int K>
 AffineK<K> operator*(const AffineK<K>& a, const AffineK<K>& b) {
   RangeFlags f = a.flags | b.flags;
   if (!a.bounded() || !b.bounded()) return AffineK<K>::unbounded(f);
+  if (b.n == 0 || a.n == 0) {
+    AffineK<K> z = b.n == 0 ? a * b.x0 : b * a.x0;
+    z.flags |= f;
+    return z;
+  }
   affine_detail::Terms<K> t;
   double p0 = a.x0 * b.x0;
   double rnd = std::fabs(p0);

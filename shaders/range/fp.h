@@ -76,6 +76,43 @@ inline double round_err(double computed) { return std::fabs(computed) * kStep; }
 /// Upper bound of |a| + |b| computed in double.
 inline double abs_sum_up(double a, double b) { return sum_up(std::fabs(a) + std::fabs(b)); }
 
+/// Knuth's TwoSum: s + e == a + b exactly (for finite a, b, s).
+inline void two_sum(double a, double b, double& s, double& e) {
+  s = a + b;
+  double bb = s - a;
+  e = (a - (s - bb)) + (b - bb);
+}
+/// Dekker's TwoProduct: p + e == a * b exactly, for |a|, |b| < 2^995 and a
+/// product that neither overflows nor underflows (callers check).
+inline void two_prod(double a, double b, double& p, double& e) {
+  constexpr double kSplit = 134217729.0;  // 2^27 + 1
+  p = a * b;
+  double ca = kSplit * a, cb = kSplit * b;
+  double ah = ca - (ca - a), al = a - ah;
+  double bh = cb - (cb - b), bl = b - bh;
+  e = ((ah * bh - p) + ah * bl + al * bh) + al * bl;
+}
+/// True when two_prod is exact for these operands.
+inline bool two_prod_ok(double a, double b, double p) {
+  double m = std::fabs(p);
+  return std::fabs(a) < 0x1p995 && std::fabs(b) < 0x1p995 &&
+         (m == 0.0 || (m > 0x1p-960 && m < 0x1p1000));
+}
+/// Sum lower/upper bounds with the exact rounding error: no widening when
+/// the sum is exact (so 1 + 2 is exactly 3, and loop counters stay points).
+inline double sum_down(double a, double b) {
+  double s, e;
+  two_sum(a, b, s, e);
+  if (!(std::fabs(s) <= kMaxFinite)) return add_down(s);
+  return e >= 0.0 ? s : add_down(s);
+}
+inline double sum_hi(double a, double b) {
+  double s, e;
+  two_sum(a, b, s, e);
+  if (!(std::fabs(s) <= kMaxFinite)) return add_up(s);
+  return e <= 0.0 ? s : add_up(s);
+}
+
 /// Guard for a scope of range evaluation: turns flush-to-zero and
 /// denormals-are-zero off, and restores the caller's mode on exit. Render
 /// threads run with FTZ/DAZ on (Embree asks for it); bounds need gradual

@@ -75,10 +75,10 @@ inline Interval operator-(const Interval& a) {
   return r;
 }
 inline Interval operator+(const Interval& a, const Interval& b) {
-  return Interval(fp::add_down(a.lo + b.lo), fp::add_up(a.hi + b.hi), a.flags | b.flags);
+  return Interval(fp::sum_down(a.lo, b.lo), fp::sum_hi(a.hi, b.hi), a.flags | b.flags);
 }
 inline Interval operator-(const Interval& a, const Interval& b) {
-  return Interval(fp::add_down(a.lo - b.hi), fp::add_up(a.hi - b.lo), a.flags | b.flags);
+  return Interval(fp::sum_down(a.lo, -b.hi), fp::sum_hi(a.hi, -b.lo), a.flags | b.flags);
 }
 inline Interval operator+(const Interval& a, double s) { return a + Interval(s); }
 inline Interval operator+(double s, const Interval& a) { return a + Interval(s); }
@@ -91,6 +91,15 @@ inline double mul0(double a, double b) { return (a == 0.0 || b == 0.0) ? 0.0 : a
 }  // namespace detail
 
 inline Interval operator*(const Interval& a, const Interval& b) {
+  if (a.lo == a.hi && b.lo == b.hi) {
+    // Points: the exact rounding error decides, so products of small
+    // integers stay exact.
+    double p, e;
+    fp::two_prod(a.lo, b.lo, p, e);
+    if (fp::two_prod_ok(a.lo, b.lo, p)) {
+      return Interval(e >= 0.0 ? p : fp::down(p), e <= 0.0 ? p : fp::up(p), a.flags | b.flags);
+    }
+  }
   double p1 = a.lo * b.lo, p2 = a.lo * b.hi, p3 = a.hi * b.lo, p4 = a.hi * b.hi;
   if (std::isnan(p1) || std::isnan(p2) || std::isnan(p3) || std::isnan(p4)) {
     p1 = detail::mul0(a.lo, b.lo);
@@ -102,6 +111,7 @@ inline Interval operator*(const Interval& a, const Interval& b) {
                   fp::up(std::max(std::max(p1, p2), std::max(p3, p4))), a.flags | b.flags);
 }
 inline Interval operator*(const Interval& a, double s) {
+  if (a.lo == a.hi) return a * Interval(s);
   double p1 = detail::mul0(a.lo, s), p2 = detail::mul0(a.hi, s);
   return Interval(fp::down(std::min(p1, p2)), fp::up(std::max(p1, p2)), a.flags);
 }

@@ -72,28 +72,40 @@ inline RangeFlags flags_of(const ReducedAffine& x) { return x.flags; }
 inline ReducedAffine operator-(const ReducedAffine& a) {
   return ReducedAffine(-a.x0, -a.xu, -a.xv, a.err, a.flags);
 }
+/// The centre's rounding error is taken exactly (TwoSum), so sums of exact
+/// constants stay exact (loop counters decide their conditions).
 inline ReducedAffine operator+(const ReducedAffine& a, const ReducedAffine& b) {
-  ReducedAffine z(a.x0 + b.x0, a.xu + b.xu, a.xv + b.xv, 0.0, a.flags | b.flags);
-  double rnd = (std::fabs(z.x0) + std::fabs(z.xu) + std::fabs(z.xv)) * fp::kStep;
+  double c, e;
+  fp::two_sum(a.x0, b.x0, c, e);
+  ReducedAffine z(c, a.xu + b.xu, a.xv + b.xv, 0.0, a.flags | b.flags);
+  double rnd = std::fabs(e) + (std::fabs(z.xu) + std::fabs(z.xv)) * fp::kStep;
   z.err = fp::sum_up(a.err + b.err + rnd);
   return z.normalize();
 }
 inline ReducedAffine operator-(const ReducedAffine& a, const ReducedAffine& b) {
-  ReducedAffine z(a.x0 - b.x0, a.xu - b.xu, a.xv - b.xv, 0.0, a.flags | b.flags);
-  double rnd = (std::fabs(z.x0) + std::fabs(z.xu) + std::fabs(z.xv)) * fp::kStep;
+  double c, e;
+  fp::two_sum(a.x0, -b.x0, c, e);
+  ReducedAffine z(c, a.xu - b.xu, a.xv - b.xv, 0.0, a.flags | b.flags);
+  double rnd = std::fabs(e) + (std::fabs(z.xu) + std::fabs(z.xv)) * fp::kStep;
   z.err = fp::sum_up(a.err + b.err + rnd);
   return z.normalize();
 }
 inline ReducedAffine operator+(const ReducedAffine& a, double s) {
   ReducedAffine z = a;
-  z.x0 = a.x0 + s;
-  z.err = fp::sum_up(a.err + std::fabs(z.x0) * fp::kStep);
+  double e;
+  fp::two_sum(a.x0, s, z.x0, e);
+  z.err = fp::sum_up(a.err + std::fabs(e));
   return z.normalize();
 }
 inline ReducedAffine operator+(double s, const ReducedAffine& a) { return a + s; }
 inline ReducedAffine operator-(const ReducedAffine& a, double s) { return a + (-s); }
 inline ReducedAffine operator-(double s, const ReducedAffine& a) { return (-a) + s; }
 inline ReducedAffine operator*(const ReducedAffine& a, double s) {
+  if (a.xu == 0.0 && a.xv == 0.0 && a.err == 0.0) {
+    double p, e;
+    fp::two_prod(a.x0, s, p, e);
+    if (fp::two_prod_ok(a.x0, s, p)) return ReducedAffine(p, 0.0, 0.0, std::fabs(e), a.flags);
+  }
   ReducedAffine z(a.x0 * s, a.xu * s, a.xv * s, 0.0, a.flags);
   double rnd = (std::fabs(z.x0) + std::fabs(z.xu) + std::fabs(z.xv)) * fp::kStep + 3 * fp::kTiny;
   z.err = fp::sum_up(a.err * std::fabs(s) * (1.0 + fp::kStep) + rnd);
@@ -108,6 +120,11 @@ inline ReducedAffine operator*(double s, const ReducedAffine& a) { return a * s;
 inline ReducedAffine operator*(const ReducedAffine& a, const ReducedAffine& b) {
   RangeFlags f = a.flags | b.flags;
   if (!a.bounded() || !b.bounded()) return ReducedAffine::unbounded(f);
+  if (b.xu == 0.0 && b.xv == 0.0 && b.err == 0.0) {
+    ReducedAffine z = a * b.x0;
+    z.flags = f;
+    return z;
+  }
   double p0 = a.x0 * b.x0;
   double pu1 = a.x0 * b.xu, pu2 = b.x0 * a.xu;
   double pv1 = a.x0 * b.xv, pv2 = b.x0 * a.xv;

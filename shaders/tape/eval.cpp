@@ -1,0 +1,174 @@
+// The generic tape evaluator and its explicit instantiations.
+#include "shaders/tape/eval.h"
+
+#include "shaders/range/range.h"
+#include "shaders/tape/compute.h"
+
+namespace relief::tape {
+
+namespace {
+template <class T>
+T load(const Constant& c) {
+  if constexpr (std::is_same_v<T, float>) {
+    return c.f;
+  } else if constexpr (std::is_same_v<T, double>) {
+    return c.d;
+  } else if constexpr (is_range_domain_v<T>) {
+    return c.iv.is_point() ? T(c.iv.lo) : T::from_interval(c.iv);
+  } else {
+    return T(c.d);
+  }
+}
+
+template <class T>
+T unbounded_flagged() {
+  if constexpr (is_range_domain_v<T>) {
+    return T::from_interval(Interval::entire(kDiscontinuous));
+  } else {
+    return T(0.0);
+  }
+}
+}  // namespace
+
+template <class T>
+Evaluator<T>::Evaluator(const Tape& tape, EvalOptions options)
+    : tape_(tape), opt_(std::move(options)) {
+  regs_.resize(tape.num_regs);
+  acc_.resize(static_cast<std::size_t>(tape.max_carries));
+  tmp_.resize(static_cast<std::size_t>(tape.max_carries));
+  load_constants();
+}
+
+template <class T>
+void Evaluator<T>::load_constants() {
+  for (std::size_t i = 0; i < tape_.constants.size(); ++i) regs_[i] = load<T>(tape_.constants[i]);
+}
+
+template <class T>
+void Evaluator<T>::set_input(std::string_view name, const T& value) {
+  Reg r = tape_.find_input(name);
+  if (r != kNoReg) regs_[r] = value;
+}
+
+template <class T>
+void Evaluator<T>::charge(std::uint64_t n) {
+  ops_ += n;
+  if (ops_ > opt_.instruction_budget) {
+    throw EvalError(opt_.shader_name + ": instruction budget of " +
+                    std::to_string(opt_.instruction_budget) + " exceeded (a runaway loop?)");
+  }
+}
+
+template <class T>
+void Evaluator<T>::run() {
+  fp::RangeEvalScope scope;
+  if constexpr (is_affine_form<T>::value && !std::is_same_v<T, ReducedAffine>) {
+    AffineSymbols::reset();
+    load_constants();  // non-point constants carry fresh symbols
+  }
+  ops_ = 0;
+  acc_top_ = 0;
+  run_region(0, tape_.code.size());
+}
+
+template <class T>
+void Evaluator<T>::run_region(std::size_t pc, std::size_t end) {
+  const Instr* code = tape_.code.data();
+  const double* imm = tape_.immediates.data();
+  while (pc < end) {
+    const Instr& in = code[pc];
+    switch (in.op) {
+      case Op::kIf:
+        pc = run_if(pc);
+        continue;
+      case Op::kLoop:
+        pc = run_loop(pc);
+        continue;
+      default:
+        break;
+    }
+    charge(1);
+    const T& a = regs_[in.a];
+    const T& b = in.b != kNoReg ? regs_[in.b] : a;
+    const T& c = in.c != kNoReg ? regs_[in.c] : a;
+    regs_[in.dst] = compute<T>(in.op, a, b, c, imm ? imm + in.imm : nullptr);
+    ++pc;
+  }
+}
+
+template <class T>
+std::size_t Evaluator<T>::run_if(std::size_t pc) {
+  const Instr& h = tape_.code[pc];
+  charge(1);
+  std::size_t t0 = pc + 1, e0 = t0 + h.imm, p0 = e0 + h.b, end = p0 + h.c;
+  Truth t = truth(regs_[h.a]);
+  if (t != Truth::kFalse) run_region(t0, e0);
+  if (t != Truth::kTrue) run_region(e0, p0);
+  RangeFlags cf = flags_of(regs_[h.a]);
+  for (std::size_t i = p0; i < end; ++i) {
+    const Instr& p = tape_.code[i];
+    if (t == Truth::kTrue) {
+      regs_[p.dst] = regs_[p.a];
+    } else if (t == Truth::kFalse) {
+      regs_[p.dst] = regs_[p.b];
+    } else {
+      regs_[p.dst] = merge(regs_[p.a], regs_[p.b]);
+    }
+    add_flags(regs_[p.dst], cf & kMaybeNaN);
+  }
+  return end;
+}
+
+template <class T>
+std::size_t Evaluator<T>::run_loop(std::size_t pc) {
+  const Instr& h = tape_.code[pc];
+  std::size_t nvars = h.c;
+  std::size_t carry0 = pc + 1, cond0 = carry0 + nvars, body0 = cond0 + h.imm, next0 = body0 + h.b,
+              end = next0 + nvars;
+  for (std::size_t i = 0; i < nvars; ++i) {
+    const Instr& c = tape_.code[carry0 + i];
+    regs_[c.dst] = regs_[c.a];
+  }
+  T* acc = acc_.data() + acc_top_;
+  T* tmp = tmp_.data() + acc_top_;
+  acc_top_ += nvars;
+  bool have_exit = false;
+  int undecided = 0;
+  for (;;) {
+    charge(1);
+    run_region(cond0, body0);
+    Truth t = truth(regs_[h.a]);
+    if (t != Truth::kTrue) {
+      // Some (or all) executions leave the loop here: merge their state.
+      for (std::size_t i = 0; i < nvars; ++i) {
+        const T& v = regs_[tape_.code[carry0 + i].dst];
+        acc[i] = have_exit ? merge(acc[i], v) : v;
+      }
+      have_exit = true;
+      if (t == Truth::kFalse) break;
+      if (++undecided > opt_.loop_merge_cap) {
+        for (std::size_t i = 0; i < nvars; ++i) acc[i] = unbounded_flagged<T>();
+        break;
+      }
+    }
+    run_region(body0, next0);
+    for (std::size_t i = 0; i < nvars; ++i) tmp[i] = regs_[tape_.code[next0 + i].a];
+    for (std::size_t i = 0; i < nvars; ++i) regs_[tape_.code[next0 + i].dst] = tmp[i];
+  }
+  for (std::size_t i = 0; i < nvars; ++i) {
+    T v = acc[i];
+    if (undecided) add_flags(v, kDiscontinuous);
+    regs_[tape_.code[carry0 + i].dst] = v;
+  }
+  acc_top_ -= nvars;
+  return end;
+}
+
+template class Evaluator<float>;
+template class Evaluator<double>;
+template class Evaluator<Dual>;
+template class Evaluator<Interval>;
+template class Evaluator<ReducedAffine>;
+template class Evaluator<Affine>;
+
+}  // namespace relief::tape
