@@ -1,17 +1,65 @@
 # relief_shaders: range arithmetic (range/), the shading-language compiler and
-# its evaluators, and the stock shader library (lib/*.sl).
+# its evaluators (lang/), and the stock shader library (lib/*.sl, lib/*.h).
+#
+# On this branch only the language front end exists; the range/ sources of the
+# main branch are merged in beside lang/ below.
+
+# The stock library is embedded as a generated source (no filesystem access at
+# run time).
+file(GLOB RELIEF_STOCK_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lib/*.h)
+file(GLOB RELIEF_STOCK_SHADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lib/*.sl)
+set(RELIEF_STOCK_CPP ${CMAKE_CURRENT_BINARY_DIR}/stock_library.cpp)
+add_custom_command(
+  OUTPUT ${RELIEF_STOCK_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${RELIEF_STOCK_CPP} "-DHEADERS=${RELIEF_STOCK_HEADERS}"
+          "-DSHADERS=${RELIEF_STOCK_SHADERS}" -P ${PROJECT_SOURCE_DIR}/cmake/EmbedShaderLibrary.cmake
+  DEPENDS ${RELIEF_STOCK_HEADERS} ${RELIEF_STOCK_SHADERS}
+          ${PROJECT_SOURCE_DIR}/cmake/EmbedShaderLibrary.cmake
+  COMMENT "Embedding the stock shader library"
+  VERBATIM)
+
+set(RELIEF_LANG_SOURCES
+  lang/ast.cpp
+  lang/builtins.cpp
+  lang/checker.cpp
+  lang/const_eval.cpp
+  lang/diagnostics.cpp
+  lang/frontend.cpp
+  lang/globals.cpp
+  lang/lexer.cpp
+  lang/parser.cpp
+  lang/preprocessor.cpp
+  lang/source.cpp
+  lang/types.cpp
+)
+
 add_library(relief_shaders
-  range/interval.cpp
-  range/linear_approx.cpp
-  range/noise.cpp
+  ${RELIEF_LANG_SOURCES}
+  ${RELIEF_STOCK_CPP}
 )
 add_library(relief::shaders ALIAS relief_shaders)
 target_include_directories(relief_shaders PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(relief_shaders PRIVATE relief::warnings)
 
 if(RELIEF_BUILD_TESTS)
-  relief_add_test(range_test
-    SOURCES range/interval_test.cpp range/affine_test.cpp range/containment_test.cpp
-            range/noise_test.cpp range/dual_test.cpp range/alloc_test.cpp
-    LIBS relief::shaders LABELS range)
+  relief_add_test(lang_test
+    SOURCES lang/lexer_test.cpp lang/preprocessor_test.cpp lang/parser_test.cpp
+            lang/checker_test.cpp lang/diagnostics_test.cpp lang/builtins_test.cpp
+            lang/stock_shaders_test.cpp lang/limits_test.cpp
+    LIBS relief::shaders LABELS lang)
+endif()
+
+# libFuzzer target for the whole front end: clang only, -DRELIEF_FUZZ=ON.
+if(RELIEF_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "RELIEF_FUZZ needs clang (CXX=clang++)")
+  endif()
+  set(RELIEF_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer
+                        -fno-sanitize-recover=undefined)
+  # The fuzzer links its own copy of the front end, instrumented for coverage.
+  add_executable(lang_fuzz lang/lang_fuzz.cpp ${RELIEF_LANG_SOURCES} ${RELIEF_STOCK_CPP})
+  target_include_directories(lang_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+  target_compile_options(lang_fuzz PRIVATE ${RELIEF_FUZZ_FLAGS})
+  target_link_options(lang_fuzz PRIVATE ${RELIEF_FUZZ_FLAGS})
+  target_link_libraries(lang_fuzz PRIVATE relief::warnings)
 endif()

@@ -1,0 +1,1138 @@
+// The type checker. One pass over every user function and the shader; a
+// second step over the call graph finds recursion.
+#include "shaders/lang/checker.h"
+
+#include <algorithm>
+#include <map>
+#include <set>
+#include <string>
+#include <unordered_map>
+
+namespace relief::lang {
+namespace {
+
+constexpr Type kNoHint = Type::kVoid;
+constexpr std::size_t kMaxOverloads = 64;
+
+std::string quoted(std::string_view s) { return "'" + std::string(s) + "'"; }
+std::string tname(Type t) { return quoted(type_name(t)); }
+
+std::string where(const SourceManager& sources, SourceLoc loc) {
+  return sources.name(loc.file) + ":" + std::to_string(loc.line) + ":" + std::to_string(loc.column);
+}
+
+std::string join(std::span<const std::string_view> items) {
+  std::string s;
+  for (std::size_t i = 0; i < items.size(); ++i) s += (i ? ", " : "") + std::string(items[i]);
+  return s;
+}
+
+// A callable candidate: a user function or one built-in overload.
+struct Candidate {
+  FunctionDecl* function = nullptr;
+  const Builtin* builtin = nullptr;
+  int overload = -1;
+
+  std::size_t param_count() const {
+    return function ? function->params.size() : builtin->overloads[overload].params.size();
+  }
+  bool accepts_count(std::size_t n) const {
+    if (function) return n == function->params.size();
+    const BuiltinOverload& o = builtin->overloads[overload];
+    return n >= o.min_args && (o.variadic || n <= o.params.size());
+  }
+  // Parameter i, repeating the variadic tail.
+  Type param_type(std::size_t i) const {
+    if (function) return function->params[i].type;
+    const BuiltinOverload& o = builtin->overloads[overload];
+    return o.params[std::min(i, o.params.size() - 1)].type;
+  }
+  ParamClass param_class(std::size_t i) const {
+    if (function) return function->params[i].is_output ? ParamClass::kOutput : ParamClass::kValue;
+    const BuiltinOverload& o = builtin->overloads[overload];
+    return o.params[std::min(i, o.params.size() - 1)].cls;
+  }
+  Type result() const {
+    return function ? function->return_type : builtin->overloads[overload].result;
+  }
+  std::string signature() const {
+    if (builtin) return builtin->overloads[overload].signature(builtin->name);
+    std::string s = std::string(type_name(function->return_type)) + " " + function->name + "(";
+    for (std::size_t i = 0; i < function->params.size(); ++i) {
+      if (i) s += ", ";
+      if (function->params[i].is_output) s += "output ";
+      s += type_name(function->params[i].type);
+    }
+    return s + ")";
+  }
+};
+
+class Checker {
+ public:
+  Checker(Program& program, const SourceManager& sources, std::uint32_t main_file,
+          Diagnostics& diags)
+      : program_(program), sources_(sources), main_file_(main_file), diags_(diags) {}
+
+  bool run() {
+    std::size_t errors_before = diags_.error_count();
+    if (!program_.shader) {
+      diags_.error(sources_, SourceLoc{main_file_, 1, 1, 0},
+                   "no shader found: expected a displacement, surface or light shader");
+      return false;
+    }
+    kind_ = program_.shader->kind;
+    make_globals();
+    register_functions();
+    for (auto& fn : program_.functions) check_function(*fn);
+    check_shader(*program_.shader);
+    find_recursion();
+    return diags_.error_count() == errors_before;
+  }
+
+ private:
+  // --- reporting --------------------------------------------------------------
+
+  void error(SourceLoc loc, std::string message) {
+    diags_.error(sources_, loc, std::move(message));
+  }
+  void warning(SourceLoc loc, std::string message) {
+    diags_.warning(sources_, loc, std::move(message));
+  }
+
+  // --- scopes and symbols -----------------------------------------------------
+
+  using Scope = std::map<std::string, Symbol*, std::less<>>;
+
+  void make_globals() {
+    Scope globals;
+    for (const GlobalInfo& g : all_globals()) {
+      if (!(g.readable & kind_bit(kind_))) continue;
+      if (g.illuminance_only && kind_ == ShaderKind::kSurface) continue;
+      Symbol* s = program_.new_symbol();
+      s->kind = SymbolKind::kGlobal;
+      s->name = std::string(g.name);
+      s->type = g.type;
+      s->detail = g.detail;
+      s->writable = (g.writable & kind_bit(kind_)) != 0;
+      s->global = g.id;
+      globals[s->name] = s;
+    }
+    Symbol* pi = program_.new_symbol();
+    pi->kind = SymbolKind::kConstant;
+    pi->name = "PI";
+    pi->type = Type::kFloat;
+    pi->detail = Detail::kUniform;
+    pi->writable = false;
+    pi->constant = 3.14159265358979323846;
+    globals["PI"] = pi;
+    globals_ = std::move(globals);
+  }
+
+  Symbol* lookup(std::string_view name) const {
+    for (auto it = scopes_.rbegin(); it != scopes_.rend(); ++it) {
+      auto found = it->find(name);
+      if (found != it->end()) return found->second;
+    }
+    auto found = globals_.find(name);
+    return found != globals_.end() ? found->second : nullptr;
+  }
+
+  // Declares `name` in the innermost scope, reporting redefinitions.
+  Symbol* declare(std::string_view name, SourceLoc loc, SymbolKind kind, Type type) {
+    if (globals_.count(name)) {
+      error(loc, "cannot redeclare " + std::string(name == "PI" ? "constant " : "shader global ") +
+                     quoted(name));
+    } else if (auto it = scopes_.back().find(name); it != scopes_.back().end()) {
+      error(loc, "redefinition of " + quoted(name) + " (previous declaration at " +
+                     where(sources_, it->second->loc) + ")");
+    }
+    Symbol* s = program_.new_symbol();
+    s->kind = kind;
+    s->name = std::string(name);
+    s->type = type;
+    s->loc = loc;
+    s->function = function_;
+    scopes_.back()[s->name] = s;  // a redefinition still resolves, to the newest
+    return s;
+  }
+
+  void record_read(const Symbol* s) {
+    if (s->kind == SymbolKind::kGlobal) reads_->insert(s->global);
+  }
+  void record_write(const Symbol* s) {
+    if (s->kind == SymbolKind::kGlobal) writes_->insert(s->global);
+  }
+
+  // Why `name` is not a variable here, for a lookup that failed.
+  std::string unknown_variable(std::string_view name, const Expr* parent_dot) const {
+    if (std::optional<GlobalId> g = find_global(name)) {
+      const GlobalInfo& info = global_info(*g);
+      if (info.illuminance_only && kind_ == ShaderKind::kSurface) {
+        return quoted(name) + " is only defined inside an illuminance block";
+      }
+      return quoted(name) + " is not available in " + std::string(shader_kind_name(kind_)) +
+             " shaders";
+    }
+    std::string msg = "use of undeclared variable " + quoted(name);
+    if (parent_dot && name.size() == 1 &&
+        std::string_view("xyzrgb").find(name[0]) != std::string_view::npos) {
+      msg += " (there are no swizzles: use xcomp(), ycomp(), zcomp() or comp())";
+    }
+    return msg;
+  }
+
+  // --- conversions ------------------------------------------------------------
+
+  static void wrap_convert(ExprPtr& e, Type to) {
+    auto c = std::make_unique<Expr>();
+    c->kind = ExprKind::kConvert;
+    c->loc = e->loc;
+    c->type = to;
+    c->target = to;
+    c->depth = e->depth + 1;
+    c->operands.push_back(std::move(e));
+    e = std::move(c);
+  }
+
+  // Converts `e` to `to` implicitly, or reports "cannot convert ... in <context>".
+  bool coerce(ExprPtr& e, Type to, std::string_view context) {
+    Type from = e->type;
+    if (from == Type::kError || to == Type::kError) return false;
+    if (from == to) return true;
+    if (from == Type::kVoid) {
+      error(start_loc(*e), "cannot use a void value in " + std::string(context));
+      return false;
+    }
+    if (conversion_cost(from, to) < 0) {
+      error(start_loc(*e),
+            "cannot convert " + tname(from) + " to " + tname(to) + " in " + std::string(context));
+      return false;
+    }
+    wrap_convert(e, to);
+    return true;
+  }
+
+  // The common type of two operands of + - * / == != ?: , or kError.
+  static Type unify(Type a, Type b) {
+    if (a == Type::kBool) a = Type::kFloat;
+    if (b == Type::kBool) b = Type::kFloat;
+    if (a == b) return a == Type::kVoid ? Type::kError : a;
+    if (a == Type::kFloat && is_triple(b)) return b;
+    if (b == Type::kFloat && is_triple(a)) return a;
+    if (is_spatial(a) && is_spatial(b)) {
+      return a == Type::kPoint || b == Type::kPoint ? Type::kPoint : Type::kVector;
+    }
+    return Type::kError;
+  }
+
+  // --- expressions --------------------------------------------------------------
+
+  void expr(ExprPtr& e, Type hint, const Expr* parent = nullptr) {
+    switch (e->kind) {
+      case ExprKind::kNumber:
+        e->type = Type::kFloat;
+        return;
+      case ExprKind::kString:
+        e->type = Type::kString;
+        return;
+      case ExprKind::kVariable:
+        variable(*e, parent);
+        return;
+      case ExprKind::kUnary:
+        unary(*e, hint);
+        return;
+      case ExprKind::kIncDec:
+        incdec(*e);
+        return;
+      case ExprKind::kBinary:
+        binary(*e, hint);
+        return;
+      case ExprKind::kTernary:
+        ternary(*e, hint);
+        return;
+      case ExprKind::kAssign:
+        assign(*e);
+        return;
+      case ExprKind::kCall:
+        call(*e, hint);
+        return;
+      case ExprKind::kTuple:
+        tuple(e, hint);
+        return;
+      case ExprKind::kCast:
+        cast(e);
+        return;
+      case ExprKind::kConstruct:
+      case ExprKind::kConvert:
+        return;  // only the checker makes these
+    }
+  }
+
+  void variable(Expr& e, const Expr* parent) {
+    Symbol* s = lookup(e.text);
+    if (!s) {
+      bool dot = parent && parent->kind == ExprKind::kBinary && parent->binary_op == BinaryOp::kDot;
+      if (function_names_.count(e.text) || find_builtin(e.text)) {
+        error(e.loc, quoted(e.text) + " is a function, not a variable");
+      } else {
+        error(e.loc, unknown_variable(e.text, dot ? parent : nullptr));
+      }
+      e.type = Type::kError;
+      return;
+    }
+    e.symbol = s;
+    e.type = s->type;
+    record_read(s);
+  }
+
+  void unary(Expr& e, Type hint) {
+    ExprPtr& a = e.operands[0];
+    if (e.unary_op == UnaryOp::kNeg) {
+      expr(a, hint);
+      if (a->type == Type::kError) return;
+      if (a->type == Type::kBool) coerce(a, Type::kFloat, "negation");
+      if (a->type == Type::kFloat || is_triple(a->type)) {
+        e.type = a->type;
+        return;
+      }
+      error(e.loc, "invalid operand to unary '-' (" + tname(a->type) + ")");
+      return;
+    }
+    expr(a, kNoHint);
+    if (a->type == Type::kError) return;
+    if (!is_scalar(a->type)) {
+      error(e.loc,
+            "invalid operand to '!' (" + tname(a->type) + "): it needs a float or a comparison");
+      return;
+    }
+    e.type = Type::kBool;
+  }
+
+  // Resolves the target of an assignment, ++ or an output argument: a
+  // variable that may be written. Returns its symbol or nullptr (reported).
+  Symbol* lvalue(Expr& target, std::string_view what, bool also_read) {
+    if (target.kind != ExprKind::kVariable) {
+      error(start_loc(target), std::string(what) + " needs a variable on the left");
+      expr_no_hint(target);
+      return nullptr;
+    }
+    Symbol* s = lookup(target.text);
+    if (!s) {
+      error(target.loc, unknown_variable(target.text, nullptr));
+      return nullptr;
+    }
+    target.symbol = s;
+    target.type = s->type;
+    if (also_read) record_read(s);
+    if (!s->writable) {
+      switch (s->kind) {
+        case SymbolKind::kConstant:
+          error(target.loc, "cannot assign to constant " + quoted(s->name));
+          break;
+        case SymbolKind::kFuncParam:
+          error(target.loc, "cannot assign to parameter " + quoted(s->name) + " of function " +
+                                quoted(s->function ? s->function->name : "") +
+                                ": declare it 'output'");
+          break;
+        default:
+          error(target.loc, "cannot assign to read-only global " + quoted(s->name) + " in " +
+                                std::string(shader_kind_name(kind_)) + " shaders");
+          break;
+      }
+      return nullptr;
+    }
+    record_write(s);
+    return s;
+  }
+
+  void expr_no_hint(Expr& e) {
+    // Check a subtree for its own errors when it cannot be used (bad lvalue).
+    for (ExprPtr& o : e.operands) expr(o, kNoHint);
+  }
+
+  void incdec(Expr& e) {
+    Expr& target = *e.operands[0];
+    Symbol* s = lvalue(target, std::string("'") + std::string(op_spelling(e.unary_op)) + "'", true);
+    if (!s) return;
+    if (s->type != Type::kFloat) {
+      error(e.loc, "'" + std::string(op_spelling(e.unary_op)) + "' needs a float variable, " +
+                       quoted(s->name) + " is " + tname(s->type));
+      return;
+    }
+    e.type = Type::kFloat;
+  }
+
+  void binary(Expr& e, Type hint) {
+    BinaryOp op = e.binary_op;
+    bool arithmetic = op == BinaryOp::kAdd || op == BinaryOp::kSub || op == BinaryOp::kMul ||
+                      op == BinaryOp::kDiv;
+    // A triple context flows into + and - (so `P + (0, 0, 1)` and
+    // `color c = a + noise(P)` pick triples), but not into * and /, where
+    // scaling by a float is the common case.
+    Type operand_hint = (op == BinaryOp::kAdd || op == BinaryOp::kSub) ? hint : kNoHint;
+    ExprPtr& a = e.operands[0];
+    ExprPtr& b = e.operands[1];
+    expr(a, operand_hint, &e);
+    expr(b, operand_hint, &e);
+    Type ta = a->type, tb = b->type;
+    if (ta == Type::kError || tb == Type::kError) return;
+    std::string spelled(op_spelling(op));
+    auto invalid = [&](std::string why) {
+      error(e.loc, "invalid operands to binary '" + spelled + "' (" + tname(ta) + " and " +
+                       tname(tb) + ")" + why);
+    };
+    if (arithmetic || op == BinaryOp::kEq || op == BinaryOp::kNe) {
+      bool equality = !arithmetic;
+      Type common = unify(ta, tb);
+      if (common == Type::kString && equality) {
+        e.type = Type::kBool;
+        return;
+      }
+      if (common == Type::kError || common == Type::kString || common == Type::kVoid) {
+        invalid(ta == Type::kColor || tb == Type::kColor
+                    ? "; colors do not mix with points, vectors or normals"
+                    : "");
+        return;
+      }
+      coerce(a, common, "an operand");
+      coerce(b, common, "an operand");
+      e.type = equality ? Type::kBool : common;
+      return;
+    }
+    switch (op) {
+      case BinaryOp::kMod:
+        if (!is_scalar(ta) || !is_scalar(tb)) return invalid("; '%' needs floats");
+        coerce(a, Type::kFloat, "an operand");
+        coerce(b, Type::kFloat, "an operand");
+        e.type = Type::kFloat;
+        return;
+      case BinaryOp::kDot:
+        if (!is_triple(ta) || !is_triple(tb) || (is_spatial(ta) != is_spatial(tb))) {
+          return invalid("; '.' is the dot product of two points, vectors, normals or colors");
+        }
+        e.type = Type::kFloat;
+        return;
+      case BinaryOp::kCross:
+        if (!is_spatial(ta) || !is_spatial(tb)) {
+          return invalid("; '^' is the cross product of two points, vectors or normals");
+        }
+        e.type = Type::kVector;
+        return;
+      case BinaryOp::kLt:
+      case BinaryOp::kLe:
+      case BinaryOp::kGt:
+      case BinaryOp::kGe:
+        if (!is_scalar(ta) || !is_scalar(tb)) return invalid("; comparisons need floats");
+        coerce(a, Type::kFloat, "an operand");
+        coerce(b, Type::kFloat, "an operand");
+        e.type = Type::kBool;
+        return;
+      case BinaryOp::kAnd:
+      case BinaryOp::kOr:
+        if (!is_scalar(ta) || !is_scalar(tb)) {
+          return invalid("; '" + spelled + "' needs floats or comparisons");
+        }
+        e.type = Type::kBool;
+        return;
+      default:
+        return;
+    }
+  }
+
+  bool condition(ExprPtr& c, std::string_view what) {
+    expr(c, kNoHint);
+    if (c->type == Type::kError) return false;
+    if (!is_scalar(c->type)) {
+      error(start_loc(*c),
+            std::string(what) + " must be a float or a comparison, not " + tname(c->type));
+      return false;
+    }
+    return true;
+  }
+
+  void ternary(Expr& e, Type hint) {
+    condition(e.operands[0], "the condition of '?:'");
+    ExprPtr& a = e.operands[1];
+    ExprPtr& b = e.operands[2];
+    expr(a, hint);
+    expr(b, hint);
+    if (a->type == Type::kError || b->type == Type::kError) return;
+    Type common =
+        a->type == Type::kBool && b->type == Type::kBool ? Type::kBool : unify(a->type, b->type);
+    if (common == Type::kError) {
+      error(e.loc, "the branches of '?:' have incompatible types " + tname(a->type) + " and " +
+                       tname(b->type));
+      return;
+    }
+    coerce(a, common, "a branch of '?:'");
+    coerce(b, common, "a branch of '?:'");
+    e.type = common;
+  }
+
+  void assign(Expr& e) {
+    bool compound = e.assign_op != AssignOp::kAssign;
+    Symbol* s = lvalue(*e.operands[0], "assignment", compound);
+    ExprPtr& value = e.operands[1];
+    expr(value, s ? s->type : kNoHint);
+    if (!s || value->type == Type::kError) return;
+    Type t = s->type;
+    if (!compound) {
+      if (coerce(value, t, "assignment")) e.type = t;
+      return;
+    }
+    // x op= y is x = x op y, and x op y must keep x's type.
+    std::string spelled(op_spelling(e.assign_op));
+    Type common = unify(t, value->type);
+    if (t == Type::kString || common != t) {
+      error(e.loc, "invalid operands to '" + spelled + "' (" + tname(t) + " and " +
+                       tname(value->type) + ")");
+      return;
+    }
+    coerce(value, t, "assignment");
+    e.type = t;
+  }
+
+  // --- calls --------------------------------------------------------------------
+
+  void call(Expr& e, Type hint) {
+    for (ExprPtr& arg : e.operands) expr(arg, kNoHint);
+    e.type = Type::kError;
+
+    std::vector<Candidate> candidates;
+    if (auto it = functions_.find(e.text); it != functions_.end()) {
+      for (FunctionDecl* f : it->second) candidates.push_back(Candidate{f, nullptr, -1});
+    }
+    const Builtin* b = find_builtin(e.text);
+    if (b) {
+      for (std::size_t i = 0; i < b->overloads.size(); ++i) {
+        candidates.push_back(Candidate{nullptr, b, static_cast<int>(i)});
+      }
+    }
+    if (candidates.empty()) {
+      if (lookup(e.text)) {
+        error(e.loc, quoted(e.text) + " is a variable, not a function");
+      } else {
+        error(e.loc, "call to unknown function " + quoted(e.text));
+      }
+      return;
+    }
+    for (const ExprPtr& arg : e.operands) {
+      if (arg->type == Type::kError) return;  // already reported
+    }
+
+    const Candidate* best = nullptr;
+    int best_cost = 0;
+    bool any_count = false;
+    for (const Candidate& c : candidates) {
+      if (!c.accepts_count(e.operands.size())) continue;
+      any_count = true;
+      int cost = 0;
+      for (std::size_t i = 0; i < e.operands.size() && cost >= 0; ++i) {
+        Type from = e.operands[i]->type, to = c.param_type(i);
+        int k = c.param_class(i) == ParamClass::kOutput ? (from == to ? 0 : -1)
+                                                        : conversion_cost(from, to);
+        cost = k < 0 ? -1 : cost + k;
+      }
+      if (cost < 0) continue;
+      // Lowest cost wins; among equals, the one returning the context's
+      // type, then the first (user functions come before built-ins).
+      bool better = !best || cost < best_cost ||
+                    (cost == best_cost && c.result() == hint && best->result() != hint);
+      if (better) {
+        best = &c;
+        best_cost = cost;
+      }
+    }
+    if (!best) {
+      std::string args;
+      for (std::size_t i = 0; i < e.operands.size(); ++i) {
+        args += (i ? ", " : "") + std::string(type_name(e.operands[i]->type));
+      }
+      std::string msg =
+          any_count ? "no matching overload for call to " + quoted(e.text + "(" + args + ")")
+                    : "wrong number of arguments to " + quoted(e.text) + ": got " +
+                          std::to_string(e.operands.size());
+      msg += "; candidates: ";
+      std::size_t shown = 0;
+      for (const Candidate& c : candidates) {
+        if (shown == 6) {
+          msg += ", and " + std::to_string(candidates.size() - shown) + " more";
+          break;
+        }
+        msg += (shown++ ? ", " : "") + c.signature();
+      }
+      error(e.loc, msg);
+      return;
+    }
+
+    const Candidate c = *best;
+    if (c.builtin) {
+      e.builtin = c.builtin->id;
+      e.overload = c.overload;
+      if ((c.builtin->flags & kSurfaceOnly) && kind_ != ShaderKind::kSurface) {
+        error(e.loc, quoted(e.text) + " can only be used in surface shaders");
+      }
+    } else {
+      e.function = c.function;
+      calls_->push_back(FunctionDecl::CallSite{c.function, e.loc});
+    }
+    for (std::size_t i = 0; i < e.operands.size(); ++i) {
+      ExprPtr& arg = e.operands[i];
+      switch (c.param_class(i)) {
+        case ParamClass::kOutput:
+          if (arg->kind != ExprKind::kVariable) {
+            error(start_loc(*arg), "argument " + std::to_string(i + 1) + " of " + quoted(e.text) +
+                                       " is an output and needs a variable");
+          } else {
+            lvalue(*arg, "an output argument", true);
+          }
+          break;
+        case ParamClass::kSpace:
+          if (arg->kind == ExprKind::kString) check_space(arg->text, Type::kPoint, arg->loc);
+          coerce(arg, Type::kString, "argument");
+          break;
+        case ParamClass::kBasis:
+          if (arg->kind == ExprKind::kString) {
+            auto bases = spline_bases();
+            if (std::find(bases.begin(), bases.end(), arg->text) == bases.end()) {
+              error(arg->loc,
+                    "unknown spline basis " + quoted(arg->text) + "; expected " + join(bases));
+            }
+          }
+          break;
+        case ParamClass::kValue:
+          coerce(arg, c.param_type(i),
+                 "argument " + std::to_string(i + 1) + " of " + quoted(e.text));
+          break;
+      }
+    }
+    e.type = c.result();
+  }
+
+  void check_space(const std::string& space, Type type, SourceLoc loc) {
+    auto spaces = type == Type::kColor ? color_spaces() : coordinate_spaces();
+    if (std::find(spaces.begin(), spaces.end(), space) != spaces.end()) return;
+    error(loc, std::string("unknown ") + (type == Type::kColor ? "color" : "coordinate") +
+                   " space " + quoted(space) + "; expected one of " + join(spaces));
+  }
+
+  // --- tuples and casts -------------------------------------------------------------
+
+  // Checks the components of a tuple `e` and turns it into kConstruct(type).
+  void construct(Expr& e, Type type) {
+    if (e.operands.size() != 3) {
+      for (ExprPtr& o : e.operands) expr(o, kNoHint);
+      error(e.loc, "a tuple needs exactly 3 components, not " + std::to_string(e.operands.size()));
+      return;
+    }
+    bool ok = true;
+    for (ExprPtr& o : e.operands) {
+      expr(o, kNoHint);
+      if (o->type == Type::kError) {
+        ok = false;
+      } else if (!is_scalar(o->type)) {
+        error(start_loc(*o), "tuple components must be floats, not " + tname(o->type));
+        ok = false;
+      } else {
+        coerce(o, Type::kFloat, "a tuple");
+      }
+    }
+    e.kind = ExprKind::kConstruct;
+    e.target = type;
+    e.type = ok ? type : Type::kError;
+  }
+
+  void tuple(ExprPtr& e, Type hint) {
+    if (!is_triple(hint)) {
+      for (ExprPtr& o : e->operands) expr(o, kNoHint);
+      error(e->loc,
+            "a tuple (x, y, z) needs a type here: write point(x, y, z), vector(...), "
+            "normal(...) or color(...)");
+      e->type = Type::kError;
+      return;
+    }
+    construct(*e, hint);
+  }
+
+  void cast(ExprPtr& e) {
+    Type target = e->target;
+    if (e->has_space) {
+      if (!is_triple(target)) {
+        error(e->loc,
+              "a space name is only allowed when constructing a point, vector, normal or "
+              "color");
+        e->has_space = false;
+      } else {
+        check_space(e->space, target, e->loc);
+      }
+    }
+    ExprPtr& operand = e->operands[0];
+    if (operand->kind == ExprKind::kTuple) {
+      if (!is_triple(target)) {
+        for (ExprPtr& o : operand->operands) expr(o, kNoHint);
+        error(e->loc, "cannot make a " + tname(target) + " from a tuple");
+        e->type = Type::kError;
+        return;
+      }
+      ExprPtr t = std::move(operand);
+      t->loc = e->loc;
+      t->space = e->has_space ? e->space : "";
+      construct(*t, target);
+      e = std::move(t);
+      return;
+    }
+    expr(operand, target);
+    Type from = operand->type;
+    if (from == Type::kError) {
+      e->type = Type::kError;
+      return;
+    }
+    if (is_triple(target) && is_scalar(from) && e->has_space) {
+      coerce(operand, Type::kFloat, "a cast");
+      e->kind = ExprKind::kConstruct;
+      e->type = target;
+      return;
+    }
+    if (e->has_space) {
+      error(e->loc, "a space name needs (x, y, z) or a float, not " + tname(from));
+      e->type = Type::kError;
+      return;
+    }
+    if (from == Type::kVoid || conversion_cost(from, target) < 0) {
+      error(e->loc, "cannot cast " + tname(from) + " to " + tname(target));
+      e->type = Type::kError;
+      return;
+    }
+    ExprPtr inner = std::move(operand);
+    if (inner->type != target) wrap_convert(inner, target);
+    e = std::move(inner);
+  }
+
+  // --- statements -----------------------------------------------------------------
+
+  void stmt(Stmt& s) {
+    switch (s.kind) {
+      case StmtKind::kBlock:
+        scopes_.emplace_back();
+        for (StmtPtr& st : s.stmts) stmt(*st);
+        scopes_.pop_back();
+        return;
+      case StmtKind::kDecl:
+        decl(s);
+        return;
+      case StmtKind::kExpr: {
+        expr(s.expr, kNoHint);
+        ExprKind k = s.expr->kind;
+        if (k != ExprKind::kAssign && k != ExprKind::kIncDec && k != ExprKind::kCall &&
+            s.expr->type != Type::kError) {
+          warning(start_loc(*s.expr), "expression result unused");
+        }
+        return;
+      }
+      case StmtKind::kIf:
+        condition(s.expr, "the condition of 'if'");
+        scoped(*s.then_stmt);
+        if (s.else_stmt) scoped(*s.else_stmt);
+        return;
+      case StmtKind::kWhile:
+        condition(s.expr, "the condition of 'while'");
+        loop_body(*s.body);
+        return;
+      case StmtKind::kFor:
+        scopes_.emplace_back();
+        if (s.init) stmt(*s.init);
+        if (s.expr) condition(s.expr, "the condition of 'for'");
+        if (s.step) expr(s.step, kNoHint);
+        loop_body(*s.body);
+        scopes_.pop_back();
+        return;
+      case StmtKind::kBreak:
+      case StmtKind::kContinue:
+        if (loop_depth_ == 0) {
+          std::string word = s.kind == StmtKind::kBreak ? "'break'" : "'continue'";
+          error(s.loc, illuminance_depth_ > 0 ? word + " cannot leave an illuminance block"
+                                              : word + " outside of a loop");
+        }
+        return;
+      case StmtKind::kReturn:
+        ret(s);
+        return;
+      case StmtKind::kIlluminance:
+        illuminance(s);
+        return;
+      case StmtKind::kIlluminate:
+      case StmtKind::kSolar:
+        light_statement(s);
+        return;
+      case StmtKind::kEmpty:
+        return;
+    }
+  }
+
+  void scoped(Stmt& s) {
+    scopes_.emplace_back();
+    stmt(s);
+    scopes_.pop_back();
+  }
+
+  void loop_body(Stmt& body) {
+    ++loop_depth_;
+    scoped(body);
+    --loop_depth_;
+  }
+
+  void decl(Stmt& s) {
+    for (Declarator& d : s.declarators) {
+      if (s.is_extern) {
+        Symbol* g = nullptr;
+        if (auto it = globals_.find(d.name); it != globals_.end()) g = it->second;
+        if (!g || g->kind != SymbolKind::kGlobal) {
+          error(d.loc, "extern " + quoted(d.name) + " does not name a global of " +
+                           std::string(shader_kind_name(kind_)) + " shaders");
+        } else if (g->type != s.decl_type && !(is_spatial(g->type) && is_spatial(s.decl_type))) {
+          error(d.loc, "extern " + quoted(d.name) + " is declared " + tname(s.decl_type) +
+                           " but the global is " + tname(g->type));
+        }
+        if (d.init) error(start_loc(*d.init), "an extern declaration cannot have an initializer");
+        d.symbol = g;
+        continue;
+      }
+      if (d.init) {
+        expr(d.init, s.decl_type);
+        coerce(d.init, s.decl_type, "initialization of " + quoted(d.name));
+      }
+      d.symbol = declare(d.name, d.loc, SymbolKind::kLocal, s.decl_type);
+      d.symbol->detail = s.detail;
+    }
+  }
+
+  void ret(Stmt& s) {
+    if (!function_) {
+      if (s.expr) {
+        expr(s.expr, kNoHint);
+        error(s.loc, "a shader cannot return a value");
+      }
+      return;
+    }
+    Type rt = function_->return_type;
+    if (rt == Type::kVoid) {
+      if (s.expr) {
+        expr(s.expr, kNoHint);
+        error(s.loc, "void function " + quoted(function_->name) + " cannot return a value");
+      }
+      return;
+    }
+    if (!s.expr) {
+      error(s.loc, "non-void function " + quoted(function_->name) + " must return a value");
+      return;
+    }
+    expr(s.expr, rt);
+    coerce(s.expr, rt, "return");
+  }
+
+  // Shared by illuminance/illuminate: (position [, axis, angle]).
+  void position_axis_angle(Stmt& s, std::size_t first, bool position, std::string_view form) {
+    std::size_t n = s.args.size() - first;
+    std::size_t want_short = position ? 1 : 0;
+    std::size_t want_long = want_short + 2;
+    for (std::size_t i = first; i < s.args.size(); ++i) expr(s.args[i], kNoHint);
+    if (n != want_short && n != want_long) {
+      error(s.loc, std::string(form));
+      return;
+    }
+    std::size_t i = first;
+    if (position) {
+      s.position = std::move(s.args[i++]);
+      coerce(s.position, Type::kPoint, "the position argument");
+    }
+    if (n == want_long) {
+      s.axis = std::move(s.args[i++]);
+      coerce(s.axis, Type::kVector, "the axis argument");
+      s.angle = std::move(s.args[i++]);
+      coerce(s.angle, Type::kFloat, "the angle argument");
+    }
+    s.args.clear();
+  }
+
+  void illuminance(Stmt& s) {
+    if (kind_ != ShaderKind::kSurface) {
+      error(s.loc, "illuminance is only allowed in surface shaders");
+    } else if (illuminance_depth_ > 0) {
+      error(s.loc, "illuminance blocks cannot be nested");
+    }
+    std::size_t first = 0;
+    if (!s.args.empty() && s.args[0]->kind == ExprKind::kString) {
+      s.category = s.args[0]->text;
+      first = 1;
+    }
+    position_axis_angle(s, first, true,
+                        "illuminance expects ([category,] position) or ([category,] position, "
+                        "axis, angle)");
+    scopes_.emplace_back();
+    for (GlobalId id : {GlobalId::kL, GlobalId::kCl}) {
+      const GlobalInfo& g = global_info(id);
+      Symbol* sym = program_.new_symbol();
+      sym->kind = SymbolKind::kGlobal;
+      sym->name = std::string(g.name);
+      sym->type = g.type;
+      sym->detail = g.detail;
+      sym->writable = false;
+      sym->global = id;
+      scopes_.back()[sym->name] = sym;
+      (id == GlobalId::kL ? s.light_L : s.light_Cl) = sym;
+    }
+    int saved_loops = loop_depth_;
+    loop_depth_ = 0;
+    ++illuminance_depth_;
+    stmt(*s.body);
+    --illuminance_depth_;
+    loop_depth_ = saved_loops;
+    scopes_.pop_back();
+  }
+
+  void light_statement(Stmt& s) {
+    bool illuminate = s.kind == StmtKind::kIlluminate;
+    const char* word = illuminate ? "illuminate" : "solar";
+    if (kind_ != ShaderKind::kLight) {
+      error(s.loc, std::string(word) + " is only allowed in light shaders");
+    }
+    position_axis_angle(s, 0, illuminate,
+                        illuminate ? "illuminate expects (position) or (position, axis, angle)"
+                                   : "solar expects () or (axis, angle)");
+    scoped(*s.body);
+  }
+
+  static bool always_returns(const Stmt& s) {
+    switch (s.kind) {
+      case StmtKind::kReturn:
+        return true;
+      case StmtKind::kBlock:
+        return std::any_of(s.stmts.begin(), s.stmts.end(),
+                           [](const StmtPtr& st) { return always_returns(*st); });
+      case StmtKind::kIf:
+        return s.else_stmt && always_returns(*s.then_stmt) && always_returns(*s.else_stmt);
+      default:
+        return false;
+    }
+  }
+
+  // --- functions and the shader -------------------------------------------------
+
+  static std::string param_types(const FunctionDecl& f) {
+    std::string s;
+    for (std::size_t i = 0; i < f.params.size(); ++i) {
+      s += (i ? ", " : "") + std::string(type_name(f.params[i].type));
+    }
+    return s;
+  }
+
+  void register_functions() {
+    std::map<std::string, const FunctionDecl*> signatures;
+    for (auto& fn : program_.functions) {
+      function_names_.insert(fn->name);
+      std::string key = fn->name + "(" + param_types(*fn) + ")";
+      auto [it, inserted] = signatures.emplace(key, fn.get());
+      if (!inserted) {
+        error(fn->loc, "redefinition of function " + quoted(key) + " (previous definition at " +
+                           where(sources_, it->second->loc) + ")");
+        continue;
+      }
+      std::vector<FunctionDecl*>& same = functions_[fn->name];
+      if (same.size() == kMaxOverloads) {
+        error(fn->loc, "too many overloads of " + quoted(fn->name) + " (limit " +
+                           std::to_string(kMaxOverloads) + ")");
+        continue;
+      }
+      same.push_back(fn.get());
+    }
+  }
+
+  void check_function(FunctionDecl& fn) {
+    function_ = &fn;
+    reads_ = &fn.reads;
+    writes_ = &fn.writes;
+    calls_ = &fn.calls;
+    scopes_.emplace_back();
+    for (std::size_t i = 0; i < fn.params.size(); ++i) {
+      ParamDecl& p = fn.params[i];
+      if (p.default_value) {
+        error(start_loc(*p.default_value), "function parameters cannot have default values");
+      }
+      p.symbol = declare(p.name, p.loc, SymbolKind::kFuncParam, p.type);
+      p.symbol->detail = p.detail;
+      p.symbol->is_output = p.is_output;
+      p.symbol->writable = p.is_output;
+      p.symbol->index = static_cast<int>(i);
+    }
+    // Parameters and the outermost block share one scope, as in C.
+    for (StmtPtr& st : fn.body->stmts) stmt(*st);
+    scopes_.pop_back();
+    if (fn.return_type != Type::kVoid && !always_returns(*fn.body)) {
+      error(fn.body->end_loc, "control reaches the end of non-void function " + quoted(fn.name) +
+                                  " without a return");
+    }
+    function_ = nullptr;
+  }
+
+  void check_shader(ShaderDecl& sh) {
+    function_ = nullptr;
+    reads_ = &sh.reads;
+    writes_ = &sh.writes;
+    calls_ = &sh.calls;
+    scopes_.emplace_back();
+    for (std::size_t i = 0; i < sh.params.size(); ++i) {
+      ParamDecl& p = sh.params[i];
+      if (!p.default_value) {
+        error(p.loc, "shader parameter " + quoted(p.name) + " needs a default value");
+      } else {
+        // Defaults see the globals, not the other parameters.
+        std::vector<Scope> saved;
+        saved.swap(scopes_);
+        expr(p.default_value, p.type);
+        coerce(p.default_value, p.type, "the default value of " + quoted(p.name));
+        scopes_.swap(saved);
+      }
+      p.symbol = declare(p.name, p.loc, SymbolKind::kParam, p.type);
+      p.symbol->detail = p.detail;
+      p.symbol->is_output = p.is_output;
+      p.symbol->index = static_cast<int>(i);
+    }
+    for (StmtPtr& st : sh.body->stmts) stmt(*st);
+    scopes_.pop_back();
+  }
+
+  // Every call that closes a cycle in the call graph is an error: functions
+  // are inlined, so recursion has no meaning. A call f -> g closes a cycle
+  // when f and g lie in one strongly connected component (Tarjan's algorithm,
+  // iterative so that a long call chain cannot exhaust the stack).
+  void find_recursion() {
+    const std::size_t n = program_.functions.size();
+    std::unordered_map<const FunctionDecl*, std::size_t> id;
+    for (std::size_t i = 0; i < n; ++i) id[program_.functions[i].get()] = i;
+    auto callee = [&](std::size_t v, std::size_t k) {
+      return id[program_.functions[v]->calls[k].callee];
+    };
+
+    constexpr std::size_t kUnset = static_cast<std::size_t>(-1);
+    std::vector<std::size_t> index(n, kUnset), low(n, 0), comp(n, kUnset);
+    std::vector<bool> on_stack(n, false);
+    std::vector<std::size_t> stack;
+    std::vector<std::pair<std::size_t, std::size_t>> work;  // (node, next edge)
+    std::size_t counter = 0, components = 0;
+    for (std::size_t root = 0; root < n; ++root) {
+      if (index[root] != kUnset) continue;
+      work.push_back({root, 0});
+      while (!work.empty()) {
+        auto& [v, k] = work.back();
+        if (k == 0 && index[v] == kUnset) {
+          index[v] = low[v] = counter++;
+          stack.push_back(v);
+          on_stack[v] = true;
+        }
+        if (k < program_.functions[v]->calls.size()) {
+          std::size_t w = callee(v, k++);
+          if (index[w] == kUnset) {
+            work.push_back({w, 0});
+          } else if (on_stack[w]) {
+            low[v] = std::min(low[v], index[w]);
+          }
+          continue;
+        }
+        std::size_t done = v;
+        work.pop_back();
+        if (!work.empty()) low[work.back().first] = std::min(low[work.back().first], low[done]);
+        if (low[done] == index[done]) {
+          std::size_t w;
+          do {
+            w = stack.back();
+            stack.pop_back();
+            on_stack[w] = false;
+            comp[w] = components;
+          } while (w != done);
+          ++components;
+        }
+      }
+    }
+
+    for (std::size_t f = 0; f < n && !diags_.saturated(); ++f) {
+      const FunctionDecl& fn = *program_.functions[f];
+      for (std::size_t k = 0; k < fn.calls.size(); ++k) {
+        std::size_t g = callee(f, k);
+        if (comp[g] != comp[f]) continue;
+        // The chain g -> ... -> f, by breadth-first search inside the component.
+        std::vector<std::size_t> parent(n, kUnset);
+        std::vector<std::size_t> queue{g};
+        parent[g] = g;
+        for (std::size_t q = 0; q < queue.size() && parent[f] == kUnset; ++q) {
+          std::size_t v = queue[q];
+          for (std::size_t e = 0; e < program_.functions[v]->calls.size(); ++e) {
+            std::size_t w = callee(v, e);
+            if (parent[w] == kUnset && comp[w] == comp[f]) {
+              parent[w] = v;
+              queue.push_back(w);
+            }
+          }
+        }
+        std::vector<std::size_t> path;
+        for (std::size_t v = f; v != g && parent[v] != kUnset; v = parent[v]) path.push_back(v);
+        std::string chain = fn.name + " -> " + program_.functions[g]->name;
+        for (auto it = path.rbegin(); it != path.rend(); ++it) {
+          chain += " -> " + program_.functions[*it]->name;
+        }
+        error(fn.calls[k].loc, "recursive call to " + quoted(program_.functions[g]->name) + " (" +
+                                   chain + "); functions are inlined and cannot recurse");
+      }
+    }
+  }
+
+  Program& program_;
+  const SourceManager& sources_;
+  std::uint32_t main_file_;
+  Diagnostics& diags_;
+  ShaderKind kind_ = ShaderKind::kDisplacement;
+
+  Scope globals_;
+  std::vector<Scope> scopes_;
+  std::map<std::string, std::vector<FunctionDecl*>, std::less<>> functions_;
+  std::set<std::string, std::less<>> function_names_;
+
+  const FunctionDecl* function_ = nullptr;  // null while checking the shader
+  GlobalSet* reads_ = nullptr;
+  GlobalSet* writes_ = nullptr;
+  std::vector<FunctionDecl::CallSite>* calls_ = nullptr;
+  int loop_depth_ = 0;
+  int illuminance_depth_ = 0;
+};
+
+}  // namespace
+
+SourceLoc start_loc(const Expr& e) {
+  const Expr* p = &e;
+  while (true) {
+    switch (p->kind) {
+      case ExprKind::kBinary:
+      case ExprKind::kTernary:
+      case ExprKind::kAssign:
+        p = p->operands[0].get();
+        continue;
+      case ExprKind::kIncDec:
+        if (p->unary_op == UnaryOp::kPostInc || p->unary_op == UnaryOp::kPostDec) {
+          p = p->operands[0].get();
+          continue;
+        }
+        return p->loc;
+      case ExprKind::kConvert:
+        p = p->operands[0].get();
+        continue;
+      default:
+        return p->loc;
+    }
+  }
+}
+
+bool check(Program& program, const SourceManager& sources, std::uint32_t main_file,
+           Diagnostics& diags) {
+  return Checker(program, sources, main_file, diags).run();
+}
+
+}  // namespace relief::lang
