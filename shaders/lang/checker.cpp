@@ -137,9 +137,11 @@ class Checker {
     return found != globals_.end() ? found->second : nullptr;
   }
 
-  // Declares `name` in the innermost scope, reporting redefinitions.
+  // Declares `name` in the innermost scope, reporting redefinitions. User
+  // functions may reuse global names (`float f(float t)` is common); in the
+  // shader itself a local `P` hiding the global P is an error.
   Symbol* declare(std::string_view name, SourceLoc loc, SymbolKind kind, Type type) {
-    if (globals_.count(name)) {
+    if (!function_ && globals_.count(name)) {
       error(loc, "cannot redeclare " + std::string(name == "PI" ? "constant " : "shader global ") +
                      quoted(name));
     } else if (auto it = scopes_.back().find(name); it != scopes_.back().end()) {

@@ -362,7 +362,6 @@ class Preprocessor {
     for (std::size_t k = 1; k < args.size(); ++k) {
       const Token& t = args[k];
       if (t.kind == Tok::kIdentifier && t.text == "defined") {
-        expr.push_back(t);
         std::size_t j = k + 1;
         bool paren = j < args.size() && args[j].kind == Tok::kLParen;
         if (paren) ++j;
