@@ -45,8 +45,9 @@ if(RELIEF_BUILD_TESTS)
   relief_add_test(lang_test
     SOURCES lang/lexer_test.cpp lang/preprocessor_test.cpp lang/parser_test.cpp
             lang/checker_test.cpp lang/diagnostics_test.cpp lang/builtins_test.cpp
-            lang/stock_shaders_test.cpp lang/limits_test.cpp
+            lang/stock_shaders_test.cpp lang/limits_test.cpp lang/fuzz_corpus_test.cpp
     LIBS relief::shaders LABELS lang)
+  target_compile_definitions(lang_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
 # libFuzzer target for the whole front end: clang only, -DRELIEF_FUZZ=ON.
@@ -62,4 +63,8 @@ if(RELIEF_FUZZ)
   target_compile_options(lang_fuzz PRIVATE ${RELIEF_FUZZ_FLAGS})
   target_link_options(lang_fuzz PRIVATE ${RELIEF_FUZZ_FLAGS})
   target_link_libraries(lang_fuzz PRIVATE relief::warnings)
+  # Replays the seed corpus once (no mutation) as a quick regression check.
+  add_test(NAME lang_fuzz_corpus
+           COMMAND lang_fuzz -runs=0 ${PROJECT_SOURCE_DIR}/tests/fuzz/lang)
+  set_tests_properties(lang_fuzz_corpus PROPERTIES LABELS "fuzz;lang" TIMEOUT 300)
 endif()

@@ -1138,3 +1138,277 @@ bool check(Program& program, const SourceManager& sources, std::uint32_t main_fi
 }
 
 }  // namespace relief::lang
+
+namespace relief::lang {
+namespace {
+
+class Verifier {
+ public:
+  std::string run(const Program& program) {
+    for (const auto& fn : program.functions) {
+      function_ = fn.get();
+      for (const ParamDecl& p : fn->params) {
+        if (!p.symbol || p.symbol->kind != SymbolKind::kFuncParam)
+          fail("function parameter symbol");
+      }
+      stmt(*fn->body);
+    }
+    function_ = nullptr;
+    if (!program.shader) return "no shader";
+    for (const ParamDecl& p : program.shader->params) {
+      if (!p.symbol || p.symbol->kind != SymbolKind::kParam) fail("shader parameter symbol");
+      if (!p.default_value) {
+        fail("shader parameter without default");
+      } else {
+        expr(*p.default_value);
+        same(p.default_value->type, p.type, "parameter default");
+      }
+    }
+    stmt(*program.shader->body);
+    return problem_;
+  }
+
+ private:
+  void fail(const std::string& what) {
+    if (problem_.empty()) problem_ = what;
+  }
+  void same(Type a, Type b, const char* what) {
+    if (a != b) {
+      fail(std::string(what) + ": " + std::string(type_name(a)) + " vs " +
+           std::string(type_name(b)));
+    }
+  }
+  void scalar(const Expr& e, const char* what) {
+    if (!is_scalar(e.type)) fail(std::string(what) + " is not scalar");
+  }
+
+  void expr(const Expr& e) {
+    if (!problem_.empty()) return;
+    for (const ExprPtr& o : e.operands) {
+      if (!o) return fail("null operand");
+      expr(*o);
+    }
+    if (e.type == Type::kError) return fail("unresolved type in " + dump(e));
+    auto op = [&](std::size_t i) -> const Expr& { return *e.operands[i]; };
+    auto arity = [&](std::size_t n) {
+      if (e.operands.size() != n) fail("wrong operand count in " + dump(e));
+      return e.operands.size() == n;
+    };
+    switch (e.kind) {
+      case ExprKind::kNumber:
+        same(e.type, Type::kFloat, "number");
+        return;
+      case ExprKind::kString:
+        same(e.type, Type::kString, "string");
+        return;
+      case ExprKind::kVariable:
+        if (!e.symbol) return fail("unresolved variable " + e.text);
+        same(e.type, e.symbol->type, "variable");
+        return;
+      case ExprKind::kUnary:
+        if (!arity(1)) return;
+        if (e.unary_op == UnaryOp::kNeg) {
+          same(e.type, op(0).type, "negation");
+        } else {
+          scalar(op(0), "operand of !");
+          same(e.type, Type::kBool, "!");
+        }
+        return;
+      case ExprKind::kIncDec:
+        if (!arity(1)) return;
+        if (op(0).kind != ExprKind::kVariable) fail("++ of a non-variable");
+        same(op(0).type, Type::kFloat, "++ operand");
+        return;
+      case ExprKind::kBinary: {
+        if (!arity(2)) return;
+        Type a = op(0).type, b = op(1).type;
+        switch (e.binary_op) {
+          case BinaryOp::kAdd:
+          case BinaryOp::kSub:
+          case BinaryOp::kMul:
+          case BinaryOp::kDiv:
+            same(a, b, "arithmetic operands");
+            same(e.type, a, "arithmetic result");
+            if (a != Type::kFloat && !is_triple(a))
+              fail("arithmetic on " + std::string(type_name(a)));
+            return;
+          case BinaryOp::kMod:
+            same(a, Type::kFloat, "% operand");
+            same(b, Type::kFloat, "% operand");
+            return;
+          case BinaryOp::kDot:
+            if (!is_triple(a) || !is_triple(b)) fail("dot of non-triples");
+            same(e.type, Type::kFloat, "dot result");
+            return;
+          case BinaryOp::kCross:
+            if (!is_spatial(a) || !is_spatial(b)) fail("cross of non-spatial triples");
+            same(e.type, Type::kVector, "cross result");
+            return;
+          case BinaryOp::kEq:
+          case BinaryOp::kNe:
+            same(a, b, "equality operands");
+            same(e.type, Type::kBool, "equality result");
+            return;
+          case BinaryOp::kLt:
+          case BinaryOp::kLe:
+          case BinaryOp::kGt:
+          case BinaryOp::kGe:
+            same(a, Type::kFloat, "comparison operand");
+            same(b, Type::kFloat, "comparison operand");
+            same(e.type, Type::kBool, "comparison result");
+            return;
+          case BinaryOp::kAnd:
+          case BinaryOp::kOr:
+            scalar(op(0), "logical operand");
+            scalar(op(1), "logical operand");
+            same(e.type, Type::kBool, "logical result");
+            return;
+        }
+        return;
+      }
+      case ExprKind::kTernary:
+        if (!arity(3)) return;
+        scalar(op(0), "?: condition");
+        same(op(1).type, e.type, "?: branch");
+        same(op(2).type, e.type, "?: branch");
+        return;
+      case ExprKind::kAssign:
+        if (!arity(2)) return;
+        if (op(0).kind != ExprKind::kVariable) fail("assignment to a non-variable");
+        same(op(1).type, op(0).type, "assigned value");
+        same(e.type, op(0).type, "assignment result");
+        if (op(0).symbol && !op(0).symbol->writable) fail("assignment to read-only " + op(0).text);
+        return;
+      case ExprKind::kCall:
+        call(e);
+        return;
+      case ExprKind::kConstruct:
+        if (!is_triple(e.type) || e.target != e.type) fail("construct of a non-triple");
+        if (e.operands.size() != 1 && e.operands.size() != 3) fail("construct operand count");
+        for (const ExprPtr& o : e.operands) same(o->type, Type::kFloat, "construct component");
+        return;
+      case ExprKind::kConvert:
+        if (!arity(1)) return;
+        if (op(0).type == e.type || conversion_cost(op(0).type, e.type) < 0) {
+          fail("bad conversion " + dump(e));
+        }
+        return;
+      case ExprKind::kTuple:
+      case ExprKind::kCast:
+        fail("parser-only node left in " + dump(e));
+        return;
+    }
+  }
+
+  void call(const Expr& e) {
+    if (e.function) {
+      if (e.function->params.size() != e.operands.size()) return fail("user call arity");
+      for (std::size_t i = 0; i < e.operands.size(); ++i) {
+        same(e.operands[i]->type, e.function->params[i].type, "user call argument");
+        if (e.function->params[i].is_output && e.operands[i]->kind != ExprKind::kVariable) {
+          fail("output argument is not a variable");
+        }
+      }
+      same(e.type, e.function->return_type, "user call result");
+      return;
+    }
+    if (e.builtin == BuiltinId::kCount) return fail("unresolved call " + e.text);
+    const Builtin& b = builtin(e.builtin);
+    if (e.overload < 0 || static_cast<std::size_t>(e.overload) >= b.overloads.size()) {
+      return fail("bad overload index");
+    }
+    const BuiltinOverload& o = b.overloads[e.overload];
+    std::size_t n = e.operands.size();
+    if (n < o.min_args || (!o.variadic && n > o.params.size())) return fail("built-in arity");
+    for (std::size_t i = 0; i < n; ++i) {
+      const BuiltinParam& p = o.params[std::min(i, o.params.size() - 1)];
+      same(e.operands[i]->type, p.type, "built-in argument");
+      if (p.cls == ParamClass::kOutput && e.operands[i]->kind != ExprKind::kVariable) {
+        fail("output argument is not a variable");
+      }
+    }
+    same(e.type, o.result, "built-in result");
+  }
+
+  void stmt(const Stmt& s) {
+    if (!problem_.empty()) return;
+    switch (s.kind) {
+      case StmtKind::kBlock:
+        for (const StmtPtr& st : s.stmts) stmt(*st);
+        return;
+      case StmtKind::kDecl:
+        for (const Declarator& d : s.declarators) {
+          if (!d.symbol) fail("unresolved declarator " + d.name);
+          if (d.init) {
+            expr(*d.init);
+            same(d.init->type, s.decl_type, "initializer");
+          }
+        }
+        return;
+      case StmtKind::kExpr:
+        expr(*s.expr);
+        return;
+      case StmtKind::kIf:
+        expr(*s.expr);
+        scalar(*s.expr, "if condition");
+        stmt(*s.then_stmt);
+        if (s.else_stmt) stmt(*s.else_stmt);
+        return;
+      case StmtKind::kWhile:
+        expr(*s.expr);
+        scalar(*s.expr, "while condition");
+        stmt(*s.body);
+        return;
+      case StmtKind::kFor:
+        if (s.init) stmt(*s.init);
+        if (s.expr) {
+          expr(*s.expr);
+          scalar(*s.expr, "for condition");
+        }
+        if (s.step) expr(*s.step);
+        stmt(*s.body);
+        return;
+      case StmtKind::kReturn:
+        if (s.expr) {
+          expr(*s.expr);
+          if (!function_) return fail("shader returns a value");
+          same(s.expr->type, function_->return_type, "return value");
+        }
+        return;
+      case StmtKind::kIlluminance:
+      case StmtKind::kIlluminate:
+      case StmtKind::kSolar:
+        if (!s.args.empty()) fail("unconsumed illuminance arguments");
+        if (s.position) {
+          expr(*s.position);
+          same(s.position->type, Type::kPoint, "position");
+        }
+        if (s.axis) {
+          expr(*s.axis);
+          same(s.axis->type, Type::kVector, "axis");
+        }
+        if (s.angle) {
+          expr(*s.angle);
+          same(s.angle->type, Type::kFloat, "angle");
+        }
+        if (s.kind == StmtKind::kIlluminance && (!s.position || !s.light_L || !s.light_Cl)) {
+          fail("incomplete illuminance");
+        }
+        stmt(*s.body);
+        return;
+      case StmtKind::kBreak:
+      case StmtKind::kContinue:
+      case StmtKind::kEmpty:
+        return;
+    }
+  }
+
+  const FunctionDecl* function_ = nullptr;
+  std::string problem_;
+};
+
+}  // namespace
+
+std::string verify_checked(const Program& program) { return Verifier().run(program); }
+
+}  // namespace relief::lang

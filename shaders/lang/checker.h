@@ -13,6 +13,12 @@ namespace relief::lang {
 bool check(Program& program, const SourceManager& sources, std::uint32_t main_file,
            Diagnostics& diags);
 
+/// Checks that a successfully checked program is in the canonical form ast.h
+/// promises (every type resolved, conversions explicit, operand types equal,
+/// calls resolved, no tuples or casts left). Returns "" or the first
+/// violation. For tests, the fuzzer, and as an assertion in later passes.
+std::string verify_checked(const Program& program);
+
 /// The position of the leftmost token of `e` (where a caret for the whole
 /// expression belongs).
 SourceLoc start_loc(const Expr& e);

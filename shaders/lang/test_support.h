@@ -7,6 +7,9 @@
 #include <string_view>
 #include <vector>
 
+#include <gtest/gtest.h>
+
+#include "shaders/lang/checker.h"
 #include "shaders/lang/frontend.h"
 #include "shaders/lang/parser.h"
 #include "shaders/lang/preprocessor.h"
@@ -38,6 +41,11 @@ inline std::unique_ptr<Run> compile(std::string_view source,
                                     const Limits& limits = {}, std::string_view name = "test.sl") {
   auto run = std::make_unique<Run>();
   run->program = compile_frontend(name, source, files, run->diags, limits);
+  // Every program that checks must be in the canonical form of ast.h.
+  if (run->program) {
+    std::string problem = verify_checked(*run->program->program);
+    if (!problem.empty()) ADD_FAILURE() << "not canonical: " << problem << "\n" << source;
+  }
   return run;
 }
 

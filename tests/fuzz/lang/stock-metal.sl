@@ -1,0 +1,9 @@
+/* metal.sl: a specular surface whose highlight takes the surface colour, the
+ * RenderMan standard "metal". */
+surface metal(float Ka = 1; float Ks = 1; float roughness = 0.1)
+{
+    normal Nf = faceforward(normalize(N), I);
+    vector V = -normalize(I);
+    Oi = Os;
+    Ci = Os * Cs * (Ka * ambient() + Ks * specular(Nf, V, roughness));
+}

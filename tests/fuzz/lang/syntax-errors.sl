@@ -1,0 +1,6 @@
+displacement d() {
+  float a = ;
+  P = P + * 2;
+  if (a { N = ; }
+  x = "unterminated
+  /* never closed
