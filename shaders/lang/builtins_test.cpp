@@ -3,7 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <set>
+#include <sstream>
 
 namespace relief::lang {
 namespace {
@@ -145,6 +147,22 @@ TEST(Builtins, SpaceNames) {
   std::set<std::string_view> spaces(coordinate_spaces().begin(), coordinate_spaces().end());
   EXPECT_EQ(spaces, (std::set<std::string_view>{"object", "shader", "world", "camera", "current"}));
   EXPECT_EQ(spline_bases().size(), 2u);
+}
+
+}  // namespace
+}  // namespace relief::lang
+
+namespace relief::lang {
+namespace {
+
+TEST(Builtins, EveryBuiltinIsDocumented) {
+  std::ifstream in(std::string(RELIEF_SOURCE_DIR) + "/docs/shading-language.md");
+  ASSERT_TRUE(in) << "docs/shading-language.md";
+  std::stringstream text;
+  text << in.rdbuf();
+  for (const Builtin& b : all_builtins()) {
+    EXPECT_NE(text.str().find("`" + std::string(b.name) + "`"), std::string::npos) << b.name;
+  }
 }
 
 }  // namespace

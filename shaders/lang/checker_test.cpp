@@ -55,6 +55,51 @@ surface s(float Kd = 0.5, Ks = 0.5; color tint = color(1, 0.5, 0.25); string sp 
   EXPECT_EQ(run->diags.warning_count(), 0u) << run->text();
 }
 
+TEST(Checker, AcceptsIncludesAndDefines) {
+  VirtualFiles files = include_set({{"consts.h", "#pragma once\n#define AMP 0.1\n"},
+                                    {"util/lerp.h", "#include \"../consts.h\"\n"},
+                                    {"util/shape.h",
+                                     "#ifndef SHAPE_H\n#define SHAPE_H\n#include \"consts.h\"\n"
+                                     "float bump(float x) { return AMP * x * (1 - x); }\n"
+                                     "#endif\n"}});
+  auto run = compile(R"(#include <relief.h>
+#include "consts.h"
+#include "util/shape.h"
+#include "util/shape.h"
+#define FREQ 12
+#ifdef FREQ
+#define WAVE(x) x
+#endif
+displacement d(float Km = AMP; float f = FREQ) {
+#if FREQ > 10 && defined(AMP)
+  P += Km * bump(s) * sin(f * relief_radial_dist(s, t, 0.5, 0.5)) * normalize(N);
+#else
+  P += N;
+#endif
+}
+)",
+                     files);
+  // The function-like macro is the one error: everything else is accepted.
+  EXPECT_EQ(run->errors(),
+            std::vector<std::string>{"7:13: function-like macros are not supported"});
+  auto good = compile(R"(#include <relief.h>
+#include "util/shape.h"
+#define FREQ 12
+displacement d(float Km = AMP; float f = FREQ) {
+#if FREQ > 10 && defined(AMP)
+  P += Km * bump(s) * sin(f * relief_radial_dist(s, t, 0.5, 0.5)) * normalize(N);
+#else
+  P += N;
+#endif
+}
+)",
+                      files);
+  ASSERT_TRUE(good->ok()) << good->text();
+  EXPECT_DOUBLE_EQ(good->program->info.params[0].default_value->v[0], 0.1);
+  EXPECT_DOUBLE_EQ(good->program->info.params[1].default_value->v[0], 12);
+  EXPECT_EQ(good->program->info.functions.size(), 2u);
+}
+
 TEST(Checker, AcceptsLightShaders) {
   auto run = compile(R"(
 light spot(float intensity = 1; color lightcolor = 1; point from = point "shader" (0, 0, 0);
