@@ -33,9 +33,6 @@ struct Candidate {
   const Builtin* builtin = nullptr;
   int overload = -1;
 
-  std::size_t param_count() const {
-    return function ? function->params.size() : builtin->overloads[overload].params.size();
-  }
   bool accepts_count(std::size_t n) const {
     if (function) return n == function->params.size();
     const BuiltinOverload& o = builtin->overloads[overload];
@@ -442,6 +439,9 @@ class Checker {
   }
 
   bool condition(ExprPtr& c, std::string_view what) {
+    if (c->kind == ExprKind::kAssign && c->assign_op == AssignOp::kAssign) {
+      warning(c->loc, "assignment used as a condition; did you mean '=='?");
+    }
     expr(c, kNoHint);
     if (c->type == Type::kError) return false;
     if (!is_scalar(c->type)) {

@@ -646,6 +646,14 @@ TEST(CheckerWarning, UnusedExpressionResult) {
             "                   ^\n");
 }
 
+TEST(CheckerWarning, AssignmentAsCondition) {
+  auto run = compile("displacement d() { float x = 1; if (x = 2) P = 0; }");
+  EXPECT_TRUE(run->ok());
+  ASSERT_EQ(run->diags.warning_count(), 1u);
+  EXPECT_EQ(run->diags.all()[0].column, 39u);
+  EXPECT_EQ(run->diags.all()[0].message, "assignment used as a condition; did you mean '=='?");
+}
+
 TEST(CheckerError, SeveralErrorsInOneRun) {
   auto run = compile(R"(displacement d(float Km = 1) {
   float a = Cs;

@@ -572,6 +572,10 @@ class Parser {
         break;
     }
     if (starts_declaration()) return declaration();
+    if (t.kind == Tok::kIdentifier && peek().kind == Tok::kIdentifier) {
+      fail(t.loc, "unknown type name '" + std::string(t.text) +
+                      "'; types are float, point, vector, normal, color and string");
+    }
     StmtPtr s = make_stmt(StmtKind::kExpr, t.loc);
     s->expr = expression();
     expect_semicolon("expression");

@@ -201,6 +201,12 @@ TEST(Parser, ExpectedToken) {
             std::vector<std::string>{"1:30: expected ')', found ';'"});
 }
 
+TEST(Parser, UnknownTypeName) {
+  EXPECT_EQ(syntax_errors("displacement d() {\n  int i = 0;\n}"),
+            std::vector<std::string>{"2:3: unknown type name 'int'; types are float, point, "
+                                     "vector, normal, color and string"});
+}
+
 TEST(Parser, TopLevelErrors) {
   EXPECT_EQ(syntax_errors("x = 1;"),
             std::vector<std::string>{"1:1: expected a shader or function definition, found "
