@@ -6,7 +6,7 @@ set -euo pipefail
 
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git ca-certificates
-  clang clang-format
+  clang clang-format libclang-rt-14-dev
   libembree-dev
   libopenimageio-dev openimageio-tools
   libopenexr-dev libimath-dev
