@@ -201,11 +201,14 @@ template <class T>
 DualT<T> max(const DualT<T>& a, const DualT<T>& b) {
   return b.v > a.v ? b : a;
 }
-/// RenderMan mod: a - b*floor(a/b), in [0, b) for b > 0.
+/// RenderMan mod: a - b*k with k = floor(a/b); the value from the exact fmod
+/// (see scalar.h), the derivatives from a - b*k.
 template <class T>
 DualT<T> mod(const DualT<T>& a, const DualT<T>& b) {
+  T r = std::fmod(a.v, b.v);
+  if (r != T(0) && ((r < T(0)) != (b.v < T(0)))) r += b.v;
   T k = std::floor(a.v / b.v);
-  return a - b * k;
+  return DualT<T>(r, a.du - b.du * k, a.dv - b.dv * k);
 }
 template <class T>
 DualT<T> step(const DualT<T>& edge, const DualT<T>& x) {

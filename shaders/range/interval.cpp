@@ -29,6 +29,16 @@ bool may_contain_multiple(double a, double b, double o, double p) {
   return std::ceil(ta - ea) <= std::floor(tb + eb);
 }
 
+/// The part of [lo, hi] where a function defined on x >= 0 is real; flags
+/// kMaybeNaN when something was cut off.
+void clip_to_nonnegative(double& lo, double& hi, RangeFlags& f) {
+  if (lo < 0.0) {
+    f |= kMaybeNaN;
+    lo = 0.0;
+    if (hi < 0.0) hi = 0.0;
+  }
+}
+
 Interval clamp_to(const Interval& r, double lo, double hi) {
   return Interval(std::max(r.lo, lo), std::min(r.hi, hi), r.flags);
 }
@@ -65,22 +75,14 @@ Interval operator/(const Interval& a, const Interval& b) {
 Interval sqrt(const Interval& x) {
   RangeFlags f = x.flags;
   double lo = x.lo, hi = x.hi;
-  if (lo < 0.0) {
-    f |= kMaybeNaN;
-    lo = 0.0;
-    if (hi < 0.0) hi = 0.0;
-  }
+  clip_to_nonnegative(lo, hi, f);
   return Interval(std::max(0.0, fp::down(std::sqrt(lo))), fp::up(std::sqrt(hi)), f);
 }
 
 Interval inversesqrt(const Interval& x) {
   RangeFlags f = x.flags;
   double lo = x.lo, hi = x.hi;
-  if (lo < 0.0) {
-    f |= kMaybeNaN;
-    lo = 0.0;
-    if (hi < 0.0) hi = 0.0;
-  }
+  clip_to_nonnegative(lo, hi, f);
   double s_hi = fp::up(std::sqrt(hi));                   // >= sqrt(hi)
   double s_lo = std::max(0.0, fp::down(std::sqrt(lo)));  // <= sqrt(lo)
   double r_lo = s_hi == kInf ? 0.0 : std::max(0.0, fp::down(1.0 / s_hi));
@@ -98,11 +100,7 @@ Interval exp(const Interval& x) {
 Interval log(const Interval& x) {
   RangeFlags f = x.flags;
   double lo = x.lo, hi = x.hi;
-  if (lo < 0.0) {
-    f |= kMaybeNaN;
-    lo = 0.0;
-    if (hi < 0.0) hi = 0.0;
-  }
+  clip_to_nonnegative(lo, hi, f);
   return Interval(fp::libm_down(std::log(lo)), fp::libm_up(std::log(hi)), f);
 }
 
@@ -124,11 +122,7 @@ Interval pow(const Interval& x, double y) {
     return Interval(fp::libm_down(std::pow(x.lo, y)), fp::libm_up(std::pow(x.hi, y)), f);
   }
   double lo = x.lo, hi = x.hi;
-  if (lo < 0.0) {
-    f |= kMaybeNaN;
-    lo = 0.0;
-    if (hi < 0.0) hi = 0.0;
-  }
+  clip_to_nonnegative(lo, hi, f);
   double a = std::pow(lo, y), b = std::pow(hi, y);
   if (y < 0.0) std::swap(a, b);
   return Interval(std::max(0.0, fp::libm_down(a)), fp::libm_up(b), f);

@@ -91,10 +91,14 @@ template <std::floating_point T>
 T max(T a, T b) {
   return b > a ? b : a;
 }
-/// RenderMan mod: a - b*floor(a/b), in [0, b) for b > 0 (NaN for b = 0).
+/// RenderMan mod: a - b*floor(a/b), with the sign of b (NaN for b = 0).
+/// Computed from the exact fmod, so it stays in [0, b] for any a (the
+/// textbook formula returns garbage once a/b passes 2^53).
 template <std::floating_point T>
 T mod(T a, T b) {
-  return a - b * std::floor(a / b);
+  T r = std::fmod(a, b);
+  if (r != T(0) && ((r < T(0)) != (b < T(0)))) r += b;
+  return r;
 }
 template <std::floating_point T>
 T step(T edge, T x) {

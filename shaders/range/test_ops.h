@@ -273,7 +273,13 @@ T apply_op(Op op, const T& x, const T& y) {
 }
 
 inline LD ld_sign(LD v) { return v > 0 ? 1 : (v < 0 ? -1 : 0); }
-inline LD ld_mod(LD a, LD b) { return a - b * std::floor(a / b); }
+/// RenderMan mod exactly: fmod is exact; a - b*floor(a/b) loses everything
+/// once a/b passes 2^64.
+inline LD ld_mod(LD a, LD b) {
+  LD r = std::fmod(a, b);
+  if (r != 0 && ((r < 0) != (b < 0))) r += b;
+  return r;
+}
 inline LD ld_smooth(LD e0, LD e1, LD x) {
   if (x < e0) return 0;
   if (x >= e1) return 1;
@@ -283,7 +289,8 @@ inline LD ld_smooth(LD e0, LD e1, LD x) {
 inline LD ld_pow(LD x, LD y) { return std::pow(x, y); }
 inline LD ld_len(LD a, LD b, LD c) { return std::sqrt(a * a + b * b + c * c); }
 
-/// The exact result (to long double precision) at one point. Noise is
+/// The exact result (to long double precision) at one point. Constants are
+/// the doubles the domains see (LD(0.1), not 0.1L). Noise is
 /// evaluated by the double core (its own error bound is part of the range
 /// bound's contract; the noise tests check the core itself).
 inline LD exact_op(Op op, LD x, LD y) {
@@ -340,19 +347,19 @@ inline LD exact_op(Op op, LD x, LD y) {
     case Op::kPowHalf:
       return std::pow(x, 0.5L);
     case Op::kPow17:
-      return std::pow(x, 1.7L);
+      return std::pow(x, LD(1.7));
     case Op::kPowMHalf:
       return std::pow(x, -0.5L);
     case Op::kStepConst:
-      return x < 0.3L ? 0 : 1;
+      return x < LD(0.3) ? 0 : 1;
     case Op::kSmoothConst:
-      return ld_smooth(-0.5L, 0.7L, x);
+      return ld_smooth(-0.5L, LD(0.7), x);
     case Op::kAddConst:
-      return x + 0.1L;
+      return x + LD(0.1);
     case Op::kMulConst:
-      return x * -3.7L;
+      return x * -LD(3.7);
     case Op::kDivConst:
-      return x / 0.3L;
+      return x / LD(0.3);
     case Op::kNoise1:
       return 0.5L + 0.5L * perlin::snoise1(double(x), nullptr);
     case Op::kSnoise1:
@@ -380,7 +387,7 @@ inline LD exact_op(Op op, LD x, LD y) {
     case Op::kStep:
       return y < x ? 0 : 1;
     case Op::kMix:
-      return x * (1 - 0.3L) + y * 0.3L;
+      return x * (1 - LD(0.3)) + y * LD(0.3);
     case Op::kClamp:
       return std::min(std::max(x, -0.5L), y);
     case Op::kNoise2:
@@ -398,14 +405,14 @@ inline LD exact_op(Op op, LD x, LD y) {
     case Op::kLength:
       return ld_len(x, y, x * y);
     case Op::kDistance:
-      return ld_len(x - y, y - 0.2L, 1 - x);
+      return ld_len(x - y, y - LD(0.2), 1 - x);
     case Op::kNormalizeX:
-      return x / ld_len(x, y, 0.3L);
+      return x / ld_len(x, y, LD(0.3));
     case Op::kCrossZ:
       return x * 2 - y * y;
     case Op::kReflectX: {
-      LD d = x * 0.6L + (-1) * 0.8L;
-      return x - 0.6L * 2 * d;
+      LD d = x * LD(0.6) + (-1) * LD(0.8);
+      return x - LD(0.6) * 2 * d;
     }
     case Op::kFaceforwardX: {
       LD d = y * x + (-1) * 1 + x * y;  // dot(I, N)
