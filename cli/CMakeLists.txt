@@ -1,2 +1,9 @@
-# The relief user CLI (render, submit, status, shader ...). Not built yet: the
-# shading-language and renderer issues add its subcommands here.
+# The relief user CLI: relief_cli holds the commands, main.cpp only parses.
+add_library(relief_cli shader_cmd.cpp)
+add_library(relief::cli ALIAS relief_cli)
+target_include_directories(relief_cli PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(relief_cli PUBLIC relief::shaders relief::render
+                      PRIVATE nlohmann_json::nlohmann_json relief::warnings)
+
+add_executable(relief main.cpp)
+target_link_libraries(relief PRIVATE relief::cli CLI11::CLI11 relief::warnings)

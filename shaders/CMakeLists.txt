@@ -37,6 +37,7 @@ add_library(relief_shaders
   range/noise_core.cpp
   tape/tape.cpp
   tape/eval.cpp
+  compile/compile.cpp
   ${RELIEF_LANG_SOURCES}
   ${RELIEF_STOCK_CPP}
 )
@@ -55,6 +56,8 @@ if(RELIEF_BUILD_TESTS)
   relief_add_test(tape_test SOURCES tape/tape_test.cpp LIBS relief::shaders LABELS tape)
   relief_add_test(noise_core_test SOURCES range/noise_core_test.cpp LIBS relief::shaders
     LABELS range)
+  relief_add_test(compile_test SOURCES compile/compile_test.cpp
+    LIBS relief::shaders relief::render LABELS compile)
   relief_add_test(lang_test
     SOURCES lang/lexer_test.cpp lang/preprocessor_test.cpp lang/parser_test.cpp
             lang/checker_test.cpp lang/diagnostics_test.cpp lang/builtins_test.cpp

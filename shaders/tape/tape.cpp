@@ -177,6 +177,20 @@ Reg Builder::emit(Op op, Reg a, Reg b, Reg c, std::uint32_t imm) {
     if (!std::isnan(r.f)) r.iv = Interval::hull(r.iv, Interval(double(r.f)));
     if (!std::isnan(r.d) && !std::isnan(r.f)) return m.add_constant(r);
   }
+  // Identities: x+0, x-0, x*1, x/1 are x; x*0 is 0 (for real x; a float x
+  // of inf or NaN would give NaN, which the scene cannot rely on).
+  auto is_k = [&](const Constant* k, double v) {
+    return k && k->d == v && k->iv.lo == v && k->iv.hi == v;
+  };
+  if (n == 2) {
+    if ((op == Op::kAdd && is_k(cb, 0.0)) || (op == Op::kSub && is_k(cb, 0.0)) ||
+        (op == Op::kMul && is_k(cb, 1.0)) || (op == Op::kDiv && is_k(cb, 1.0))) {
+      return a;
+    }
+    if ((op == Op::kAdd && is_k(ca, 0.0)) || (op == Op::kMul && is_k(ca, 1.0))) return b;
+    if (op == Op::kMul && (is_k(ca, 0.0) || is_k(cb, 0.0))) return constant(0.0);
+  }
+  if (op == Op::kCopy) return a;
   // Commutative operands in a canonical order, so CSE sees a+b == b+a.
   if ((op == Op::kAdd || op == Op::kMul || op == Op::kMin || op == Op::kMax || op == Op::kEq ||
        op == Op::kNe || op == Op::kAnd || op == Op::kOr) &&
@@ -467,12 +481,56 @@ Tape renumber(const std::vector<Instr>& code, const std::vector<Kind>& kind,
 
 }  // namespace
 
+namespace {
+/// Loop variables whose next value is themselves are loop-invariant: their
+/// uses read the initial value instead, and the carry goes.
+void drop_invariant_carries(std::vector<Node>& region, std::unordered_map<Reg, Reg>& subst) {
+  auto fix = [&](Reg& r) {
+    for (auto it = subst.find(r); it != subst.end(); it = subst.find(r)) r = it->second;
+  };
+  for (Node& n : region) {
+    fix(n.ins.a);
+    if (n.ins.op != Op::kIf && n.ins.op != Op::kLoop) {
+      fix(n.ins.b);
+      fix(n.ins.c);
+    }
+    for (Instr& p : n.pre) fix(p.a);
+    if (n.ins.op == Op::kLoop) {
+      std::vector<Instr> pre, post;
+      for (std::size_t i = 0; i < n.pre.size(); ++i) {
+        if (i < n.post.size() && n.post[i].a == n.pre[i].dst) {
+          subst[n.pre[i].dst] = n.pre[i].a;
+        } else {
+          pre.push_back(n.pre[i]);
+          if (i < n.post.size()) post.push_back(n.post[i]);
+        }
+      }
+      n.pre = pre;
+      n.post = post;
+      fix(n.ins.a);
+    }
+    drop_invariant_carries(n.r1, subst);
+    drop_invariant_carries(n.r2, subst);
+    for (Instr& p : n.post) {
+      fix(p.a);
+      if (p.op == Op::kPhi) fix(p.b);
+    }
+  }
+}
+}  // namespace
+
 Tape Builder::finish(const std::vector<std::string>& live_outputs) {
   Impl& m = *impl_;
   std::vector<Node> root = m.root;
+  std::unordered_map<Reg, Reg> subst;
+  drop_invariant_carries(root, subst);
+  std::vector<std::pair<std::string, std::vector<Reg>>> outputs = m.outputs;
+  for (auto& o : outputs)
+    for (Reg& r : o.second)
+      for (auto it = subst.find(r); it != subst.end(); it = subst.find(r)) r = it->second;
   std::set<Reg> live;
   std::vector<std::pair<std::string, std::vector<Reg>>> outs;
-  for (const auto& o : m.outputs) {
+  for (const auto& o : outputs) {
     bool wanted = live_outputs.empty() || std::find(live_outputs.begin(), live_outputs.end(),
                                                     o.first) != live_outputs.end();
     if (!wanted) continue;

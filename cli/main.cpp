@@ -1,0 +1,52 @@
+// relief: the user CLI. Thin: parses flags and calls into relief_cli.
+#include <CLI/CLI.hpp>
+#include <iostream>
+
+#include "cli/shader_cmd.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"relief: direct ray tracing of procedural displacement"};
+  app.require_subcommand(1);
+  relief::cli::ShaderToolOptions o;
+  int rc = 0;
+
+  CLI::App* shader = app.add_subcommand("shader", "compile and evaluate shaders");
+  shader->require_subcommand(1);
+  auto common = [&](CLI::App* c) {
+    c->add_option("file", o.file, "shader source (.sl)")->required();
+    c->add_option("-I,--include", o.include_dirs, "directory of job headers (*.h)");
+    c->add_option("--param", o.params, "NAME=VALUE (a number, x,y,z, or a string)");
+  };
+  auto shaped = [&](CLI::App* c) {
+    c->add_option("--shape", o.shape, "patch (default, the unit patch), sphere, disk, cylinder");
+    c->add_option("--radius", o.radius, "sphere, disk, cylinder radius");
+    c->add_option("--zmin", o.zmin, "sphere, cylinder");
+    c->add_option("--zmax", o.zmax, "sphere, cylinder");
+    c->add_option("--height", o.height, "disk height");
+    c->add_option("--thetamax", o.thetamax, "sweep in degrees");
+    c->add_flag("--json", o.json, "print JSON");
+  };
+  CLI::App* check = shader->add_subcommand("check", "check a shader; exit 1 on errors");
+  common(check);
+  CLI::App* eval = shader->add_subcommand("eval", "displaced P and N at (u, v)");
+  common(eval);
+  shaped(eval);
+  eval->add_option("--u", o.u, "u")->required();
+  eval->add_option("--v", o.v, "v")->required();
+  CLI::App* bounds = shader->add_subcommand("bounds", "box of the displaced P over a cell");
+  common(bounds);
+  shaped(bounds);
+  bounds->add_option("--u", o.u, "U0:U1")->required();
+  bounds->add_option("--v", o.v, "V0:V1")->required();
+  bounds->add_option("--domain", o.domain, "affine, reduced-affine (default) or interval");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (check->parsed()) rc = relief::cli::shader_check(o, std::cout, std::cerr);
+  if (eval->parsed()) rc = relief::cli::shader_eval(o, std::cout, std::cerr);
+  if (bounds->parsed()) rc = relief::cli::shader_bounds(o, std::cout, std::cerr);
+  return rc;
+}

@@ -1,0 +1,68 @@
+// Shader compilation: source -> checked AST (shaders/lang) -> specialized tape
+// (shaders/tape), with one dead-code-eliminated tape per pass:
+//   bound  P only              (bounding boxes, range domains)
+//   hit    P and N             (the hit point and its normal, Dual)
+//   shade  Ci and Oi           (surface shading, float)
+// Lowering inlines user functions, folds the instance's parameter values,
+// scalarizes triples and turns break/continue/return into flags so that all
+// control flow is structured.
+#pragma once
+
+#include <array>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "shaders/lang/diagnostics.h"
+#include "shaders/lang/globals.h"
+#include "shaders/lang/source.h"
+#include "shaders/lang/types.h"
+#include "shaders/tape/tape.h"
+
+namespace relief::shading {
+
+/// A 4x4 row-major matrix acting on column vectors (p' = M p).
+using Matrix4 = std::array<double, 16>;
+Matrix4 identity4();
+
+/// A parameter value given by the scene (overrides the shader's default).
+struct ParamValue {
+  std::vector<double> v;  ///< 1 value for float, 3 for triples
+  std::string text;       ///< for string parameters
+};
+
+struct CompileOptions {
+  std::map<std::string, ParamValue, std::less<>> params;
+  /// Named spaces as current(world)-to-space matrices: "object", "shader",
+  /// "camera". Missing ones are the identity.
+  std::map<std::string, Matrix4, std::less<>> to_space;
+  /// Number of non-ambient lights seen by illuminance/diffuse/specular.
+  int lights = 0;
+  /// Largest tape the lowering may emit (inlining can blow up).
+  std::size_t max_instructions = 200000;
+};
+
+struct CompiledShader {
+  lang::ShaderKind kind = lang::ShaderKind::kDisplacement;
+  std::string name;
+  tape::Tape full;   ///< every output
+  tape::Tape bound;  ///< P only
+  tape::Tape hit;    ///< P and N
+  tape::Tape shade;  ///< Ci and Oi
+  bool uses_derivatives = false;
+};
+
+/// Compiles one shader file. Errors (front end and lowering) go to `diags`
+/// in the `file:line:col: error: message` format; nullopt when any occurred.
+std::optional<CompiledShader> compile_shader(std::string_view file_name, std::string_view source,
+                                             const lang::VirtualFiles& includes,
+                                             lang::Diagnostics& diags,
+                                             const CompileOptions& options = {});
+
+/// Input names the lowering uses: "P.x" "P.y" "P.z", "u", "du", ...; lights:
+/// "L0.x" (vector from P to light 0), "Cl0.x" (its colour, shadowed), and
+/// "ambient.x".
+std::string component_name(std::string_view base, int component);
+
+}  // namespace relief::shading

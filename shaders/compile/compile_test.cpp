@@ -1,0 +1,261 @@
+// The compiled stock shaders: soundness of their bounding tapes in every
+// range domain against dense float sampling, derivatives, DCE, normals,
+// specialization and budgets.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "shaders/compile/compile.h"
+#include "shaders/lang/stock_library.h"
+#include "shaders/range/range.h"
+#include "shaders/tape/eval.h"
+#include "worker/shape.h"
+
+namespace relief::shading {
+namespace {
+
+CompiledShader compile_or_die(const std::string& name, const std::string& src,
+                              const CompileOptions& co = {}) {
+  lang::Diagnostics d;
+  auto s = compile_shader(name, src, lang::stock_library(), d, co);
+  EXPECT_TRUE(s.has_value()) << d.to_string();
+  return s ? *s : CompiledShader{};
+}
+
+CompiledShader stock(const std::string& file) {
+  const lang::VirtualFiles& lib = lang::stock_shaders();
+  auto it = lib.find(file);
+  EXPECT_NE(it, lib.end()) << file;
+  return compile_or_die(file, it->second);
+}
+
+template <class T>
+T var(double lo, double hi, int axis) {
+  if constexpr (std::is_same_v<T, Interval>) {
+    return Interval(lo, hi);
+  } else if constexpr (std::is_same_v<T, ReducedAffine>) {
+    return ReducedAffine::variable(lo, hi, axis);
+  } else if constexpr (std::is_same_v<T, Affine>) {
+    return Affine::variable(lo, hi, axis == 0 ? kSymbolU : kSymbolV);
+  } else if constexpr (std::is_same_v<T, Dual>) {
+    return Dual::variable(lo, axis);
+  } else {
+    return T(lo);
+  }
+}
+
+template <class T>
+std::array<T, 3> displaced(tape::Evaluator<T>& ev, const tape::Tape& t, const geo::ShapeParams& sh,
+                           double u0, double u1, double v0, double v1) {
+  T u = var<T>(u0, u1, 0), v = var<T>(v0, v1, 1);
+  auto sp = geo::evaluate(sh, u, v);
+  geo::bind_globals([&](const std::string& n, const T& x) { ev.set_input(n, x); }, sp, u, v,
+                    u1 - u0, v1 - v0, {0, 0, 0});
+  ev.run();
+  const auto& P = *t.find_output("P");
+  return {ev.reg(P[0]), ev.reg(P[1]), ev.reg(P[2])};
+}
+
+struct StockCase {
+  const char* file;
+  geo::ShapeParams::Type shape;
+};
+const StockCase kStock[] = {{"wave.sl", geo::ShapeParams::Type::kPatch},
+                            {"nail.sl", geo::ShapeParams::Type::kDisk},
+                            {"ufo.sl", geo::ShapeParams::Type::kSphere},
+                            {"dented.sl", geo::ShapeParams::Type::kSphere},
+                            {"threads.sl", geo::ShapeParams::Type::kCylinder}};
+
+template <class T>
+long soundness(const StockCase& c, int cells, int grid, long& violations, std::string& first) {
+  CompiledShader sh = stock(c.file);
+  geo::ShapeParams shape;
+  shape.type = c.shape;
+  tape::Evaluator<T> ev(sh.bound);
+  tape::Evaluator<double> pt(sh.bound);
+  std::mt19937_64 rng(42);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  long samples = 0;
+  for (int i = 0; i < cells; ++i) {
+    double w = std::pow(10.0, -6.0 * uni(rng));  // widths from 1 down to 1e-6
+    double u0 = uni(rng) * (1 - w), v0 = uni(rng) * (1 - w);
+    auto box = displaced<T>(ev, sh.bound, shape, u0, u0 + w, v0, v0 + w);
+    Interval r[3] = {range_of(box[0]), range_of(box[1]), range_of(box[2])};
+    for (int a = 0; a < grid; ++a)
+      for (int b = 0; b < grid; ++b) {
+        double u = u0 + w * a / (grid - 1), v = v0 + w * b / (grid - 1);
+        auto p = displaced<double>(pt, sh.bound, shape, u, u, v, v);
+        for (int k = 0; k < 3; ++k) {
+          ++samples;
+          if (std::isnan(p[k]) && r[k].maybe_nan()) continue;
+          if (!r[k].contains(p[k])) {
+            if (!violations++) {
+              char buf[256];
+              std::snprintf(buf, sizeof buf,
+                            "%s cell u[%.17g,+%g] v[%.17g] P[%d]=%.17g not in [%.17g,%.17g]",
+                            c.file, u0, w, v0, k, p[k], r[k].lo, r[k].hi);
+              first = buf;
+            }
+          }
+        }
+      }
+  }
+  return samples;
+}
+
+template <class T>
+class StockSoundness : public ::testing::Test {};
+using RangeDomains = ::testing::Types<Interval, ReducedAffine, Affine>;
+TYPED_TEST_SUITE(StockSoundness, RangeDomains);
+
+TYPED_TEST(StockSoundness, DenseSamplingLiesInsideTheBox) {
+  for (const StockCase& c : kStock) {
+    long violations = 0;
+    std::string first;
+    long n = soundness<TypeParam>(c, 24, 64, violations, first);
+    EXPECT_EQ(violations, 0) << first;
+    EXPECT_GT(n, 24 * 64 * 64 * 3 - 1);
+  }
+}
+
+TEST(Compile, BoundingTapeIsShorterAndGivesTheSameP) {
+  CompiledShader sh = stock("wave.sl");
+  EXPECT_LT(sh.bound.length(), sh.full.length());
+  EXPECT_LT(sh.bound.length(), sh.hit.length());
+  geo::ShapeParams shape;
+  tape::Evaluator<double> a(sh.full), b(sh.bound);
+  for (double u : {0.1, 0.37, 0.9})
+    for (double v : {0.2, 0.55}) {
+      auto pa = displaced<double>(a, sh.full, shape, u, u, v, v);
+      auto pb = displaced<double>(b, sh.bound, shape, u, u, v, v);
+      for (int k = 0; k < 3; ++k) EXPECT_EQ(pa[k], pb[k]);
+    }
+}
+
+TEST(Compile, DualDerivativesMatchCentralDifferences) {
+  for (const StockCase& c : kStock) {
+    CompiledShader sh = stock(c.file);
+    geo::ShapeParams shape;
+    shape.type = c.shape;
+    tape::Evaluator<Dual> d(sh.bound);
+    tape::Evaluator<double> p(sh.bound);
+    for (double u : {0.23, 0.61})
+      for (double v : {0.31, 0.77}) {
+        auto pd = displaced<Dual>(d, sh.bound, shape, u, u, v, v);
+        const double h = 1e-6;
+        auto pu1 = displaced<double>(p, sh.bound, shape, u + h, u + h, v, v);
+        auto pu0 = displaced<double>(p, sh.bound, shape, u - h, u - h, v, v);
+        auto pv1 = displaced<double>(p, sh.bound, shape, u, u, v + h, v + h);
+        auto pv0 = displaced<double>(p, sh.bound, shape, u, u, v - h, v - h);
+        for (int k = 0; k < 3; ++k) {
+          double du = (pu1[k] - pu0[k]) / (2 * h), dv = (pv1[k] - pv0[k]) / (2 * h);
+          EXPECT_NEAR(pd[k].du, du, 1e-4 * (1 + std::fabs(du))) << c.file << " P" << k;
+          EXPECT_NEAR(pd[k].dv, dv, 1e-4 * (1 + std::fabs(dv))) << c.file << " P" << k;
+        }
+      }
+  }
+}
+
+TEST(Compile, CalculatenormalOfUndisplacedShapesIsTheAnalyticNormal) {
+  CompiledShader sh = compile_or_die("flat.sl", "displacement flat() { N = calculatenormal(P); }");
+  for (auto type : {geo::ShapeParams::Type::kPatch, geo::ShapeParams::Type::kSphere,
+                    geo::ShapeParams::Type::kDisk}) {
+    geo::ShapeParams shape;
+    shape.type = type;
+    tape::Evaluator<Dual> ev(sh.hit);
+    for (double u : {0.1, 0.4, 0.8})
+      for (double v : {0.2, 0.5, 0.7}) {
+        Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
+        auto sp = geo::evaluate(shape, du, dv);
+        geo::bind_globals([&](const std::string& n, const Dual& x) { ev.set_input(n, x); }, sp, du,
+                          dv, 0.01, 0.01, {0, 0, 0});
+        ev.run();
+        const auto& N = *sh.hit.find_output("N");
+        double n[3] = {ev.reg(N[0]).v, ev.reg(N[1]).v, ev.reg(N[2]).v};
+        double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+        double want[3] = {sp.N.x.v, sp.N.y.v, sp.N.z.v};
+        double wl = std::sqrt(want[0] * want[0] + want[1] * want[1] + want[2] * want[2]);
+        for (int k = 0; k < 3; ++k) EXPECT_NEAR(n[k] / len, want[k] / wl, 1e-12) << int(type);
+      }
+  }
+}
+
+TEST(Compile, ParametersAreFoldedIntoTheTape) {
+  CompileOptions co;
+  co.params["Km"] = ParamValue{{0.0}, {}};
+  CompiledShader flat = stock("wave.sl");
+  lang::Diagnostics d;
+  auto zero =
+      compile_shader("wave.sl", lang::stock_shaders().at("wave.sl"), lang::stock_library(), d, co);
+  ASSERT_TRUE(zero);
+  // Km = 0: the displacement folds away, P is the input.
+  EXPECT_LT(zero->bound.length(), flat.bound.length());
+  geo::ShapeParams shape;
+  tape::Evaluator<double> ev(zero->bound);
+  auto p = displaced<double>(ev, zero->bound, shape, 0.3, 0.3, 0.6, 0.6);
+  EXPECT_DOUBLE_EQ(p[2], 0.0);
+}
+
+TEST(Compile, RunawayLoopIsABudgetErrorNamingTheShader) {
+  CompiledShader sh = compile_or_die(
+      "spin.sl", "displacement spin() { float x = 1; while (x > 0) { x = x + 1; } P += x * N; }");
+  tape::EvalOptions eo;
+  eo.instruction_budget = 100000;
+  eo.shader_name = "spin";
+  tape::Evaluator<double> ev(sh.bound, eo);
+  geo::ShapeParams shape;
+  EXPECT_THROW(displaced<double>(ev, sh.bound, shape, 0.5, 0.5, 0.5, 0.5), tape::EvalError);
+  // Under ranges an undecidable loop is merged and capped instead: no hang.
+  CompiledShader sh2 = compile_or_die(
+      "halve.sl",
+      "displacement halve() { float x = u; while (x > 0.01) { x = x * 0.5; } P += x * N; }");
+  tape::Evaluator<ReducedAffine> ri(sh2.bound);
+  auto box = displaced<ReducedAffine>(ri, sh2.bound, shape, 0.2, 0.9, 0.1, 0.2);
+  Interval z = range_of(box[2]);
+  EXPECT_TRUE(z.discontinuous());
+  // Every exit value 0.2/2^k .. 0.9/2^k at or below 0.01 is held, and the
+  // last undecided states are merged whole: [0.2/128, 0.9/32].
+  EXPECT_LE(z.lo, 0.2 / 128);
+  EXPECT_GE(z.hi, 0.01);
+  EXPECT_LE(z.hi, 0.9 / 32 + 1e-9);
+}
+
+TEST(Compile, BreakContinueAndReturnLowerToFlags) {
+  const char* src = R"(
+float first_above(float x, limit) {
+  float i;
+  for (i = 0; i < 100; i += 1) {
+    if (i * x > limit) return i;
+  }
+  return -1;
+}
+displacement flow(float lim = 3) {
+  float acc = 0, k;
+  for (k = 0; k < 10; k += 1) {
+    if (k == 2) continue;
+    if (k > 5) break;
+    acc += k;
+  }
+  P += (acc + first_above(u + 1, lim)) * N;
+}
+)";
+  CompiledShader sh = compile_or_die("flow.sl", src);
+  tape::Evaluator<double> ev(sh.bound);
+  geo::ShapeParams shape;
+  for (double u : {0.1, 0.5}) {
+    auto p = displaced<double>(ev, sh.bound, shape, u, u, 0.5, 0.5);
+    double s = 0 + 1 + 3 + 4 + 5;
+    double fa = -1;
+    for (int i = 0; i < 100; ++i)
+      if (i * (u + 1) > 3) {
+        fa = i;
+        break;
+      }
+    EXPECT_DOUBLE_EQ(p[2], s + fa) << u;
+  }
+}
+
+}  // namespace
+}  // namespace relief::shading
