@@ -131,7 +131,7 @@ TEST(Tape, UndecidableLoopMergesUpToTheCapThenIsUnbounded) {
   Reg y = b2.input("y");
   std::vector<Reg> w = b2.begin_loop({y});
   b2.loop_condition(b2.emit(Op::kLt, w[0], b2.constant(0.5)));
-  b2.end_loop({b2.emit(Op::kAdd, w[0], b2.constant(0.0))});
+  b2.end_loop({b2.emit(Op::kMul, w[0], b2.constant(1.0000001))});
   b2.set_output("y", {w[0]});
   Tape t2 = b2.finish();
   Evaluator<Interval> e2(t2);
@@ -144,8 +144,8 @@ TEST(Tape, RunawayLoopExceedsTheBudget) {
   Builder b;
   Reg y = b.input("y");
   std::vector<Reg> w = b.begin_loop({y});
-  b.loop_condition(b.emit(Op::kLt, w[0], b.constant(2.0)));
-  b.end_loop({b.emit(Op::kMul, w[0], b.constant(1.0))});
+  b.loop_condition(b.emit(Op::kLt, b.constant(0.0), w[0]));
+  b.end_loop({b.emit(Op::kAdd, w[0], b.constant(1.0))});
   b.set_output("y", {w[0]});
   Tape t = b.finish();
   EvalOptions opt;
@@ -205,7 +205,8 @@ void walk_every_opcode() {
     Reg r = b.emit(op, x, y, z, imm);
     b.set_output("r", {r});
     Tape t = b.finish();
-    ASSERT_GE(t.length(), 1u) << op_name(op);
+    // kCopy is never emitted: the builder forwards its operand.
+    if (op != Op::kCopy) ASSERT_GE(t.length(), 1u) << op_name(op);
     Evaluator<T> e(t);
     e.set_input("x", make<T>(0.21, 0.23, 0));
     e.set_input("y", make<T>(0.61, 0.64, 1));
