@@ -206,7 +206,9 @@ void walk_every_opcode() {
     b.set_output("r", {r});
     Tape t = b.finish();
     // kCopy is never emitted: the builder forwards its operand.
-    if (op != Op::kCopy) ASSERT_GE(t.length(), 1u) << op_name(op);
+    if (op != Op::kCopy) {
+      ASSERT_GE(t.length(), 1u) << op_name(op);
+    }
     Evaluator<T> e(t);
     e.set_input("x", make<T>(0.21, 0.23, 0));
     e.set_input("y", make<T>(0.61, 0.64, 1));
