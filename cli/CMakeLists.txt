@@ -7,3 +7,9 @@ target_link_libraries(relief_cli PUBLIC relief::shaders relief::render
 
 add_executable(relief main.cpp)
 target_link_libraries(relief PRIVATE relief::cli CLI11::CLI11 relief::warnings)
+
+if(RELIEF_BUILD_TESTS)
+  relief_add_test(cli_test SOURCES shader_cmd_test.cpp
+    LIBS relief::cli nlohmann_json::nlohmann_json LABELS cli)
+  target_compile_definitions(cli_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()

@@ -6,8 +6,11 @@
 #include <cstdlib>
 #include <new>
 
+#include "shaders/compile/compile.h"
+#include "shaders/lang/stock_library.h"
 #include "shaders/range/range.h"
 #include "shaders/range/test_ops.h"
+#include "shaders/tape/eval.h"
 
 namespace {
 std::atomic<long> g_allocations{0};
@@ -73,6 +76,32 @@ TEST(NoAllocation, EveryOperationInEveryDomain) {
   EXPECT_EQ(allocations_for_all_ops(Dual::variable(0.3, 0), Dual::variable(1.2, 1)), 0);
   EXPECT_EQ(allocations_for_all_ops(0.3, 1.2), 0);
   EXPECT_EQ(allocations_for_all_ops(0.3f, 1.2f), 0);
+}
+
+template <class T>
+long allocations_for_a_run(const tape::Tape& t, T value) {
+  tape::Evaluator<T> ev(t);
+  for (std::size_t i = 0; i < t.input_names.size(); ++i) ev.reg(t.input_reg(i)) = value;
+  ev.run();  // warm
+  g_allocations = 0;
+  g_counting = true;
+  ev.run();
+  g_counting = false;
+  return g_allocations.load();
+}
+
+TEST(NoAllocation, TapeEvaluationInEveryDomain) {
+  for (const char* file : {"wave.sl", "dented.sl", "nail.sl", "threads.sl"}) {
+    lang::Diagnostics d;
+    auto sh = shading::compile_shader(file, lang::stock_shaders().at(file), lang::stock_library(),
+                                      d);
+    ASSERT_TRUE(sh) << d.to_string();
+    EXPECT_EQ(allocations_for_a_run(sh->bound, ReducedAffine::variable(0.2, 0.3, 0)), 0) << file;
+    EXPECT_EQ(allocations_for_a_run(sh->bound, Affine::variable(0.2, 0.3, kSymbolU)), 0) << file;
+    EXPECT_EQ(allocations_for_a_run(sh->bound, Interval(0.2, 0.3)), 0) << file;
+    EXPECT_EQ(allocations_for_a_run(sh->hit, Dual::variable(0.25, 0)), 0) << file;
+    EXPECT_EQ(allocations_for_a_run(sh->bound, 0.25), 0) << file;
+  }
 }
 
 }  // namespace
