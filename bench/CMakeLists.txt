@@ -5,4 +5,10 @@ endif()
 
 add_executable(range_bench range_bench.cpp)
 target_link_libraries(range_bench PRIVATE relief::shaders benchmark::benchmark relief::warnings)
+target_include_directories(range_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(range_bench PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(shading_bench shading_bench.cpp)
+target_link_libraries(shading_bench PRIVATE relief::shaders relief::render benchmark::benchmark
+                      relief::warnings)
+target_compile_definitions(shading_bench PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

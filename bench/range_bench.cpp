@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_common.h"
 #include "shaders/range/range.h"
 
 namespace relief {
@@ -120,32 +121,11 @@ void register_all() {
   }
 }
 
-/// Collects each benchmark's median time per iteration (or its single run
-/// without repetitions) while printing as usual.
-class Collector : public benchmark::ConsoleReporter {
- public:
-  std::map<std::string, double> ns;
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& r : runs) {
-      std::string name = r.run_name.function_name;
-      if (r.run_type == Run::RT_Iteration && !ns.count(name)) {
-        ns[name] = r.GetAdjustedRealTime();
-      } else if (r.run_type == Run::RT_Aggregate && r.aggregate_name == "median") {
-        ns[name] = r.GetAdjustedRealTime();
-      }
-    }
-    ConsoleReporter::ReportRuns(runs);
-  }
-};
-
 void write_table(const std::map<std::string, double>& ns, const std::string& path,
                  const std::string& cmd) {
   std::ofstream out(path);
-  char date[32];
-  std::time_t t = std::time(nullptr);
-  std::strftime(date, sizeof date, "%Y-%m-%d", std::gmtime(&t));
   out << "# Range arithmetic: cost per operation\n\n"
-      << "Produced by `" << cmd << "` on " << date
+      << "Produced by `" << cmd << "` on " << bench::today()
       << " (2-core shared machine, RelWithDebInfo, Debian's libbenchmark;\n"
       << "medians of 5 repetitions).\n"
       << "Each cell is ns per operation, and in brackets the ratio to `Interval` for the same\n"
@@ -206,29 +186,9 @@ void write_table(const std::map<std::string, double>& ns, const std::string& pat
 
 int main(int argc, char** argv) {
   std::string out = RELIEF_SOURCE_DIR "/docs/results/range-arithmetic.md";
-  std::string cmd = "build/bin/range_bench";
-  std::vector<char*> args;
-  for (int i = 0; i < argc; ++i) {
-    if (std::strncmp(argv[i], "--out=", 6) == 0) {
-      out = argv[i] + 6;
-    } else {
-      args.push_back(argv[i]);
-      if (i > 0) cmd += std::string(" ") + argv[i];
-    }
-  }
-  // Medians of 5 repetitions unless told otherwise: the machines are shared.
-  static char reps[] = "--benchmark_repetitions=5";
-  static char only_aggregates[] = "--benchmark_report_aggregates_only=true";
-  bool has_reps = false;
-  for (char* a : args) has_reps |= std::strncmp(a, "--benchmark_repetitions", 23) == 0;
-  if (!has_reps) {
-    args.push_back(reps);
-    args.push_back(only_aggregates);
-  }
-  int n = static_cast<int>(args.size());
+  std::string cmd = relief::bench::init(argc, argv, out);
   relief::register_all();
-  benchmark::Initialize(&n, args.data());
-  relief::Collector c;
+  relief::bench::Collector c;
   benchmark::RunSpecifiedBenchmarks(&c);
   relief::write_table(c.ns, out, cmd);
   std::printf("wrote %s\n", out.c_str());

@@ -20,7 +20,9 @@ std::string write_tmp(const std::string& name, const std::string& text) {
   return p.string();
 }
 
-std::string lib(const std::string& f) { return std::string(RELIEF_SOURCE_DIR) + "/shaders/lib/" + f; }
+std::string lib(const std::string& f) {
+  return std::string(RELIEF_SOURCE_DIR) + "/shaders/lib/" + f;
+}
 
 TEST(ShaderCheck, GoodShaderReportsTapeLengths) {
   ShaderToolOptions o;
@@ -33,7 +35,8 @@ TEST(ShaderCheck, GoodShaderReportsTapeLengths) {
 
 TEST(ShaderCheck, ErrorsHaveFileLineColumnAndCaret) {
   ShaderToolOptions o;
-  o.file = write_tmp("bad.sl", "displacement bad(float Km = 1) {\n  P += Km * N;\n  float x = ;\n}\n");
+  o.file =
+      write_tmp("bad.sl", "displacement bad(float Km = 1) {\n  P += Km * N;\n  float x = ;\n}\n");
   std::ostringstream out, err;
   EXPECT_EQ(shader_check(o, out, err), 1);
   EXPECT_NE(err.str().find("bad.sl:3:13: error: expected expression"), std::string::npos)

@@ -93,8 +93,8 @@ long allocations_for_a_run(const tape::Tape& t, T value) {
 TEST(NoAllocation, TapeEvaluationInEveryDomain) {
   for (const char* file : {"wave.sl", "dented.sl", "nail.sl", "threads.sl"}) {
     lang::Diagnostics d;
-    auto sh = shading::compile_shader(file, lang::stock_shaders().at(file), lang::stock_library(),
-                                      d);
+    auto sh =
+        shading::compile_shader(file, lang::stock_shaders().at(file), lang::stock_library(), d);
     ASSERT_TRUE(sh) << d.to_string();
     EXPECT_EQ(allocations_for_a_run(sh->bound, ReducedAffine::variable(0.2, 0.3, 0)), 0) << file;
     EXPECT_EQ(allocations_for_a_run(sh->bound, Affine::variable(0.2, 0.3, kSymbolU)), 0) << file;

@@ -243,9 +243,9 @@ template <class T>
 struct PointNoise {
   template <int D>
   static T snoise(const T* x, const double* period) {
-    double p[D], g[D];
+    double p[D];
     for (int j = 0; j < D; ++j) p[j] = static_cast<double>(x[j]);
-    return static_cast<T>(at<D>(p, g, period));
+    return static_cast<T>(at<D>(p, nullptr, period));  // no gradient needed
   }
   template <int D>
   static T cellnoise(const T* x) {

@@ -52,11 +52,11 @@ Vec3<T> operator/(const Vec3<T>& a, const T& s) {
 }
 template <class T>
 Vec3<T> operator*(const Vec3<T>& a, double s) requires(!std::is_same_v<T, double>) {
-  return {a.x * s, a.y * s, a.z * s};
+  return {T(a.x * s), T(a.y * s), T(a.z * s)};
 }
 template <class T>
 Vec3<T> operator*(double s, const Vec3<T>& a) requires(!std::is_same_v<T, double>) {
-  return {a.x * s, a.y * s, a.z * s};
+  return {T(a.x * s), T(a.y * s), T(a.z * s)};
 }
 
 template <class T>

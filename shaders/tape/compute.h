@@ -86,7 +86,8 @@ T derivative(const T& x, int axis) {
 }
 
 template <class T>
-T compute(Op op, const T& a, const T& b, const T& c, const double* periods) {
+[[gnu::always_inline]] inline T compute(Op op, const T& a, const T& b, const T& c,
+                                        const double* periods) {
   switch (op) {
     case Op::kCopy:
       return a;

@@ -51,9 +51,8 @@ void Evaluator<T>::set_input(std::string_view name, const T& value) {
 }
 
 template <class T>
-void Evaluator<T>::charge(std::uint64_t n) {
-  ops_ += n;
-  if (ops_ > opt_.instruction_budget) {
+[[gnu::noinline, gnu::cold]] void Evaluator<T>::over_budget() const {
+  {
     throw EvalError(opt_.shader_name + ": instruction budget of " +
                     std::to_string(opt_.instruction_budget) + " exceeded (a runaway loop?)");
   }
@@ -61,7 +60,16 @@ void Evaluator<T>::charge(std::uint64_t n) {
 
 template <class T>
 void Evaluator<T>::run() {
-  fp::RangeEvalScope scope;
+  if constexpr (is_range_domain_v<T>) {
+    fp::RangeEvalScope scope;  // bounds need gradual underflow
+    run_all();
+  } else {
+    run_all();
+  }
+}
+
+template <class T>
+void Evaluator<T>::run_all() {
   if constexpr (is_affine_form<T>::value && !std::is_same_v<T, ReducedAffine>) {
     AffineSymbols::reset();
     load_constants();  // non-point constants carry fresh symbols
@@ -75,6 +83,7 @@ template <class T>
 void Evaluator<T>::run_region(std::size_t pc, std::size_t end) {
   const Instr* code = tape_.code.data();
   const double* imm = tape_.immediates.data();
+  T* regs = regs_.data();
   while (pc < end) {
     const Instr& in = code[pc];
     switch (in.op) {
@@ -87,11 +96,13 @@ void Evaluator<T>::run_region(std::size_t pc, std::size_t end) {
       default:
         break;
     }
-    charge(1);
-    const T& a = regs_[in.a];
-    const T& b = in.b != kNoReg ? regs_[in.b] : a;
-    const T& c = in.c != kNoReg ? regs_[in.c] : a;
-    regs_[in.dst] = compute<T>(in.op, a, b, c, imm ? imm + in.imm : nullptr);
+    // Straight-line code is bounded by the tape's length; the budget is
+    // checked where code can repeat (each loop iteration).
+    ++ops_;
+    // Unused operands point at register 0 (renumber() guarantees a valid
+    // index), so the loads need no test.
+    regs[in.dst] =
+        compute<T>(in.op, regs[in.a], regs[in.b], regs[in.c], imm ? imm + in.imm : nullptr);
     ++pc;
   }
 }

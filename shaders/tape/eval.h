@@ -47,10 +47,16 @@ class Evaluator {
 
  private:
   void load_constants();
+  void run_all();
   void run_region(std::size_t begin, std::size_t end);
   std::size_t run_if(std::size_t pc);
   std::size_t run_loop(std::size_t pc);
-  void charge(std::uint64_t n);
+  void charge(std::uint64_t n) {
+    ops_ += n;
+    if (ops_ > opt_.instruction_budget) [[unlikely]]
+      over_budget();
+  }
+  [[noreturn]] void over_budget() const;
 
   const Tape& tape_;
   EvalOptions opt_;

@@ -463,10 +463,14 @@ Tape renumber(const std::vector<Instr>& code, const std::vector<Kind>& kind,
   for (Instr in : code) {
     int n = (in.op == Op::kPhi) ? 2 : (is_control(in.op) ? 1 : arity(in.op));
     in.dst = m(in.dst);
-    in.a = n > 0 ? m(in.a) : in.a;
-    if (in.op != Op::kIf && in.op != Op::kLoop) {
-      in.b = n > 1 ? m(in.b) : in.b;
-      in.c = n > 2 ? m(in.c) : in.c;
+    if (in.op == Op::kIf || in.op == Op::kLoop) {
+      in.a = m(in.a);
+    } else {
+      // Operands an opcode does not read point at register 0, so the
+      // evaluator can load all three without a test.
+      in.a = n > 0 ? m(in.a) : 0;
+      in.b = n > 1 ? m(in.b) : 0;
+      in.c = n > 2 ? m(in.c) : 0;
     }
     t.code.push_back(in);
   }
@@ -475,7 +479,7 @@ Tape renumber(const std::vector<Instr>& code, const std::vector<Kind>& kind,
     for (Reg r : o.second) regs.push_back(m(r));
     t.outputs.emplace_back(o.first, regs);
   }
-  t.num_regs = next;
+  t.num_regs = std::max<Reg>(next, 1);
   return t;
 }
 
