@@ -120,6 +120,79 @@ TYPED_TEST(StockSoundness, DenseSamplingLiesInsideTheBox) {
   }
 }
 
+// Shaders beyond the stock library: varying branches, sawtooth mod, cell
+// noise, splines, user functions with output parameters, loops with a
+// data-dependent trip count, derivatives in P.
+const char* kExtra[] = {
+    R"(displacement steps(float Km = 0.2) {
+         float h = 0;
+         if (u > 0.5) h = sin(10 * v); else h = mod(7 * u + v, 0.3);
+         P += Km * h * normalize(N);
+       })",
+    R"(displacement cells(float Km = 0.1) {
+         float c = cellnoise(point(8 * u, 8 * v, 0));
+         P += Km * (c + smoothstep(0.2, 0.8, u) * noise(u * 5, v * 5)) * N;
+       })",
+    R"(void bump(output float h; float x) { h += 0.5 * x * x; }
+       displacement splined(float Km = 0.3) {
+         float h = spline(u, 0, 1, 0.2, 0.8, 0.1, 0.9);
+         bump(h, v);
+         P += Km * h * N + vector(0, 0, 0.1) * step(0.4, v);
+       })",
+    R"(displacement loopy(float Km = 0.1) {
+         float x = 1 + u, n = 0;
+         while (x > 0.05 && n < 20) { x *= 0.7; n += 1; }
+         P += Km * (n + x) * N;
+       })",
+    R"(displacement derivs(float Km = 0.05) {
+         float h = sin(20 * u) * v;
+         P += Km * (h + 0.1 * Du(h)) * N;
+       })",
+    R"(displacement ridges(float Km = 0.1; float octaves = 4) {
+         float sum = 0, f = 1, i;
+         for (i = 0; i < octaves; i += 1) {
+           float n = abs(snoise(point(u * f * 4, v * f * 4, 0.3)));
+           if (n < 0.1) continue;
+           sum += (1 - n) / f;
+           f *= 2;
+         }
+         P += Km * sum * N;
+       })",
+};
+
+template <class T>
+void extra_soundness() {
+  for (const char* src : kExtra) {
+    CompiledShader sh = compile_or_die("extra.sl", src);
+    geo::ShapeParams shape;
+    tape::Evaluator<T> ev(sh.bound);
+    tape::Evaluator<double> pt(sh.bound);
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> uni(0.0, 1.0);
+    long bad = 0;
+    std::string first;
+    for (int i = 0; i < 40; ++i) {
+      double w = std::pow(10.0, -5.0 * uni(rng));
+      double u0 = uni(rng) * (1 - w), v0 = uni(rng) * (1 - w);
+      auto box = displaced<T>(ev, sh.bound, shape, u0, u0 + w, v0, v0 + w);
+      for (int a = 0; a < 24; ++a)
+        for (int b = 0; b < 24; ++b) {
+          double u = u0 + w * a / 23, v = v0 + w * b / 23;
+          auto p = displaced<double>(pt, sh.bound, shape, u, u, v, v);
+          for (int k = 0; k < 3; ++k) {
+            Interval r = range_of(box[k]);
+            if (!r.contains(p[k]) && !(std::isnan(p[k]) && r.maybe_nan())) {
+              if (!bad++) first = std::string(src).substr(0, 40) + " at u=" + std::to_string(u);
+            }
+          }
+        }
+    }
+    EXPECT_EQ(bad, 0) << first;
+  }
+}
+
+TYPED_TEST(StockSoundness, ShadersBeyondTheLibrary) { extra_soundness<TypeParam>(); }
+
 TEST(Compile, BoundingTapeIsShorterAndGivesTheSameP) {
   CompiledShader sh = stock("wave.sl");
   EXPECT_LT(sh.bound.length(), sh.full.length());
