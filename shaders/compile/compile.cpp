@@ -270,7 +270,17 @@ class Lowerer {
     std::string name(g.name);
     if (!lang::is_triple(g.type)) return scalar(input1(name));
     if (g.id == GlobalId::kCi) return broadcast(k(0.0));
+    if (prog_.info.kind == lang::ShaderKind::kLight &&
+        (g.id == GlobalId::kCl || g.id == GlobalId::kL)) {
+      return broadcast(k(0.0));  // set by illuminate/solar and the shader
+    }
     return triple(input(name, 0), input(name, 1), input(name, 2));
+  }
+  /// The program's own symbol for a global, or nullptr when it names none.
+  const Symbol* program_global(GlobalId id) const {
+    for (const auto& sym : prog_.program->symbols)
+      if (sym->kind == SymbolKind::kGlobal && sym->global == id) return sym.get();
+    return nullptr;
   }
   const Symbol* global(GlobalId id) {
     auto it = global_syms_.find(id);
@@ -463,9 +473,19 @@ void Lowerer::stmt(const Stmt& s) {
       break;
     }
     case StmtKind::kIlluminate:
-    case StmtKind::kSolar:
+    case StmtKind::kSolar: {
+      // L runs from the light to the surface point: Ps - from for illuminate,
+      // the axis for solar.
+      Value L;
+      if (s.kind == StmtKind::kIlluminate) {
+        L = map2(Op::kSub, read(global(GlobalId::kPs), s.loc), expr(*s.position));
+      } else {
+        L = s.axis ? expr(*s.axis) : triple(k(0.0), k(0.0), k(1.0));
+      }
+      if (const Symbol* ls = program_global(GlobalId::kL)) write(ls, L);
       if (s.body) stmt(*s.body);
       break;
+    }
   }
 }
 
@@ -1021,7 +1041,7 @@ void Lowerer::run() {
     }
     for (const lang::GlobalInfo& g : lang::all_globals()) {
       if (g.id != sym->global) continue;
-      if (g.illuminance_only) break;  // L and Cl are bound per light
+      if (g.illuminance_only && prog_.info.kind == lang::ShaderKind::kSurface) break;  // per light
       global_syms_[g.id] = sym.get();
       write(sym.get(), global_input(g));
     }

@@ -330,5 +330,111 @@ displacement flow(float lim = 3) {
   }
 }
 
+TEST(Compile, MatteShadesWithAmbientAndDiffuse) {
+  CompileOptions co;
+  co.lights = 1;
+  lang::Diagnostics d;
+  auto sh = compile_shader("matte.sl", lang::stock_shaders().at("matte.sl"), lang::stock_library(),
+                           d, co);
+  ASSERT_TRUE(sh) << d.to_string();
+  tape::Evaluator<double> ev(sh->shade);
+  auto set3 = [&](const char* n, double x, double y, double z) {
+    ev.set_input(component_name(n, 0), x);
+    ev.set_input(component_name(n, 1), y);
+    ev.set_input(component_name(n, 2), z);
+  };
+  set3("N", 0, 0, 2);   // not normalized: the shader normalizes
+  set3("I", 0, 0, -1);  // looking down at the surface
+  set3("Cs", 0.5, 0.25, 1);
+  set3("Os", 1, 1, 1);
+  set3("ambient", 0.1, 0.1, 0.1);
+  set3("L0", 0, 3, 3);  // 45 degrees above
+  set3("Cl0", 2, 2, 2);
+  ev.run();
+  const auto& ci = *sh->shade.find_output("Ci");
+  double cs[3] = {0.5, 0.25, 1};
+  double diffuse = 2 * std::sqrt(0.5);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(ev.reg(ci[c]), cs[c] * (0.1 + diffuse), 1e-12);
+  // A light below the surface adds nothing.
+  set3("L0", 0, 0, -1);
+  ev.run();
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(ev.reg(ci[c]), cs[c] * 0.1, 1e-12);
+}
+
+TEST(Compile, IlluminanceLoopsOverTheLights) {
+  const char* src = R"(surface lit() {
+    normal Nf = normalize(N);
+    Ci = 0;
+    illuminance(P, Nf, PI / 2) { Ci += Cl * (normalize(L) . Nf); }
+  })";
+  CompileOptions co;
+  co.lights = 2;
+  lang::Diagnostics d;
+  auto sh = compile_shader("lit.sl", src, lang::stock_library(), d, co);
+  ASSERT_TRUE(sh) << d.to_string();
+  tape::Evaluator<double> ev(sh->shade);
+  for (int c = 0; c < 3; ++c) {
+    ev.set_input(component_name("N", c), c == 2 ? 1.0 : 0.0);
+    ev.set_input(component_name("L0", c), c == 2 ? 5.0 : 0.0);   // straight above: 1
+    ev.set_input(component_name("L1", c), c == 2 ? -1.0 : 0.0);  // below: outside the cone
+    ev.set_input(component_name("Cl0", c), 0.5);
+    ev.set_input(component_name("Cl1", c), 7.0);
+  }
+  ev.run();
+  EXPECT_NEAR(ev.reg((*sh->shade.find_output("Ci"))[0]), 0.5, 1e-12);
+}
+
+TEST(Compile, NamedSpacesUseTheirMatrices) {
+  CompileOptions co;
+  Matrix4 m = identity4();
+  m[3] = 10;  // world -> object: translate x by +10
+  co.to_space["object"] = m;
+  const char* src = R"(displacement sp() {
+    point q = transform("object", P);
+    P += (xcomp(q) - xcomp(P)) * N + vtransform("object", vector(1, 0, 0));
+  })";
+  lang::Diagnostics d;
+  auto sh = compile_shader("sp.sl", src, lang::stock_library(), d, co);
+  ASSERT_TRUE(sh) << d.to_string();
+  tape::Evaluator<double> ev(sh->bound);
+  geo::ShapeParams shape;
+  auto p = displaced<double>(ev, sh->bound, shape, 0.25, 0.25, 0.5, 0.5);
+  EXPECT_DOUBLE_EQ(p[0], 1.25);  // vectors ignore the translation
+  EXPECT_DOUBLE_EQ(p[2], 10.0);  // points do not
+}
+
+TEST(Compile, SplinesPassThroughTheirKnots) {
+  const char* src = R"(displacement spl() {
+    P += spline(u, 9, 1, 2, 4, 9) * N + spline("linear", v, 0, 10, 30, 60) * vector(1, 0, 0);
+  })";
+  lang::Diagnostics d;
+  auto sh = compile_shader("spl.sl", src, lang::stock_library(), d, {});
+  ASSERT_TRUE(sh) << d.to_string();
+  tape::Evaluator<double> ev(sh->bound);
+  geo::ShapeParams shape;
+  // Catmull-Rom with 5 knots has 2 segments through knots 1, 2, 4.
+  EXPECT_NEAR(displaced<double>(ev, sh->bound, shape, 0.0, 0.0, 0.0, 0.0)[2], 1.0, 1e-12);
+  EXPECT_NEAR(displaced<double>(ev, sh->bound, shape, 0.5, 0.5, 0.0, 0.0)[2], 2.0, 1e-12);
+  EXPECT_NEAR(displaced<double>(ev, sh->bound, shape, 1.0, 1.0, 0.0, 0.0)[2], 4.0, 1e-12);
+  // Linear through 0, 10, 30, 60: v = 0.5 is halfway along the second segment.
+  EXPECT_NEAR(displaced<double>(ev, sh->bound, shape, 0.0, 0.0, 0.5, 0.5)[0], 20.0, 1e-12);
+}
+
+TEST(Compile, LightShadersCompile) {
+  const char* src = R"(light pointlight(float intensity = 1; color lightcolor = 1;
+                                         point from = point "shader" (0, 0, 0)) {
+    illuminate(from) { Cl = intensity * lightcolor / (L . L); }
+  })";
+  lang::Diagnostics d;
+  auto sh = compile_shader("pl.sl", src, lang::stock_library(), d, {});
+  ASSERT_TRUE(sh) << d.to_string();
+  tape::Evaluator<double> ev(sh->full);
+  for (int c = 0; c < 3; ++c) ev.set_input(component_name("Ps", c), c == 2 ? 2.0 : 0.0);
+  ev.run();
+  const auto* cl = sh->full.find_output("Cl");
+  ASSERT_TRUE(cl);
+  EXPECT_NEAR(ev.reg((*cl)[0]), 0.25, 1e-12);  // 1 / |(0,0,2)|^2
+}
+
 }  // namespace
 }  // namespace relief::shading
