@@ -79,6 +79,13 @@ if(RELIEF_FUZZ)
   target_compile_options(lang_fuzz PRIVATE ${RELIEF_FUZZ_FLAGS})
   target_link_options(lang_fuzz PRIVATE ${RELIEF_FUZZ_FLAGS})
   target_link_libraries(lang_fuzz PRIVATE relief::warnings)
+  # The whole compiler and evaluator, with a soundness oracle.
+  add_executable(compile_fuzz compile/compile_fuzz.cpp range/interval.cpp range/linear_approx.cpp
+                 range/noise_core.cpp tape/tape.cpp tape/eval.cpp compile/compile.cpp
+                 ${RELIEF_LANG_SOURCES} ${RELIEF_STOCK_CPP})
+  target_include_directories(compile_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+  target_compile_options(compile_fuzz PRIVATE ${RELIEF_FUZZ_FLAGS})
+  target_link_options(compile_fuzz PRIVATE ${RELIEF_FUZZ_FLAGS})
   # Replays the seed corpus once (no mutation) as a quick regression check.
   add_test(NAME lang_fuzz_corpus
            COMMAND lang_fuzz -runs=0 ${PROJECT_SOURCE_DIR}/tests/fuzz/lang)
