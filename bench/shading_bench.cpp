@@ -38,19 +38,6 @@ Vec3<T> dented_by_hand(const Vec3<T>& P, const Vec3<T>& N) {
   return P - normalize(N) * (magnitude * magnitude * Km);
 }
 
-template <class T>
-T param(double lo, double hi, int axis) {
-  if constexpr (std::is_same_v<T, ReducedAffine>) {
-    return ReducedAffine::variable(lo, hi, axis);
-  } else if constexpr (std::is_same_v<T, Affine>) {
-    return Affine::variable(lo, hi, axis == 0 ? kSymbolU : kSymbolV);
-  } else if constexpr (std::is_same_v<T, Interval>) {
-    return Interval(lo, hi);
-  } else {
-    return T(0.5 * (lo + hi));
-  }
-}
-
 const shading::CompiledShader& shader(const char* file) {
   static std::map<std::string, shading::CompiledShader> cache;
   auto it = cache.find(file);
@@ -76,7 +63,7 @@ void tape_bench(benchmark::State& state, const char* file, bool sphere) {
   tape::Evaluator<T> ev(sh.bound);
   geo::ShapeParams shape;
   if (sphere) shape.type = geo::ShapeParams::Type::kSphere;
-  T u = param<T>(kU0, kU1, 0), v = param<T>(kV0, kV1, 1);
+  T u = parameter<T>(kU0, kU1, 0), v = parameter<T>(kV0, kV1, 1);
   auto sp = geo::evaluate(shape, u, v);
   geo::bind_globals([&](const std::string& n, const T& x) { ev.set_input(n, x); }, sp, u, v,
                     kU1 - kU0, kV1 - kV0, {0, 0, 0});
@@ -93,7 +80,7 @@ template <class T>
 void hand_bench(benchmark::State& state, bool dented) {
   geo::ShapeParams shape;
   if (dented) shape.type = geo::ShapeParams::Type::kSphere;
-  T u = param<T>(kU0, kU1, 0), v = param<T>(kV0, kV1, 1);
+  T u = parameter<T>(kU0, kU1, 0), v = parameter<T>(kV0, kV1, 1);
   auto sp = geo::evaluate(shape, u, v);
   for (auto _ : state) {
     fp::RangeEvalScope scope;  // as the evaluator does

@@ -123,23 +123,12 @@ bool parse_range(const std::string& s, double& a, double& b) {
 }
 
 template <class T>
-T param_var(double lo, double hi, int axis) {
-  if constexpr (std::is_same_v<T, Interval>) {
-    return Interval(lo, hi);
-  } else if constexpr (std::is_same_v<T, ReducedAffine>) {
-    return ReducedAffine::variable(lo, hi, axis);
-  } else {
-    return Affine::variable(lo, hi, axis == 0 ? kSymbolU : kSymbolV);
-  }
-}
-
-template <class T>
 nlohmann::json bounds_in(const shading::CompiledShader& sh, const geo::ShapeParams& shape,
                          double u0, double u1, double v0, double v1) {
   tape::EvalOptions eo;
   eo.shader_name = sh.name;
   tape::Evaluator<T> ev(sh.bound, eo);
-  T u = param_var<T>(u0, u1, 0), v = param_var<T>(v0, v1, 1);
+  T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
   geo::SurfacePoint<T> sp = geo::evaluate(shape, u, v);
   geo::bind_globals([&](const std::string& n, const T& x) { ev.set_input(n, x); }, sp, u, v,
                     u1 - u0, v1 - v0, {0, 0, 0});

@@ -32,24 +32,9 @@ CompiledShader stock(const std::string& file) {
 }
 
 template <class T>
-T var(double lo, double hi, int axis) {
-  if constexpr (std::is_same_v<T, Interval>) {
-    return Interval(lo, hi);
-  } else if constexpr (std::is_same_v<T, ReducedAffine>) {
-    return ReducedAffine::variable(lo, hi, axis);
-  } else if constexpr (std::is_same_v<T, Affine>) {
-    return Affine::variable(lo, hi, axis == 0 ? kSymbolU : kSymbolV);
-  } else if constexpr (std::is_same_v<T, Dual>) {
-    return Dual::variable(lo, axis);
-  } else {
-    return T(lo);
-  }
-}
-
-template <class T>
 std::array<T, 3> displaced(tape::Evaluator<T>& ev, const tape::Tape& t, const geo::ShapeParams& sh,
                            double u0, double u1, double v0, double v1) {
-  T u = var<T>(u0, u1, 0), v = var<T>(v0, v1, 1);
+  T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
   auto sp = geo::evaluate(sh, u, v);
   geo::bind_globals([&](const std::string& n, const T& x) { ev.set_input(n, x); }, sp, u, v,
                     u1 - u0, v1 - v0, {0, 0, 0});

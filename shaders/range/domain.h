@@ -40,6 +40,23 @@ Interval range_of(const AffineK<K>& x) {
   return x.range();
 }
 
+/// The surface parameter `axis` (0 = u, 1 = v) over [lo, hi] in domain T: an
+/// interval, an affine input symbol, a Dual variable at lo, or the point lo.
+template <class T>
+T parameter(double lo, double hi, int axis) {
+  if constexpr (std::is_same_v<T, Interval>) {
+    return Interval(lo, hi);
+  } else if constexpr (std::is_same_v<T, ReducedAffine>) {
+    return ReducedAffine::variable(lo, hi, axis);
+  } else if constexpr (is_affine_form<T>::value) {
+    return T::variable(lo, hi, axis == 0 ? kSymbolU : kSymbolV);
+  } else if constexpr (std::is_floating_point_v<T>) {
+    return T(lo);
+  } else {
+    return T::variable(lo, axis);
+  }
+}
+
 /// Hull of two values, for merging the two sides of an undecided condition.
 /// Point domains never merge: they decide every condition.
 inline Interval hull(const Interval& a, const Interval& b) { return Interval::hull(a, b); }
