@@ -1,7 +1,11 @@
-# relief_render: shapes, intersector, cache, Embree adapter, shading, film, and
-# the relief-worker daemon. So far only the generic base surfaces exist
-# (shape.h, header-only); the renderer issue turns this into the library.
-add_library(relief_render INTERFACE)
+# relief_render: shapes, the direct intersector, and (with the renderer
+# issue) the cache, Embree adapter, shading, film and the relief-worker
+# daemon.
+add_library(relief_render intersect.cpp)
 add_library(relief::render ALIAS relief_render)
-target_include_directories(relief_render INTERFACE ${PROJECT_SOURCE_DIR})
-target_link_libraries(relief_render INTERFACE relief::shaders)
+target_include_directories(relief_render PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(relief_render PUBLIC relief::shaders PRIVATE relief::warnings)
+
+if(RELIEF_BUILD_TESTS)
+  relief_add_test(render_test SOURCES intersect_test.cpp LIBS relief::render LABELS render)
+endif()

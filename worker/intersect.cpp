@@ -1,0 +1,293 @@
+#include "worker/intersect.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "shaders/range/range.h"
+
+namespace relief::render {
+
+bool Box::unbounded() const {
+  for (int k = 0; k < 3; ++k)
+    if (!std::isfinite(lo[k]) || !std::isfinite(hi[k])) return true;
+  return false;
+}
+
+double Box::size() const {
+  double s = 0.0;
+  for (int k = 0; k < 3; ++k) s = std::max(s, hi[k] - lo[k]);
+  return s;
+}
+
+bool slab(const Ray& r, const Box& b, double& t0, double& t1) {
+  double lo = r.tmin, hi = r.tmax;
+  for (int k = 0; k < 3; ++k) {
+    double o = r.o[k], d = r.d[k];
+    if (d == 0.0) {
+      if (o < b.lo[k] || o > b.hi[k]) return false;
+      continue;
+    }
+    // (box - o) / d, each end rounded outward; then widened by a relative
+    // 2^-40 so that rounding in the ray itself cannot lose a grazing box.
+    double a = (b.lo[k] - o) / d, c = (b.hi[k] - o) / d;
+    double near = std::min(a, c), far = std::max(a, c);
+    near = near - (std::fabs(near) * 0x1p-40 + 0x1p-1000);
+    far = far + (std::fabs(far) * 0x1p-40 + 0x1p-1000);
+    lo = std::max(lo, near);
+    hi = std::min(hi, far);
+    if (lo > hi) return false;
+  }
+  t0 = lo;
+  t1 = hi;
+  return true;
+}
+
+struct Intersector::Impl {
+  tape::Evaluator<ReducedAffine> ra;
+  tape::Evaluator<Affine> af;
+  tape::Evaluator<Interval> iv;
+  tape::Evaluator<Dual> dual;
+  Impl(const shading::CompiledShader& sh)
+      : ra(sh.bound), af(sh.bound), iv(sh.bound), dual(sh.hit) {}
+};
+
+Intersector::Intersector(const DisplacedSurface& s) : impl_(new Impl(*s.shader)), s_(s) {}
+Intersector::~Intersector() { delete impl_; }
+
+namespace {
+template <class T>
+Box eval_box(tape::Evaluator<T>& ev, const shading::CompiledShader& sh,
+             const geo::ShapeParams& shape, double u0, double u1, double v0, double v1,
+             std::array<double, 2>* split) {
+  T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
+  auto sp = geo::evaluate(shape, u, v);
+  geo::bind_globals([&](const std::string& n, const T& x) { ev.set_input(n, x); }, sp, u, v,
+                    u1 - u0, v1 - v0, {0, 0, 0});
+  Box b;
+  try {
+    ev.run();
+  } catch (const tape::EvalError&) {
+    for (int k = 0; k < 3; ++k) {
+      b.lo[k] = -fp::kInf;
+      b.hi[k] = fp::kInf;
+    }
+    b.discontinuous = true;
+    return b;
+  }
+  const auto& P = *sh.bound.find_output("P");
+  double wu = 0.0, wv = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    const T& p = ev.reg(P[k]);
+    Interval r = range_of(p);
+    b.lo[k] = r.lo;
+    b.hi[k] = r.hi;
+    b.discontinuous |= r.discontinuous();
+    if constexpr (std::is_same_v<T, ReducedAffine>) {
+      wu += std::fabs(p.xu);
+      wv += std::fabs(p.xv);
+    } else if constexpr (std::is_same_v<T, Affine>) {
+      wu += std::fabs(p.coef(kSymbolU));
+      wv += std::fabs(p.coef(kSymbolV));
+    }
+  }
+  if (split) {
+    // Where the width comes from: the coefficients of e_u and e_v. When most
+    // of it is in error terms that name no parameter (intervals, or wide
+    // trigonometric ranges), split the longer side of the cell instead, so
+    // that both parameters keep being split.
+    double rest = 0.0;
+    for (int k = 0; k < 3; ++k) rest += 0.5 * (b.hi[k] - b.lo[k]);
+    rest -= wu + wv;
+    if (std::is_same_v<T, Interval> || !(rest <= wu + wv)) {
+      wu = u1 - u0;
+      wv = v1 - v0;
+    }
+    (*split)[0] = wu;
+    (*split)[1] = wv;
+  }
+  return b;
+}
+}  // namespace
+
+Box Intersector::bound(double u0, double u1, double v0, double v1, std::array<double, 2>* split) {
+  switch (s_.domain) {
+    case BoundsDomain::kAffine:
+      return eval_box(impl_->af, *s_.shader, s_.shape, u0, u1, v0, v1, split);
+    case BoundsDomain::kInterval:
+      return eval_box(impl_->iv, *s_.shader, s_.shape, u0, u1, v0, v1, split);
+    default:
+      return eval_box(impl_->ra, *s_.shader, s_.shape, u0, u1, v0, v1, split);
+  }
+}
+
+std::array<double, 3> Intersector::point(double u, double v) {
+  tape::Evaluator<Dual>& ev = impl_->dual;
+  Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
+  auto sp = geo::evaluate(s_.shape, du, dv);
+  geo::bind_globals([&](const std::string& n, const Dual& x) { ev.set_input(n, x); }, sp, du, dv,
+                    0.0, 0.0, {0, 0, 0});
+  ev.run();
+  const auto& P = *s_.shader->hit.find_output("P");
+  return {ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v};
+}
+
+/// Newton on F(u, v, t) = P(u, v) - (o + t d) from the cell's centre; the hit
+/// is kept only if it converges inside the (slightly grown) cell.
+bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h) {
+  tape::Evaluator<Dual>& ev = impl_->dual;
+  const auto& P = *s_.shader->hit.find_output("P");
+  double u = 0.5 * (u0 + u1), v = 0.5 * (v0 + v1), t = h.t;
+  bool converged = false;
+  for (int it = 0; it < 12; ++it) {
+    Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
+    auto sp = geo::evaluate(s_.shape, du, dv);
+    geo::bind_globals([&](const std::string& n, const Dual& x) { ev.set_input(n, x); }, sp, du, dv,
+                      u1 - u0, v1 - v0, {0, 0, 0});
+    try {
+      ev.run();
+    } catch (const tape::EvalError&) {
+      return false;
+    }
+    double f[3], j[3][3];
+    double scale = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const Dual& p = ev.reg(P[k]);
+      f[k] = p.v - (ray.o[k] + t * ray.d[k]);
+      j[k][0] = p.du;
+      j[k][1] = p.dv;
+      j[k][2] = -ray.d[k];
+      scale = std::max(scale, std::fabs(p.v));
+    }
+    // Solve J x = f by Cramer's rule.
+    auto det3 = [](double a[3][3]) {
+      return a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
+             a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+             a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+    };
+    double det = det3(j);
+    if (!std::isfinite(det) || det == 0.0) return false;
+    double x[3];
+    for (int c = 0; c < 3; ++c) {
+      double m[3][3];
+      for (int r = 0; r < 3; ++r)
+        for (int q = 0; q < 3; ++q) m[r][q] = q == c ? f[r] : j[r][q];
+      x[c] = det3(m) / det;
+    }
+    u -= x[0];
+    v -= x[1];
+    t -= x[2];
+    if (!std::isfinite(u) || !std::isfinite(v) || !std::isfinite(t)) return false;
+    double err = std::fabs(f[0]) + std::fabs(f[1]) + std::fabs(f[2]);
+    if (err <= 1e-11 * (1.0 + scale) && std::fabs(x[0]) + std::fabs(x[1]) < 1e-10) {
+      converged = true;
+      break;
+    }
+  }
+  // A converged point is a true intersection. It may lie in a neighbouring
+  // cell (boxes overlap): keeping it is still sound, because traversal goes
+  // on with tmax = t and any closer hit lies in a cell whose box starts
+  // before t. Outside the parameter domain it is no hit of this surface.
+  if (!converged) return false;
+  if (u < -1e-9 || u > 1 + 1e-9 || v < -1e-9 || v > 1 + 1e-9) return false;
+  if (t < ray.tmin || t > ray.tmax) return false;
+  h.u = u;
+  h.v = v;
+  h.t = t;
+  h.refined = true;
+  return true;
+}
+
+std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, bool any) {
+  struct Cell {
+    double u0, u1, v0, v1;
+    Box box;
+    std::array<double, 2> w;  ///< what e_u and e_v contribute to the box
+    double t0;                ///< where the ray enters the box
+    double parent_size, grand_size;
+    bool parent_flagged;
+    int depth;
+  };
+  Ray r = ray;
+  auto make = [&](double u0, double u1, double v0, double v1, Cell& c) {
+    c.u0 = u0;
+    c.u1 = u1;
+    c.v0 = v0;
+    c.v1 = v1;
+    c.box = bound(u0, u1, v0, v1, &c.w);
+    ++stats.range_evals;
+    ++stats.boxes_tested;
+    double t1;
+    return slab(r, c.box, c.t0, t1);
+  };
+  std::vector<Cell> stack;  // front to back: the nearer child is pushed last
+  stack.reserve(2 * static_cast<std::size_t>(s_.max_depth) + 2);
+  std::optional<Hit> best;
+  Cell root;
+  if (!make(0, 1, 0, 1, root)) return std::nullopt;
+  root.parent_size = root.grand_size = fp::kInf;
+  root.parent_flagged = false;
+  root.depth = 0;
+  stack.push_back(root);
+  while (!stack.empty()) {
+    Cell c = stack.back();
+    stack.pop_back();
+    if (c.t0 > r.tmax) continue;  // pruned beyond the closest hit
+    double size = c.box.unbounded() ? fp::kInf : c.box.size();
+    double footprint = r.footprint0 + r.footprint1 * std::max(c.t0, 0.0);
+    bool small = size <= s_.tolerance_px * footprint;
+    // Discontinuity rule: a flagged box that stopped shrinking (by 10% over
+    // two binary splits, one split of each parameter) is a wall.
+    bool wall = c.box.discontinuous && c.parent_flagged && size > 0.9 * c.grand_size;
+    if (small || wall || c.depth >= s_.max_depth) {
+      Hit h;
+      h.t = std::max(c.t0, r.tmin);
+      h.u = 0.5 * (c.u0 + c.u1);
+      h.v = 0.5 * (c.v0 + c.v1);
+      h.wall = wall && !small;
+      if (!h.wall) refine(r, c.u0, c.u1, c.v0, c.v1, h);
+      if (h.t <= r.tmax && (!best || h.t < best->t)) {
+        best = h;
+        r.tmax = h.t;
+      }
+      if (any && best) return best;
+      continue;
+    }
+    // Split along the parameter whose coefficients widen the box most.
+    bool split_u = c.w[0] >= c.w[1];
+    double mu = 0.5 * (c.u0 + c.u1), mv = 0.5 * (c.v0 + c.v1);
+    Cell a, d;
+    bool ha = split_u ? make(c.u0, mu, c.v0, c.v1, a) : make(c.u0, c.u1, c.v0, mv, a);
+    bool hd = split_u ? make(mu, c.u1, c.v0, c.v1, d) : make(c.u0, c.u1, mv, c.v1, d);
+    for (Cell* k : {&a, &d}) {
+      k->parent_size = size;
+      k->grand_size = c.parent_size;
+      k->parent_flagged = c.box.discontinuous;
+      k->depth = c.depth + 1;
+    }
+    if (ha && hd) {
+      if (a.t0 <= d.t0) {
+        stack.push_back(d);
+        stack.push_back(a);
+      } else {
+        stack.push_back(a);
+        stack.push_back(d);
+      }
+    } else if (ha) {
+      stack.push_back(a);
+    } else if (hd) {
+      stack.push_back(d);
+    }
+  }
+  return best;
+}
+
+std::optional<Hit> Intersector::closest(const Ray& ray, IntersectStats& stats) {
+  return traverse(ray, stats, false);
+}
+
+bool Intersector::occluded(const Ray& ray, IntersectStats& stats) {
+  return traverse(ray, stats, true).has_value();
+}
+
+}  // namespace relief::render

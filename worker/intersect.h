@@ -1,0 +1,84 @@
+// Direct ray intersection of a displaced surface, without tessellation: the
+// parameter domain is subdivided hierarchically, each cell bounded by a box
+// from the bounding tape in a range domain, visited front to back and pruned
+// beyond the closest hit (Heidrich & Seidel 1998, with Newton refinement of
+// the final hit and splits along the parameter that widens the box most).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+
+#include "shaders/compile/compile.h"
+#include "shaders/tape/eval.h"
+#include "worker/shape.h"
+
+namespace relief::render {
+
+enum class BoundsDomain { kReducedAffine, kAffine, kInterval };
+
+struct Ray {
+  std::array<double, 3> o{}, d{};  ///< origin and direction (need not be unit)
+  double tmin = 0.0, tmax = 1e300;
+  /// World-space width of one pixel footprint at parameter t: f0 + f1 * t.
+  /// Secondary rays carry the footprint of the primary ray that spawned them.
+  double footprint0 = 0.0, footprint1 = 1e-3;
+};
+
+struct Hit {
+  double t = 0.0;
+  double u = 0.0, v = 0.0;
+  bool refined = false;  ///< Newton converged inside the leaf cell
+  bool wall = false;     ///< reported by the discontinuity rule
+};
+
+struct IntersectStats {
+  std::uint64_t range_evals = 0;
+  std::uint64_t boxes_tested = 0;
+};
+
+struct DisplacedSurface {
+  geo::ShapeParams shape;
+  const shading::CompiledShader* shader = nullptr;  ///< bound and hit tapes
+  double tolerance_px = 0.5;
+  int max_depth = 40;
+  BoundsDomain domain = BoundsDomain::kReducedAffine;
+};
+
+/// An axis-aligned box, rounded outward, with the range flags of its cell.
+struct Box {
+  std::array<double, 3> lo{}, hi{};
+  bool discontinuous = false;
+  bool unbounded() const;
+  double size() const;  ///< largest extent
+};
+
+/// Conservative slab test: the parameter interval where the ray may be in
+/// the box, widened so that a ray grazing the box is never lost.
+bool slab(const Ray& r, const Box& b, double& t0, double& t1);
+
+/// Per-thread intersector: owns the evaluators (no allocation per ray).
+class Intersector {
+ public:
+  explicit Intersector(const DisplacedSurface& s);
+  ~Intersector();
+  Intersector(const Intersector&) = delete;
+  Intersector& operator=(const Intersector&) = delete;
+
+  /// The box of the displaced surface over a cell (one range evaluation).
+  Box bound(double u0, double u1, double v0, double v1, std::array<double, 2>* split = nullptr);
+  std::optional<Hit> closest(const Ray& ray, IntersectStats& stats);
+  /// Any hit in (tmin, tmax): for shadow rays.
+  bool occluded(const Ray& ray, IntersectStats& stats);
+  /// The displaced point at (u, v) (Dual hit tape).
+  std::array<double, 3> point(double u, double v);
+
+ private:
+  struct Impl;
+  Impl* impl_;
+  std::optional<Hit> traverse(const Ray& ray, IntersectStats& stats, bool any);
+  bool refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h);
+  const DisplacedSurface& s_;
+};
+
+}  // namespace relief::render

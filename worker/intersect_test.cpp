@@ -1,0 +1,188 @@
+// The direct intersector against independent references: analytic depth of
+// undisplaced shapes, a ray-marched height field, and narrow spikes.
+#include "worker/intersect.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "shaders/lang/stock_library.h"
+
+namespace relief::render {
+namespace {
+
+shading::CompiledShader compile(const char* src) {
+  lang::Diagnostics d;
+  auto s = shading::compile_shader("t.sl", src, lang::stock_library(), d);
+  EXPECT_TRUE(s) << d.to_string();
+  return s ? *s : shading::CompiledShader{};
+}
+
+Ray down(double x, double y, double dx = 0.0, double dy = 0.0) {
+  Ray r;
+  r.o = {x, y, 5.0};
+  r.d = {dx, dy, -1.0};
+  r.footprint1 = 1e-4;
+  return r;
+}
+
+TEST(Intersect, UndisplacedTiltedPatchMatchesAnalyticDepth) {
+  auto sh = compile("displacement flat() { }");
+  DisplacedSurface s;
+  s.shader = &sh;
+  s.shape.corners = {{{0, 0, 0}, {1, 0, 0.5}, {0, 1, 0}, {1, 1, 0.5}}};
+  Intersector it(s);
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> uni(-0.2, 1.2);
+  int hits = 0;
+  for (int i = 0; i < 200; ++i) {
+    Ray r = down(uni(rng), uni(rng), 0.05, -0.03);
+    // Plane z = x/2: oz + t dz = (ox + t dx)/2.
+    double t = (0.5 * r.o[0] - r.o[2]) / (r.d[2] - 0.5 * r.d[0]);
+    double x = r.o[0] + t * r.d[0], y = r.o[1] + t * r.d[1];
+    bool inside = x >= 0 && x <= 1 && y >= 0 && y <= 1;
+    IntersectStats st;
+    auto h = it.closest(r, st);
+    if (inside && x > 1e-3 && x < 1 - 1e-3 && y > 1e-3 && y < 1 - 1e-3) {
+      ASSERT_TRUE(h) << x << " " << y;
+      EXPECT_NEAR(h->t, t, 1e-6 * t);
+      EXPECT_TRUE(h->refined);
+      ++hits;
+    } else if (!inside && (x < -1e-3 || x > 1 + 1e-3 || y < -1e-3 || y > 1 + 1e-3)) {
+      EXPECT_FALSE(h) << x << " " << y;
+    }
+  }
+  EXPECT_GT(hits, 80);
+}
+
+TEST(Intersect, UndisplacedSphereAndDiskMatchAnalyticDepth) {
+  auto sh = compile("displacement flat() { }");
+  for (auto type : {geo::ShapeParams::Type::kSphere, geo::ShapeParams::Type::kDisk}) {
+    DisplacedSurface s;
+    s.shader = &sh;
+    s.shape.type = type;
+    s.shape.height = 0.25;
+    Intersector it(s);
+    for (double x : {-0.6, -0.2, 0.0, 0.3, 0.7})
+      for (double y : {-0.5, 0.1, 0.45}) {
+        Ray r = down(x, y);
+        IntersectStats st;
+        auto h = it.closest(r, st);
+        double want =
+            type == geo::ShapeParams::Type::kDisk ? 5.0 - 0.25 : 5.0 - std::sqrt(1 - x * x - y * y);
+        ASSERT_TRUE(h) << x << " " << y;
+        EXPECT_NEAR(h->t, want, 1e-6 * want) << int(type) << " " << x << " " << y;
+      }
+  }
+}
+
+double height(double u, double v) { return 0.15 * std::sin(7 * u) * std::cos(5 * v) + 0.05; }
+
+/// An independent reference: dense marching along the ray with bisection.
+std::optional<double> march(const Ray& r) {
+  auto f = [&](double t, bool& in) {
+    double x = r.o[0] + t * r.d[0], y = r.o[1] + t * r.d[1], z = r.o[2] + t * r.d[2];
+    in = x >= 0 && x <= 1 && y >= 0 && y <= 1;
+    return z - height(std::clamp(x, 0.0, 1.0), std::clamp(y, 0.0, 1.0));
+  };
+  double prev_t = 4.0;
+  bool in0;
+  double prev = f(prev_t, in0);
+  for (double t = 4.0; t <= 6.0; t += 1e-4) {
+    bool in;
+    double g = f(t, in);
+    if (in && in0 && (g <= 0) != (prev <= 0)) {
+      double a = prev_t, b = t;
+      for (int i = 0; i < 60; ++i) {
+        double m = 0.5 * (a + b);
+        bool im;
+        ((f(m, im) <= 0) == (prev <= 0) ? a : b) = m;
+      }
+      return 0.5 * (a + b);
+    }
+    prev = g;
+    prev_t = t;
+    in0 = in;
+  }
+  return std::nullopt;
+}
+
+TEST(Intersect, HeightFieldAgreesWithARayMarchedReference) {
+  auto sh = compile("displacement hf() { P += (0.15 * sin(7 * u) * cos(5 * v) + 0.05) * N; }");
+  for (auto dom : {BoundsDomain::kReducedAffine, BoundsDomain::kAffine, BoundsDomain::kInterval}) {
+    DisplacedSurface s;
+    s.shader = &sh;
+    s.domain = dom;
+    Intersector it(s);
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> uni(0.05, 0.95);
+    int compared = 0;
+    for (int i = 0; i < 60; ++i) {
+      Ray r = down(uni(rng), uni(rng), 0.08, 0.05);
+      auto ref = march(r);
+      IntersectStats st;
+      auto h = it.closest(r, st);
+      if (ref) {
+        ASSERT_TRUE(h) << "missed a hit the reference finds";
+        double tol = s.tolerance_px * (r.footprint0 + r.footprint1 * *ref) + 1e-7;
+        EXPECT_NEAR(h->t, *ref, tol) << int(dom);
+        ++compared;
+      }
+    }
+    EXPECT_GT(compared, 25);
+  }
+}
+
+TEST(Intersect, NarrowSpikesAreAllHit) {
+  // 100 cones of base radius 0.002 and height 0.5 on a 10 x 10 lattice.
+  auto sh = compile(R"(displacement spikes(float w = 0.002; float H = 0.5) {
+      float cx = mod(u * 10, 1) - 0.5, cy = mod(v * 10, 1) - 0.5;
+      float r = sqrt(cx * cx + cy * cy) * 0.1;
+      P += H * max(0, 1 - r / w) * N;
+    })");
+  DisplacedSurface s;
+  s.shader = &sh;
+  Intersector it(s);
+  int hit = 0;
+  for (int i = 0; i < 10; ++i)
+    for (int j = 0; j < 10; ++j) {
+      double x = (i + 0.5) / 10 + 0.0003, y = (j + 0.5) / 10;  // 0.15 radii off the apex
+      IntersectStats st;
+      auto h = it.closest(down(x, y), st);
+      ASSERT_TRUE(h);
+      double z = 5.0 - h->t;
+      if (z > 0.3) ++hit;  // on the spike, not the ground
+    }
+  EXPECT_EQ(hit, 100);
+}
+
+TEST(Intersect, ShadowRaysStopAtTheFirstHit) {
+  auto sh = compile("displacement hf() { P += (0.15 * sin(7 * u) * cos(5 * v) + 0.05) * N; }");
+  DisplacedSurface s;
+  s.shader = &sh;
+  Intersector it(s);
+  IntersectStats any, all;
+  Ray r = down(0.4, 0.6, 0.1, 0.0);
+  EXPECT_TRUE(it.occluded(r, any));
+  EXPECT_TRUE(it.closest(r, all));
+  EXPECT_LE(any.boxes_tested, all.boxes_tested);
+  Ray miss = down(3.0, 3.0);
+  EXPECT_FALSE(it.occluded(miss, any));
+}
+
+TEST(Intersect, SlabTestNeverLosesAGrazingBox) {
+  Box b;
+  b.lo = {0, 0, 0};
+  b.hi = {1, 1, 1};
+  Ray r;
+  r.o = {-1, 1, 0.5};  // runs exactly along the box's top face
+  r.d = {1, 0, 0};
+  double t0, t1;
+  EXPECT_TRUE(slab(r, b, t0, t1));
+  r.o = {-1, 1.0000001, 0.5};
+  EXPECT_FALSE(slab(r, b, t0, t1));
+}
+
+}  // namespace
+}  // namespace relief::render
