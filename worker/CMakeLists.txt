@@ -7,5 +7,7 @@ target_include_directories(relief_render PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(relief_render PUBLIC relief::shaders PRIVATE relief::warnings)
 
 if(RELIEF_BUILD_TESTS)
-  relief_add_test(render_test SOURCES intersect_test.cpp LIBS relief::render LABELS render)
+  relief_add_test(render_test SOURCES intersect_test.cpp scene_shaders_test.cpp
+    LIBS relief::render relief::proto LABELS render)
+  target_compile_definitions(render_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

@@ -1,0 +1,113 @@
+// Scene format v1 (DESIGN.md section 7; docs/scene-format.md): loading and
+// validation. Every error names the JSON path of what is wrong, e.g.
+// "objects[2].shape.radius: must be > 0". Shader files named by `path` are
+// read relative to the scene file and kept as source, so a job can ship the
+// scene with every shader inline.
+#pragma once
+
+#include <array>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace relief::scene {
+
+using Vec3 = std::array<double, 3>;
+
+/// Hard limits: past them a scene is refused, not rendered slowly.
+struct Limits {
+  int max_resolution = 16384;  ///< width and height
+  long max_pixels = 64l << 20;
+  int max_spp = 1024;
+  int min_tile = 4, max_tile = 1024;
+  int max_objects = 10000;
+  int max_lights = 256;
+  std::size_t max_shader_bytes = 1 << 20;
+};
+
+struct Camera {
+  Vec3 eye{0, 0, 5}, look_at{0, 0, 0}, up{0, 1, 0};
+  double fov_deg = 40;
+  int width = 512, height = 512, spp = 1;
+};
+
+struct RenderSettings {
+  double tolerance_px = 0.5;
+  std::string bounds = "reduced-affine";  ///< affine | reduced-affine | interval
+  std::string geometry = "direct";        ///< direct | tessellate
+  int tessellation = 256;
+  long long cache_bytes = 2097152;  ///< -1: unlimited
+  int tile = 32;
+  bool shadows = true;
+};
+
+struct ShaderSource {
+  std::string name;
+  std::string file;  ///< for messages: the path, or "<name>.sl" for inline source
+  std::string source;
+};
+
+struct Light {
+  std::string type;  ///< distant | point | ambient
+  Vec3 from{0, 0, 0}, to{0, 0, -1};
+  double intensity = 1;
+  Vec3 color{1, 1, 1};
+};
+
+/// A parameter value: numbers (1 or 3) or a string.
+struct Param {
+  std::vector<double> v;
+  std::string text;
+};
+
+struct ShaderRef {
+  std::string shader;  ///< key into Scene::shaders; empty: none
+  std::map<std::string, Param> params;
+};
+
+struct Transform {
+  Vec3 translate{0, 0, 0};
+  std::array<double, 4> rotate{0, 0, 0, 1};  ///< degrees, axis
+  Vec3 scale{1, 1, 1};
+  /// object-to-world, row-major 4x4: scale, then rotate, then translate
+  std::array<double, 16> matrix() const;
+};
+
+struct Shape {
+  std::string type;  ///< patch | sphere | disk | cylinder
+  std::array<Vec3, 4> P{{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}}};
+  double radius = 1, zmin = -1, zmax = 1, height = 0, thetamax = 360;
+};
+
+struct Object {
+  std::string name;
+  Shape shape;
+  Transform transform;
+  ShaderRef displacement, surface;
+};
+
+struct Scene {
+  Camera camera;
+  RenderSettings render;
+  std::map<std::string, ShaderSource> shaders;
+  std::vector<Light> lights;
+  std::vector<Object> objects;
+  std::vector<std::string> outputs{"rgba", "z", "n", "cost"};
+};
+
+struct Error {
+  std::string path;     ///< JSON path, e.g. "objects[2].shape.radius"
+  std::string message;  ///< e.g. "must be > 0"
+  std::string to_string() const { return path.empty() ? message : path + ": " + message; }
+};
+
+/// Parses and validates scene JSON. `base_dir` resolves shader paths (empty:
+/// paths are refused, as for a farm job, which must carry sources inline).
+/// Collects every error it can; nullopt when there is any.
+std::optional<Scene> parse_scene(const std::string& json_text, const std::string& base_dir,
+                                 std::vector<Error>& errors, const Limits& limits = {});
+std::optional<Scene> load_scene(const std::string& path, std::vector<Error>& errors,
+                                const Limits& limits = {});
+
+}  // namespace relief::scene
