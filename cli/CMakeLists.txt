@@ -1,5 +1,5 @@
 # The relief user CLI: relief_cli holds the commands, main.cpp only parses.
-add_library(relief_cli shader_cmd.cpp)
+add_library(relief_cli shader_cmd.cpp render_cmd.cpp)
 add_library(relief::cli ALIAS relief_cli)
 target_include_directories(relief_cli PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(relief_cli PUBLIC relief::shaders relief::render

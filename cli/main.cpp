@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 
+#include "cli/render_cmd.h"
 #include "cli/shader_cmd.h"
 
 int main(int argc, char** argv) {
@@ -40,6 +41,22 @@ int main(int argc, char** argv) {
   bounds->add_option("--v", o.v, "V0:V1")->required();
   bounds->add_option("--domain", o.domain, "affine, reduced-affine (default) or interval");
 
+  relief::cli::RenderToolOptions ro;
+  CLI::App* rend = app.add_subcommand("render", "render a scene locally into an EXR");
+  rend->add_option("scene", ro.scene, "scene file (.json)")->required();
+  rend->add_option("-o,--output", ro.out, "output EXR")->required();
+  rend->add_option("--png", ro.png, "also write a tone-mapped sRGB preview");
+  rend->add_option("--stats", ro.stats, "write statistics JSON");
+  rend->add_option("--bounds", ro.bounds, "affine, reduced-affine or interval");
+  rend->add_option("--geometry", ro.geometry, "direct or tessellate");
+  rend->add_option("--tessellation", ro.tessellation, "N for an N x N grid");
+  rend->add_option("--tolerance", ro.tolerance, "tolerance in pixel footprints");
+  rend->add_option("--cache", ro.cache, "box-cache budget in bytes, or unlimited");
+  rend->add_option("--threads", ro.threads, "render threads (default: all cores)");
+  rend->add_option("--spp", ro.spp, "samples per pixel");
+  rend->add_option("--crop", ro.crop, "X0,Y0,X1,Y1 (X1, Y1 exclusive)");
+  rend->add_flag("-q,--quiet", ro.quiet, "print nothing on success");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -48,5 +65,6 @@ int main(int argc, char** argv) {
   if (check->parsed()) rc = relief::cli::shader_check(o, std::cout, std::cerr);
   if (eval->parsed()) rc = relief::cli::shader_eval(o, std::cout, std::cerr);
   if (bounds->parsed()) rc = relief::cli::shader_bounds(o, std::cout, std::cerr);
+  if (rend->parsed()) rc = relief::cli::render_command(ro, std::cout, std::cerr);
   return rc;
 }

@@ -1,13 +1,27 @@
 # relief_render: shapes, the direct intersector, and (with the renderer
 # issue) the cache, Embree adapter, shading, film and the relief-worker
 # daemon.
-add_library(relief_render intersect.cpp)
+find_package(TBB REQUIRED)
+find_package(OpenImageIO REQUIRED)
+# Debian's OpenImageIO target names /usr/include/opencv4, which exists only
+# with libopencv-dev: drop include directories that do not exist.
+get_target_property(_oiio_inc OpenImageIO::OpenImageIO INTERFACE_INCLUDE_DIRECTORIES)
+set(_oiio_keep "")
+foreach(_d IN LISTS _oiio_inc)
+  if(EXISTS "${_d}")
+    list(APPEND _oiio_keep "${_d}")
+  endif()
+endforeach()
+set_target_properties(OpenImageIO::OpenImageIO PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_oiio_keep}")
+
+add_library(relief_render intersect.cpp render.cpp)
 add_library(relief::render ALIAS relief_render)
 target_include_directories(relief_render PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(relief_render PUBLIC relief::shaders PRIVATE relief::warnings)
+target_link_libraries(relief_render PUBLIC relief::shaders relief::proto
+                      PRIVATE TBB::tbb OpenImageIO::OpenImageIO relief::warnings)
 
 if(RELIEF_BUILD_TESTS)
-  relief_add_test(render_test SOURCES intersect_test.cpp scene_shaders_test.cpp
-    LIBS relief::render relief::proto LABELS render)
+  relief_add_test(render_test SOURCES intersect_test.cpp scene_shaders_test.cpp render_test.cpp
+    LIBS relief::render relief::proto OpenImageIO::OpenImageIO LABELS render)
   target_compile_definitions(render_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

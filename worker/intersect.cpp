@@ -203,7 +203,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     double u0, u1, v0, v1;
     Box box;
     std::array<double, 2> w;  ///< what e_u and e_v contribute to the box
-    double t0;                ///< where the ray enters the box
+    double t0, t1;            ///< where the ray enters and leaves the box
     double parent_size, grand_size;
     bool parent_flagged;
     int depth;
@@ -217,12 +217,12 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     c.box = bound(u0, u1, v0, v1, &c.w);
     ++stats.range_evals;
     ++stats.boxes_tested;
-    double t1;
-    return slab(r, c.box, c.t0, t1);
+    return slab(r, c.box, c.t0, c.t1);
   };
   std::vector<Cell> stack;  // front to back: the nearer child is pushed last
   stack.reserve(2 * static_cast<std::size_t>(s_.max_depth) + 2);
   std::optional<Hit> best;
+  double best_limit = r.tmax;
   Cell root;
   if (!make(0, 1, 0, 1, root)) return std::nullopt;
   root.parent_size = root.grand_size = fp::kInf;
@@ -246,9 +246,23 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       h.v = 0.5 * (c.v0 + c.v1);
       h.wall = wall && !small;
       if (!h.wall) refine(r, c.u0, c.u1, c.v0, c.v1, h);
-      if (h.t <= r.tmax && (!best || h.t < best->t)) {
+      // A refined hit is exact; an unrefined one is the box's entry, and the
+      // surface it stands for lies somewhere up to the box's exit. A refined
+      // hit before that exit replaces it; pruning keeps every cell that could
+      // hold a hit before the current limit.
+      double limit = h.refined ? h.t : std::min(c.t1, r.tmax);
+      bool take = false;
+      if (!best) {
+        take = h.t <= r.tmax;
+      } else if (h.refined) {
+        take = best->refined ? h.t < best->t : h.t <= best_limit;
+      } else {
+        take = best->refined ? c.t1 < best->t : h.t < best->t;
+      }
+      if (take) {
         best = h;
-        r.tmax = h.t;
+        best_limit = limit;
+        r.tmax = limit;
       }
       if (any && best) return best;
       continue;

@@ -1,0 +1,109 @@
+#include "cli/render_cmd.h"
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <sstream>
+
+#include "proto/scene.h"
+#include "worker/render.h"
+
+namespace relief::cli {
+
+int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& err) {
+  std::vector<scene::Error> errors;
+  auto s = scene::load_scene(o.scene, errors);
+  if (!s) {
+    for (const auto& e : errors) err << o.scene << ": " << e.to_string() << "\n";
+    return 1;
+  }
+  render::RenderOptions ro;
+  if (o.bounds) {
+    if (*o.bounds != "affine" && *o.bounds != "reduced-affine" && *o.bounds != "interval") {
+      err << "error: --bounds must be affine, reduced-affine or interval\n";
+      return 2;
+    }
+    ro.bounds = o.bounds;
+  }
+  if (o.geometry) {
+    if (*o.geometry != "direct" && *o.geometry != "tessellate") {
+      err << "error: --geometry must be direct or tessellate\n";
+      return 2;
+    }
+    s->render.geometry = *o.geometry;
+  }
+  if (o.tessellation) s->render.tessellation = *o.tessellation;
+  if (o.tolerance) {
+    if (!(*o.tolerance > 0)) {
+      err << "error: --tolerance must be > 0\n";
+      return 2;
+    }
+    ro.tolerance_px = o.tolerance;
+  }
+  if (o.spp) {
+    if (*o.spp < 1 || *o.spp > 1024) {
+      err << "error: --spp must be 1 .. 1024\n";
+      return 2;
+    }
+    ro.spp = o.spp;
+  }
+  if (o.cache) {
+    if (*o.cache == "unlimited") {
+      s->render.cache_bytes = -1;
+    } else {
+      char* end = nullptr;
+      long long b = std::strtoll(o.cache->c_str(), &end, 10);
+      if (end == o.cache->c_str() || *end || b < 0) {
+        err << "error: --cache wants a byte count or unlimited\n";
+        return 2;
+      }
+      s->render.cache_bytes = b;
+    }
+  }
+  if (o.crop) {
+    std::array<int, 4> c{};
+    std::stringstream ss(*o.crop);
+    std::string item;
+    int n = 0;
+    while (std::getline(ss, item, ',') && n < 4) c[n++] = std::atoi(item.c_str());
+    if (n != 4) {
+      err << "error: --crop wants X0,Y0,X1,Y1\n";
+      return 2;
+    }
+    ro.crop = c;
+  }
+  ro.threads = o.threads;
+  render::RenderStats st;
+  render::Image img;
+  try {
+    img = render::render(*s, ro, st);
+    render::write_exr(img, o.out);
+    if (!o.png.empty()) render::write_png(img, o.png);
+  } catch (const std::exception& e) {
+    err << e.what() << "\n";
+    return 1;
+  }
+  if (!o.stats.empty()) {
+    nlohmann::json j = {{"time_s", st.time_s},
+                        {"rays", st.rays},
+                        {"range_evals", st.range_evals},
+                        {"boxes_tested", st.boxes_tested},
+                        {"peak_rss_bytes", st.peak_rss_bytes},
+                        {"cache",
+                         {{"limit_bytes", st.cache_limit_bytes},
+                          {"peak_bytes", 0},
+                          {"hits", 0},
+                          {"misses", 0},
+                          {"evictions", 0}}},
+                        {"geometry_bytes", st.geometry_bytes}};
+    std::ofstream(o.stats) << j.dump(2) << "\n";
+  }
+  if (!o.quiet) {
+    out << "wrote " << o.out << (o.png.empty() ? "" : " and " + o.png) << ": " << img.width << "x"
+        << img.height << ", " << st.rays << " rays, " << st.range_evals << " range evaluations, "
+        << st.time_s << " s\n";
+  }
+  return 0;
+}
+
+}  // namespace relief::cli

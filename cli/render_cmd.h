@@ -1,0 +1,22 @@
+// `relief render SCENE.json -o OUT.exr [...]`: a local render.
+#pragma once
+
+#include <iosfwd>
+#include <optional>
+#include <string>
+
+namespace relief::cli {
+
+struct RenderToolOptions {
+  std::string scene, out, png, stats;
+  std::optional<std::string> bounds, geometry, crop;
+  std::optional<double> tolerance;
+  std::optional<int> spp, tessellation;
+  std::optional<std::string> cache;
+  int threads = 0;
+  bool quiet = false;
+};
+
+int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& err);
+
+}  // namespace relief::cli

@@ -1,0 +1,373 @@
+#include "worker/render.h"
+
+#include <sys/resource.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <OpenImageIO/imageio.h>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+
+#include "shaders/compile/compile.h"
+#include "shaders/lang/stock_library.h"
+#include "shaders/tape/eval.h"
+#include "worker/intersect.h"
+
+namespace relief::render {
+namespace {
+
+using V3 = std::array<double, 3>;
+V3 sub(V3 a, V3 b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+V3 add(V3 a, V3 b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
+V3 mul(V3 a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
+double dot(V3 a, V3 b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+V3 cross(V3 a, V3 b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+V3 norm(V3 a) {
+  double l = std::sqrt(dot(a, a));
+  return l > 0 ? mul(a, 1 / l) : a;
+}
+
+using M4 = std::array<double, 16>;
+V3 xform_point(const M4& m, V3 p) {
+  return {m[0] * p[0] + m[1] * p[1] + m[2] * p[2] + m[3],
+          m[4] * p[0] + m[5] * p[1] + m[6] * p[2] + m[7],
+          m[8] * p[0] + m[9] * p[1] + m[10] * p[2] + m[11]};
+}
+V3 xform_vector(const M4& m, V3 v) {
+  return {m[0] * v[0] + m[1] * v[1] + m[2] * v[2], m[4] * v[0] + m[5] * v[1] + m[6] * v[2],
+          m[8] * v[0] + m[9] * v[1] + m[10] * v[2]};
+}
+/// Normals transform by the inverse transpose: n' = (M^-1)^T n.
+V3 xform_normal(const M4& inv, V3 n) {
+  return {inv[0] * n[0] + inv[4] * n[1] + inv[8] * n[2],
+          inv[1] * n[0] + inv[5] * n[1] + inv[9] * n[2],
+          inv[2] * n[0] + inv[6] * n[1] + inv[10] * n[2]};
+}
+M4 inverse(const M4& m) {
+  M4 out{};
+  shading::Matrix4 a;
+  std::copy(m.begin(), m.end(), a.begin());
+  // Gauss-Jordan.
+  double w[4][8];
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 8; ++j) w[i][j] = j < 4 ? a[i * 4 + j] : (j - 4 == i);
+  for (int c = 0; c < 4; ++c) {
+    int p = c;
+    for (int r = c + 1; r < 4; ++r)
+      if (std::fabs(w[r][c]) > std::fabs(w[p][c])) p = r;
+    for (int j = 0; j < 8; ++j) std::swap(w[c][j], w[p][j]);
+    double d = w[c][c];
+    for (int j = 0; j < 8; ++j) w[c][j] /= d;
+    for (int r = 0; r < 4; ++r) {
+      if (r == c) continue;
+      double f = w[r][c];
+      for (int j = 0; j < 8; ++j) w[r][j] -= f * w[c][j];
+    }
+  }
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) out[i * 4 + j] = w[i][j + 4];
+  return out;
+}
+
+struct ObjectData {
+  DisplacedSurface surface;
+  shading::CompiledShader displacement;
+  std::optional<shading::CompiledShader> shader;  ///< surface shader
+  M4 to_world, to_object;
+  double max_scale = 1;
+};
+
+shading::CompiledShader compile_ref(const scene::Scene& s, const scene::ShaderRef& ref,
+                                    const char* fallback, int lights, const M4& to_object) {
+  shading::CompileOptions co;
+  co.lights = lights;
+  for (const auto& [k, v] : ref.params) co.params[k] = shading::ParamValue{v.v, v.text};
+  shading::Matrix4 m;
+  std::copy(to_object.begin(), to_object.end(), m.begin());
+  co.to_space["object"] = m;
+  co.to_space["shader"] = m;
+  std::string file = "builtin.sl", source = fallback;
+  if (!ref.shader.empty()) {
+    const scene::ShaderSource& src = s.shaders.at(ref.shader);
+    file = src.file;
+    source = src.source;
+  }
+  lang::Diagnostics d;
+  auto sh = shading::compile_shader(file, source, lang::stock_library(), d, co);
+  if (!sh) throw std::runtime_error(d.to_string());
+  return *sh;
+}
+
+geo::ShapeParams shape_of(const scene::Shape& sh) {
+  geo::ShapeParams p;
+  geo::parse_shape_type(sh.type, p.type);
+  for (int i = 0; i < 4; ++i) p.corners[i] = sh.P[i];
+  p.radius = sh.radius;
+  p.zmin = sh.zmin;
+  p.zmax = sh.zmax;
+  p.height = sh.height;
+  p.thetamax = sh.thetamax;
+  return p;
+}
+
+/// The per-thread state: one intersector per object.
+struct ThreadState {
+  std::vector<std::unique_ptr<Intersector>> isect;
+  std::vector<std::unique_ptr<tape::Evaluator<double>>> shade;
+  std::uint64_t rays = 0;
+  IntersectStats stats;
+};
+
+struct Found {
+  std::size_t object;
+  Hit hit;
+};
+
+}  // namespace
+
+Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats) {
+  auto t_start = std::chrono::steady_clock::now();
+  std::string bounds = opt.bounds.value_or(s.render.bounds);
+  BoundsDomain dom = bounds == "affine"     ? BoundsDomain::kAffine
+                     : bounds == "interval" ? BoundsDomain::kInterval
+                                            : BoundsDomain::kReducedAffine;
+  if (s.render.geometry == "tessellate") {
+    throw std::runtime_error("render: geometry \"tessellate\" is not implemented yet");
+  }
+  int lights = 0;
+  V3 ambient{0, 0, 0};
+  for (const scene::Light& l : s.lights) {
+    if (l.type == "ambient") {
+      ambient = add(ambient, mul(l.color, l.intensity));
+    } else {
+      ++lights;
+    }
+  }
+  // Compile every object's shaders once (specialized to its parameters).
+  std::vector<ObjectData> objs(s.objects.size());
+  for (std::size_t i = 0; i < s.objects.size(); ++i) {
+    const scene::Object& o = s.objects[i];
+    ObjectData& d = objs[i];
+    d.to_world = o.transform.matrix();
+    d.to_object = inverse(d.to_world);
+    d.max_scale = std::max({std::fabs(o.transform.scale[0]), std::fabs(o.transform.scale[1]),
+                            std::fabs(o.transform.scale[2])});
+    d.displacement = compile_ref(s, o.displacement, "displacement none() { }", 0, d.to_object);
+    d.shader = compile_ref(s, o.surface,
+                           "surface defaultsurface() { normal Nf = faceforward(normalize(N), I); "
+                           "Oi = Os; Ci = Os * Cs * (ambient() + diffuse(Nf)); }",
+                           lights, d.to_object);
+    d.surface.shape = shape_of(o.shape);
+    d.surface.shader = &d.displacement;
+    d.surface.tolerance_px = opt.tolerance_px.value_or(s.render.tolerance_px);
+    d.surface.domain = dom;
+  }
+  const scene::Camera& cam = s.camera;
+  int spp = opt.spp.value_or(cam.spp);
+  std::array<int, 4> crop = opt.crop.value_or(std::array<int, 4>{0, 0, cam.width, cam.height});
+  if (crop[0] < 0 || crop[1] < 0 || crop[2] > cam.width || crop[3] > cam.height ||
+      crop[0] >= crop[2] || crop[1] >= crop[3]) {
+    throw std::runtime_error("render: --crop must lie inside the image and be non-empty");
+  }
+  Image img;
+  img.width = crop[2] - crop[0];
+  img.height = crop[3] - crop[1];
+  img.pixels.assign(static_cast<std::size_t>(img.width) * img.height * Image::kChannels, 0.0f);
+
+  V3 f = norm(sub(cam.look_at, cam.eye));
+  V3 right = norm(cross(f, cam.up));
+  V3 up = cross(right, f);
+  double half = std::tan(cam.fov_deg * M_PI / 360.0);
+  double px = 2.0 * half / std::min(cam.width, cam.height);  // one pixel, per unit distance
+
+  tbb::enumerable_thread_specific<ThreadState> tls([&] {
+    ThreadState ts;
+    for (const ObjectData& d : objs) {
+      ts.isect.push_back(std::make_unique<Intersector>(d.surface));
+      ts.shade.push_back(std::make_unique<tape::Evaluator<double>>(d.shader->shade));
+    }
+    return ts;
+  });
+
+  auto trace = [&](ThreadState& ts, const V3& o, const V3& dir, double f0, double f1, bool any,
+                   double tmax) -> std::optional<Found> {
+    std::optional<Found> best;
+    for (std::size_t i = 0; i < objs.size(); ++i) {
+      const ObjectData& d = objs[i];
+      Ray r;
+      V3 oo = xform_point(d.to_object, o), dd = xform_vector(d.to_object, dir);
+      r.o = oo;
+      r.d = dd;
+      r.tmin = 1e-9;
+      r.tmax = best ? best->hit.t : tmax;
+      r.footprint0 = f0 / d.max_scale;
+      r.footprint1 = f1 / d.max_scale;
+      if (any) {
+        if (ts.isect[i]->occluded(r, ts.stats)) return Found{i, Hit{}};
+        continue;
+      }
+      auto h = ts.isect[i]->closest(r, ts.stats);
+      if (h && (!best || h->t < best->hit.t)) best = Found{i, *h};
+    }
+    return best;
+  };
+
+  auto shade_pixel = [&](ThreadState& ts, int x, int y, float* out) {
+    std::uint64_t evals0 = ts.stats.range_evals;
+    int m = static_cast<int>(std::ceil(std::sqrt(double(spp))));
+    double acc[4] = {0, 0, 0, 0};
+    for (int k = 0; k < spp; ++k) {
+      // Stratified, deterministic: cell k of an m x m grid, at its centre
+      // (spp 1: the pixel centre).
+      double sx = (k % m + 0.5) / m, sy = (k / m + 0.5) / m;
+      double ndc_x = (x + sx - cam.width * 0.5) * px;
+      double ndc_y = -(y + sy - cam.height * 0.5) * px;
+      V3 dir = add(f, add(mul(right, ndc_x), mul(up, ndc_y)));
+      ++ts.rays;
+      auto found = trace(ts, cam.eye, dir, 0.0, px * std::sqrt(dot(dir, dir)), false, 1e300);
+      if (!found) continue;
+      const ObjectData& d = objs[found->object];
+      // Position and normal at the hit, from the Dual hit tape in object space.
+      V3 P = add(cam.eye, mul(dir, found->hit.t));
+      // Normal: the displacement shader's N (calculatenormal), by the Dual tape.
+      tape::Evaluator<Dual> nev(d.displacement.hit);
+      Dual du = Dual::variable(found->hit.u, 0), dv = Dual::variable(found->hit.v, 1);
+      auto sp = geo::evaluate(d.surface.shape, du, dv);
+      geo::bind_globals([&](const std::string& n, const Dual& v) { nev.set_input(n, v); }, sp, du,
+                        dv, 1e-3, 1e-3, {0, 0, 0});
+      nev.run();
+      const auto& Nreg = *d.displacement.hit.find_output("N");
+      V3 No{nev.reg(Nreg[0]).v, nev.reg(Nreg[1]).v, nev.reg(Nreg[2]).v};
+      V3 N = norm(xform_normal(d.to_object, No));
+      if (dot(N, dir) > 0) N = mul(N, -1);  // face the viewer for shading and shadows
+      // Surface shading in double: lights as inputs.
+      tape::Evaluator<double>& sev = *ts.shade[found->object];
+      auto set3 = [&](const std::string& n, V3 v) {
+        for (int c = 0; c < 3; ++c) sev.set_input(shading::component_name(n, c), v[c]);
+      };
+      set3("P", P);
+      set3("N", N);
+      set3("Ng", N);
+      set3("I", sub(P, cam.eye));
+      set3("E", cam.eye);
+      set3("Cs", {1, 1, 1});
+      set3("Os", {1, 1, 1});
+      set3("ambient", ambient);
+      sev.set_input("u", found->hit.u);
+      sev.set_input("v", found->hit.v);
+      sev.set_input("s", found->hit.u);
+      sev.set_input("t", found->hit.v);
+      int li = 0;
+      for (const scene::Light& l : s.lights) {
+        if (l.type == "ambient") continue;
+        V3 L = l.type == "point" ? sub(l.from, P) : sub(l.from, l.to);
+        V3 cl = mul(l.color, l.intensity);
+        if (l.type == "point") cl = mul(cl, 1.0 / std::max(dot(L, L), 1e-300));
+        if (s.render.shadows && dot(L, N) > 0) {
+          // Offset along the normal by the pixel footprint at the hit, so the
+          // shadow ray does not find the surface it starts on.
+          double off = 2.0 * d.surface.tolerance_px * px * found->hit.t * std::sqrt(dot(dir, dir));
+          V3 o = add(P, mul(N, off));
+          double tmax = l.type == "point" ? 1.0 : 1e300;
+          ++ts.rays;
+          if (trace(ts, o, L, px * found->hit.t, 0.0, true, tmax)) cl = {0, 0, 0};
+        }
+        set3("L" + std::to_string(li), L);
+        set3("Cl" + std::to_string(li), cl);
+        ++li;
+      }
+      sev.run();
+      const auto& ci = *d.shader->shade.find_output("Ci");
+      const auto& oi = *d.shader->shade.find_output("Oi");
+      for (int c = 0; c < 3; ++c) acc[c] += sev.reg(ci[c]);
+      acc[3] += (sev.reg(oi[0]) + sev.reg(oi[1]) + sev.reg(oi[2])) / 3.0;
+      if (k == 0) {
+        out[4] = static_cast<float>(found->hit.t * dot(dir, f));
+        out[5] = static_cast<float>(N[0]);
+        out[6] = static_cast<float>(N[1]);
+        out[7] = static_cast<float>(N[2]);
+      }
+    }
+    for (int c = 0; c < 4; ++c) out[c] = static_cast<float>(acc[c] / spp);
+    if (out[3] == 0.0f && out[4] == 0.0f) out[4] = std::numeric_limits<float>::infinity();
+    out[8] = static_cast<float>(ts.stats.range_evals - evals0);
+  };
+
+  int threads = opt.threads > 0 ? opt.threads : tbb::info::default_concurrency();
+  tbb::global_control gc(tbb::global_control::max_allowed_parallelism, threads);
+  int tile = s.render.tile;
+  int tiles_x = (img.width + tile - 1) / tile, tiles_y = (img.height + tile - 1) / tile;
+  std::atomic<bool> failed{false};
+  std::string failure;
+  tbb::parallel_for(0, tiles_x * tiles_y, [&](int ti) {
+    ThreadState& ts = tls.local();
+    int tx = (ti % tiles_x) * tile, ty = (ti / tiles_x) * tile;
+    for (int y = ty; y < std::min(ty + tile, img.height); ++y)
+      for (int x = tx; x < std::min(tx + tile, img.width); ++x) {
+        try {
+          shade_pixel(ts, crop[0] + x, crop[1] + y, img.at(x, y));
+        } catch (const std::exception& e) {
+          if (!failed.exchange(true)) failure = e.what();
+        }
+      }
+  });
+  if (failed) throw std::runtime_error(failure);
+  for (const ThreadState& ts : tls) {
+    stats.rays += ts.rays;
+    stats.range_evals += ts.stats.range_evals;
+    stats.boxes_tested += ts.stats.boxes_tested;
+  }
+  stats.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  struct rusage ru;
+  getrusage(RUSAGE_SELF, &ru);
+  stats.peak_rss_bytes = static_cast<std::uint64_t>(ru.ru_maxrss) * 1024;
+  stats.cache_limit_bytes = s.render.cache_bytes;
+  return img;
+}
+
+void write_exr(const Image& img, const std::string& path) {
+  auto out = OIIO::ImageOutput::create(path);
+  if (!out) throw std::runtime_error("cannot create " + path + ": " + OIIO::geterror());
+  OIIO::ImageSpec spec(img.width, img.height, Image::kChannels, OIIO::TypeDesc::FLOAT);
+  spec.channelnames = {"R", "G", "B", "A", "Z", "N.X", "N.Y", "N.Z", "cost"};
+  spec.alpha_channel = 3;
+  spec.z_channel = 4;
+  spec.attribute("compression", "zip");
+  if (!out->open(path, spec))
+    throw std::runtime_error("cannot write " + path + ": " + out->geterror());
+  if (!out->write_image(OIIO::TypeDesc::FLOAT, img.pixels.data())) {
+    throw std::runtime_error("cannot write " + path + ": " + out->geterror());
+  }
+  out->close();
+}
+
+void write_png(const Image& img, const std::string& path) {
+  std::vector<unsigned char> px(static_cast<std::size_t>(img.width) * img.height * 4);
+  auto srgb = [](double c) {
+    c = std::clamp(c, 0.0, 1.0);
+    c = c <= 0.0031308 ? 12.92 * c : 1.055 * std::pow(c, 1 / 2.4) - 0.055;
+    return static_cast<unsigned char>(std::lround(c * 255));
+  };
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      const float* p = img.at(x, y);
+      unsigned char* q = &px[(static_cast<std::size_t>(y) * img.width + x) * 4];
+      for (int c = 0; c < 3; ++c) q[c] = srgb(p[c]);
+      q[3] = static_cast<unsigned char>(std::lround(std::clamp(double(p[3]), 0.0, 1.0) * 255));
+    }
+  auto out = OIIO::ImageOutput::create(path);
+  if (!out) throw std::runtime_error("cannot create " + path + ": " + OIIO::geterror());
+  OIIO::ImageSpec spec(img.width, img.height, 4, OIIO::TypeDesc::UINT8);
+  if (!out->open(path, spec) || !out->write_image(OIIO::TypeDesc::UINT8, px.data())) {
+    throw std::runtime_error("cannot write " + path + ": " + out->geterror());
+  }
+  out->close();
+}
+
+}  // namespace relief::render

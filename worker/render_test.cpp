@@ -1,0 +1,120 @@
+// relief render: determinism across threads and crops, depth of an
+// undisplaced sphere, and EXR output with the contract channels.
+#include "worker/render.h"
+
+#include <gtest/gtest.h>
+
+#include <OpenImageIO/imageio.h>
+#include <cmath>
+#include <cstring>
+
+namespace relief::render {
+namespace {
+
+scene::Scene small_scene(const char* displacement) {
+  std::string text = std::string(R"({
+    "camera": {"eye": [0, -3, 2], "look_at": [0, 0, 0], "up": [0, 0, 1], "fov_deg": 40,
+               "width": 48, "height": 40, "spp": 1},
+    "render": {"tile": 8},
+    "shaders": {"d": {"source": ")") +
+                     displacement + R"("}},
+    "lights": [{"type": "distant", "from": [1, -1, 2], "to": [0, 0, 0]}, {"type": "ambient", "intensity": 0.1}],
+    "objects": [{"shape": {"type": "sphere", "radius": 1}, "displacement": {"shader": "d"}}]
+  })";
+  std::vector<scene::Error> errs;
+  auto s = scene::parse_scene(text, "", errs);
+  EXPECT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
+  return *s;
+}
+
+TEST(Render, BitIdenticalForAnyThreadCountAndCrop) {
+  scene::Scene s = small_scene("displacement d() { P += 0.1 * snoise(P * 4) * normalize(N); }");
+  RenderStats st;
+  RenderOptions one, two;
+  one.threads = 1;
+  two.threads = 2;
+  Image a = render(s, one, st), b = render(s, two, st);
+  ASSERT_EQ(a.pixels.size(), b.pixels.size());
+  EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)), 0);
+  // Crops assembled together equal the full render.
+  RenderOptions left = two, right = two;
+  left.crop = std::array<int, 4>{0, 0, 20, 40};
+  right.crop = std::array<int, 4>{20, 0, 48, 40};
+  Image l = render(s, left, st), r = render(s, right, st);
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 48; ++x) {
+      const float* want = a.at(x, y);
+      const float* got = x < 20 ? l.at(x, y) : r.at(x - 20, y);
+      EXPECT_EQ(std::memcmp(want, got, Image::kChannels * sizeof(float)), 0) << x << "," << y;
+    }
+}
+
+TEST(Render, DepthOfAnUndisplacedSphereIsAnalytic) {
+  scene::Scene s = small_scene("displacement d() { }");
+  RenderStats st;
+  Image img = render(s, RenderOptions{}, st);
+  // The centre ray (between pixels 23 and 24 horizontally) -- use pixel (24, 20)
+  // and compare with the analytic distance along the view axis.
+  const scene::Camera& c = s.camera;
+  double len = std::sqrt(13.0);
+  double f[3] = {0, 3 / len, -2 / len};
+  double right[3] = {1, 0, 0};
+  double up[3] = {f[1] * right[2] - f[2] * right[1], f[2] * right[0] - f[0] * right[2],
+                  f[0] * right[1] - f[1] * right[0]};
+  up[0] = -up[0];
+  up[1] = -up[1];
+  up[2] = -up[2];
+  double px = 2 * std::tan(c.fov_deg * M_PI / 360) / 40;
+  int hits = 0, exact = 0;
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 48; ++x) {
+      double nx = (x + 0.5 - 24) * px, ny = -(y + 0.5 - 20) * px;
+      double d[3], o[3] = {0, -3, 2};
+      for (int k = 0; k < 3; ++k) d[k] = f[k] + right[k] * nx + up[k] * ny;
+      // |o + t d|^2 = 1
+      double A = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+      double B = 2 * (o[0] * d[0] + o[1] * d[1] + o[2] * d[2]);
+      double C = o[0] * o[0] + o[1] * o[1] + o[2] * o[2] - 1;
+      double disc = B * B - 4 * A * C;
+      const float* p = img.at(x, y);
+      if (disc < 1e-3) continue;  // away from the silhouette
+      double t = (-B - std::sqrt(disc)) / (2 * A);
+      ASSERT_GT(p[3], 0.0f) << x << "," << y;
+      // Z is the depth along the view axis (|f| = 1, and d.f = 1). Where
+      // Newton refines, it is exact; where it cannot (near the pole, where
+      // the parameterization is singular) the hit is the box's, within the
+      // tolerance of half a pixel footprint. Analytic intersection of
+      // undisplaced objects (issue 4) will make every pixel exact.
+      // A box hit is the entry of a box at most that wide: along the ray it
+      // errs by at most the box diagonal, sqrt(3) times its width.
+      double tol = std::sqrt(3.0) * 0.5 * px * t * std::sqrt(A) + 1e-9;
+      EXPECT_NEAR(p[4], t, tol) << x << "," << y;
+      exact += std::fabs(p[4] - t) < 1e-5 * t;
+      ++hits;
+    }
+  EXPECT_GT(hits, 200);
+  EXPECT_GT(exact, hits * 8 / 10);  // Newton refined most pixels
+  // A miss has Z = +inf and A = 0.
+  EXPECT_EQ(img.at(0, 0)[3], 0.0f);
+  EXPECT_TRUE(std::isinf(img.at(0, 0)[4]));
+}
+
+TEST(Render, ExrHasTheContractChannels) {
+  scene::Scene s = small_scene("displacement d() { }");
+  RenderStats st;
+  Image img = render(s, RenderOptions{}, st);
+  std::string path = ::testing::TempDir() + "/relief_render_test.exr";
+  write_exr(img, path);
+  auto in = OIIO::ImageInput::open(path);
+  ASSERT_TRUE(in);
+  const OIIO::ImageSpec& spec = in->spec();
+  EXPECT_EQ(spec.width, 48);
+  EXPECT_EQ(spec.height, 40);
+  std::vector<std::string> want = {"R", "G", "B", "A", "Z", "N.X", "N.Y", "N.Z", "cost"};
+  for (const std::string& c : want) EXPECT_GE(spec.channelindex(c), 0) << c;
+  EXPECT_GT(st.range_evals, 0u);
+  EXPECT_GT(st.rays, 0u);
+}
+
+}  // namespace
+}  // namespace relief::render
