@@ -15,6 +15,7 @@
 #include "shaders/compile/compile.h"
 #include "shaders/lang/stock_library.h"
 #include "shaders/tape/eval.h"
+#include "worker/analytic.h"
 #include "worker/intersect.h"
 
 namespace relief::render {
@@ -81,6 +82,7 @@ struct ObjectData {
   std::optional<shading::CompiledShader> shader;  ///< surface shader
   M4 to_world, to_object;
   double max_scale = 1;
+  bool undisplaced = false;  ///< no displacement shader: exact analytic intersection
 };
 
 shading::CompiledShader compile_ref(const scene::Scene& s, const scene::ShaderRef& ref,
@@ -164,6 +166,7 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
                            "Oi = Os; Ci = Os * Cs * (ambient() + diffuse(Nf)); }",
                            lights, d.to_object);
     d.surface.shape = shape_of(o.shape);
+    d.undisplaced = o.displacement.shader.empty();
     d.surface.shader = &d.displacement;
     d.surface.tolerance_px = opt.tolerance_px.value_or(s.render.tolerance_px);
     d.surface.domain = dom;
@@ -208,6 +211,12 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
       r.tmax = best ? best->hit.t : tmax;
       r.footprint0 = f0 / d.max_scale;
       r.footprint1 = f1 / d.max_scale;
+      if (d.undisplaced) {
+        auto h = intersect_analytic(d.surface.shape, r);
+        if (h && any) return Found{i, *h};
+        if (h && (!best || h->t < best->hit.t)) best = Found{i, *h};
+        continue;
+      }
       if (any) {
         if (ts.isect[i]->occluded(r, ts.stats)) return Found{i, Hit{}};
         continue;
@@ -235,15 +244,22 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
       const ObjectData& d = objs[found->object];
       // Position and normal at the hit, from the Dual hit tape in object space.
       V3 P = add(cam.eye, mul(dir, found->hit.t));
-      // Normal: the displacement shader's N (calculatenormal), by the Dual tape.
-      tape::Evaluator<Dual> nev(d.displacement.hit);
-      Dual du = Dual::variable(found->hit.u, 0), dv = Dual::variable(found->hit.v, 1);
-      auto sp = geo::evaluate(d.surface.shape, du, dv);
-      geo::bind_globals([&](const std::string& n, const Dual& v) { nev.set_input(n, v); }, sp, du,
-                        dv, 1e-3, 1e-3, {0, 0, 0});
-      nev.run();
-      const auto& Nreg = *d.displacement.hit.find_output("N");
-      V3 No{nev.reg(Nreg[0]).v, nev.reg(Nreg[1]).v, nev.reg(Nreg[2]).v};
+      // Normal: the shape's, or the displacement shader's N (calculatenormal)
+      // by the Dual hit tape.
+      V3 No;
+      if (d.undisplaced) {
+        auto sp0 = geo::evaluate(d.surface.shape, found->hit.u, found->hit.v);
+        No = {sp0.N.x, sp0.N.y, sp0.N.z};
+      } else {
+        tape::Evaluator<Dual> nev(d.displacement.hit);
+        Dual du = Dual::variable(found->hit.u, 0), dv = Dual::variable(found->hit.v, 1);
+        auto sp = geo::evaluate(d.surface.shape, du, dv);
+        geo::bind_globals([&](const std::string& n, const Dual& v) { nev.set_input(n, v); }, sp, du,
+                          dv, 1e-3, 1e-3, {0, 0, 0});
+        nev.run();
+        const auto& Nreg = *d.displacement.hit.find_output("N");
+        No = {nev.reg(Nreg[0]).v, nev.reg(Nreg[1]).v, nev.reg(Nreg[2]).v};
+      }
       V3 N = norm(xform_normal(d.to_object, No));
       if (dot(N, dir) > 0) N = mul(N, -1);  // face the viewer for shading and shadows
       // Surface shading in double: lights as inputs.

@@ -4,9 +4,10 @@
 // independently of threads and tile order, so the output is bit-identical
 // for any --threads.
 //
+// Objects without displacement are intersected analytically (analytic.h).
 // Not yet (issue 4): Embree as the scene BVH (objects are tested one by one
-// against their root boxes), analytic intersection of undisplaced objects,
-// the tessellation baseline, the box cache (issue 5), a progress bar.
+// against their root boxes), the tessellation baseline, the box cache
+// (issue 5), a progress bar.
 #pragma once
 
 #include <array>

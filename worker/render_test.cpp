@@ -49,8 +49,9 @@ TEST(Render, BitIdenticalForAnyThreadCountAndCrop) {
     }
 }
 
-TEST(Render, DepthOfAnUndisplacedSphereIsAnalytic) {
-  scene::Scene s = small_scene("displacement d() { }");
+/// The sphere's depth at every pixel; `exact_share` of the hits within 1e-5
+/// relative, the rest within a box diagonal of half a pixel footprint.
+void check_sphere_depth(const scene::Scene& s, double exact_share) {
   RenderStats st;
   Image img = render(s, RenderOptions{}, st);
   // The centre ray (between pixels 23 and 24 horizontally) -- use pixel (24, 20)
@@ -93,10 +94,30 @@ TEST(Render, DepthOfAnUndisplacedSphereIsAnalytic) {
       ++hits;
     }
   EXPECT_GT(hits, 200);
-  EXPECT_GT(exact, hits * 8 / 10);  // Newton refined most pixels
+  EXPECT_GE(exact, hits * exact_share);
   // A miss has Z = +inf and A = 0.
   EXPECT_EQ(img.at(0, 0)[3], 0.0f);
   EXPECT_TRUE(std::isinf(img.at(0, 0)[4]));
+}
+
+TEST(Render, UndisplacedSphereDepthIsAnalytic) {
+  // No displacement shader: the exact analytic intersection.
+  std::vector<scene::Error> errs;
+  auto s = scene::parse_scene(R"({
+    "camera": {"eye": [0, -3, 2], "look_at": [0, 0, 0], "up": [0, 0, 1], "fov_deg": 40,
+               "width": 48, "height": 40},
+    "render": {"tile": 8},
+    "objects": [{"shape": {"type": "sphere", "radius": 1}}]})",
+                              "", errs);
+  ASSERT_TRUE(s);
+  check_sphere_depth(*s, 1.0);
+}
+
+TEST(Render, DirectIntersectionOfAFlatDisplacementStaysWithinTolerance) {
+  // The same sphere through the range machinery: Newton refines most pixels,
+  // and the rest (near the pole, where the parameterization is singular)
+  // stay within the tolerance.
+  check_sphere_depth(small_scene("displacement d() { }"), 0.8);
 }
 
 TEST(Render, ExrHasTheContractChannels) {
