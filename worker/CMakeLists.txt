@@ -2,6 +2,7 @@
 # issue) the cache, Embree adapter, shading, film and the relief-worker
 # daemon.
 find_package(TBB REQUIRED)
+find_package(embree 3 REQUIRED)
 find_package(OpenImageIO REQUIRED)
 # Debian's OpenImageIO target names /usr/include/opencv4, which exists only
 # with libopencv-dev: drop include directories that do not exist.
@@ -14,11 +15,11 @@ foreach(_d IN LISTS _oiio_inc)
 endforeach()
 set_target_properties(OpenImageIO::OpenImageIO PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_oiio_keep}")
 
-add_library(relief_render intersect.cpp analytic.cpp render.cpp)
+add_library(relief_render intersect.cpp analytic.cpp embree_scene.cpp render.cpp)
 add_library(relief::render ALIAS relief_render)
 target_include_directories(relief_render PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(relief_render PUBLIC relief::shaders relief::proto
-                      PRIVATE TBB::tbb OpenImageIO::OpenImageIO relief::warnings)
+                      PRIVATE TBB::tbb OpenImageIO::OpenImageIO embree relief::warnings)
 
 if(RELIEF_BUILD_TESTS)
   relief_add_test(render_test SOURCES intersect_test.cpp analytic_test.cpp scene_shaders_test.cpp render_test.cpp

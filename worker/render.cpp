@@ -16,6 +16,7 @@
 #include "shaders/lang/stock_library.h"
 #include "shaders/tape/eval.h"
 #include "worker/analytic.h"
+#include "worker/embree_scene.h"
 #include "worker/intersect.h"
 
 namespace relief::render {
@@ -118,18 +119,107 @@ geo::ShapeParams shape_of(const scene::Shape& sh) {
   return p;
 }
 
-/// The per-thread state: one intersector per object.
-struct ThreadState {
+/// The per-thread state: one intersector per object, and the query the BVH
+/// calls back for each candidate object of the current ray.
+struct ThreadState final : SceneQuery {
   std::vector<std::unique_ptr<Intersector>> isect;
   std::vector<std::unique_ptr<tape::Evaluator<double>>> shade;
   std::uint64_t rays = 0;
   IntersectStats stats;
+  // The current ray, in world space, and the objects' data.
+  const std::vector<ObjectData>* objs = nullptr;
+  std::array<double, 3> o{}, d{};
+  double tmin = 1e-9, f0 = 0, f1 = 0;
+  std::vector<Hit> last;  ///< per object: its last hit
+
+  Ray object_ray(unsigned i, double tmax) const;
+  std::optional<double> intersect(unsigned object, double tmax) override;
+  bool occluded(unsigned object, double tmax) override;
 };
 
 struct Found {
   std::size_t object;
   Hit hit;
 };
+
+Ray ThreadState::object_ray(unsigned i, double tmax) const {
+  const ObjectData& od = (*objs)[i];
+  Ray r;
+  r.o = xform_point(od.to_object, o);
+  r.d = xform_vector(od.to_object, d);
+  r.tmin = tmin;
+  r.tmax = tmax;
+  r.footprint0 = f0 / od.max_scale;
+  r.footprint1 = f1 / od.max_scale;
+  return r;
+}
+
+std::optional<double> ThreadState::intersect(unsigned i, double tmax) {
+  const ObjectData& od = (*objs)[i];
+  Ray r = object_ray(i, tmax);
+  std::optional<Hit> h =
+      od.undisplaced ? intersect_analytic(od.surface.shape, r) : isect[i]->closest(r, stats);
+  if (!h) return std::nullopt;
+  last[i] = *h;
+  return h->t;
+}
+
+bool ThreadState::occluded(unsigned i, double tmax) {
+  const ObjectData& od = (*objs)[i];
+  Ray r = object_ray(i, tmax);
+  if (od.undisplaced) return intersect_analytic(od.surface.shape, r).has_value();
+  return isect[i]->occluded(r, stats);
+}
+
+/// The object's box in world space: the union of range boxes over cells of
+/// the parameter domain (the root cell, split further where a box is
+/// unbounded, e.g. where normalize(N) over a whole sphere meets the zero
+/// vector), its corners mapped to world and padded for the rounding of that
+/// map. A box still unbounded after 4096 cells stays unbounded.
+void cell_union(Intersector& is, double u0, double u1, double v0, double v1, int depth, Box& acc,
+                bool& unbounded) {
+  Box b = is.bound(u0, u1, v0, v1);
+  if (b.unbounded()) {
+    if (depth >= 6) {
+      unbounded = true;
+      return;
+    }
+    double mu = 0.5 * (u0 + u1), mv = 0.5 * (v0 + v1);
+    cell_union(is, u0, mu, v0, mv, depth + 1, acc, unbounded);
+    cell_union(is, mu, u1, v0, mv, depth + 1, acc, unbounded);
+    cell_union(is, u0, mu, mv, v1, depth + 1, acc, unbounded);
+    cell_union(is, mu, u1, mv, v1, depth + 1, acc, unbounded);
+    return;
+  }
+  for (int k = 0; k < 3; ++k) {
+    acc.lo[k] = std::min(acc.lo[k], b.lo[k]);
+    acc.hi[k] = std::max(acc.hi[k], b.hi[k]);
+  }
+}
+
+std::array<double, 6> world_box(Intersector& is, const ObjectData& d) {
+  Box b;
+  b.lo = {fp::kInf, fp::kInf, fp::kInf};
+  b.hi = {-fp::kInf, -fp::kInf, -fp::kInf};
+  bool unbounded = false;
+  cell_union(is, 0, 1, 0, 1, 0, b, unbounded);
+  if (unbounded) return {-fp::kInf, -fp::kInf, -fp::kInf, fp::kInf, fp::kInf, fp::kInf};
+  std::array<double, 6> w{fp::kInf, fp::kInf, fp::kInf, -fp::kInf, -fp::kInf, -fp::kInf};
+  for (int c = 0; c < 8; ++c) {
+    V3 p{c & 1 ? b.hi[0] : b.lo[0], c & 2 ? b.hi[1] : b.lo[1], c & 4 ? b.hi[2] : b.lo[2]};
+    V3 q = xform_point(d.to_world, p);
+    for (int k = 0; k < 3; ++k) {
+      w[k] = std::min(w[k], q[k]);
+      w[3 + k] = std::max(w[3 + k], q[k]);
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    double pad = 1e-9 * (std::fabs(w[k]) + std::fabs(w[3 + k]) + 1e-300);
+    w[k] -= pad;
+    w[3 + k] += pad;
+  }
+  return w;
+}
 
 }  // namespace
 
@@ -189,42 +279,42 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
   double half = std::tan(cam.fov_deg * M_PI / 360.0);
   double px = 2.0 * half / std::min(cam.width, cam.height);  // one pixel, per unit distance
 
-  tbb::enumerable_thread_specific<ThreadState> tls([&] {
-    ThreadState ts;
+  auto make_state = [&] {
+    auto ts = std::make_unique<ThreadState>();
+    ts->objs = &objs;
+    ts->last.resize(objs.size());
     for (const ObjectData& d : objs) {
-      ts.isect.push_back(std::make_unique<Intersector>(d.surface));
-      ts.shade.push_back(std::make_unique<tape::Evaluator<double>>(d.shader->shade));
+      ts->isect.push_back(std::make_unique<Intersector>(d.surface));
+      ts->shade.push_back(std::make_unique<tape::Evaluator<double>>(d.shader->shade));
     }
     return ts;
-  });
+  };
+  tbb::enumerable_thread_specific<std::unique_ptr<ThreadState>> tls(make_state);
+
+  // The scene BVH over the objects' world boxes (Embree).
+  std::vector<std::array<double, 6>> boxes;
+  {
+    auto ts = make_state();
+    for (std::size_t i = 0; i < objs.size(); ++i)
+      boxes.push_back(world_box(*ts->isect[i], objs[i]));
+    stats.range_evals += objs.size();
+  }
+  EmbreeScene bvh(boxes);
+  stats.geometry_bytes = bvh.bvh_bytes();
 
   auto trace = [&](ThreadState& ts, const V3& o, const V3& dir, double f0, double f1, bool any,
                    double tmax) -> std::optional<Found> {
-    std::optional<Found> best;
-    for (std::size_t i = 0; i < objs.size(); ++i) {
-      const ObjectData& d = objs[i];
-      Ray r;
-      V3 oo = xform_point(d.to_object, o), dd = xform_vector(d.to_object, dir);
-      r.o = oo;
-      r.d = dd;
-      r.tmin = 1e-9;
-      r.tmax = best ? best->hit.t : tmax;
-      r.footprint0 = f0 / d.max_scale;
-      r.footprint1 = f1 / d.max_scale;
-      if (d.undisplaced) {
-        auto h = intersect_analytic(d.surface.shape, r);
-        if (h && any) return Found{i, *h};
-        if (h && (!best || h->t < best->hit.t)) best = Found{i, *h};
-        continue;
-      }
-      if (any) {
-        if (ts.isect[i]->occluded(r, ts.stats)) return Found{i, Hit{}};
-        continue;
-      }
-      auto h = ts.isect[i]->closest(r, ts.stats);
-      if (h && (!best || h->t < best->hit.t)) best = Found{i, *h};
+    ts.o = o;
+    ts.d = dir;
+    ts.f0 = f0;
+    ts.f1 = f1;
+    if (any) {
+      if (bvh.occluded(o, dir, ts.tmin, tmax, ts)) return Found{0, Hit{}};
+      return std::nullopt;
     }
-    return best;
+    auto h = bvh.intersect(o, dir, ts.tmin, tmax, ts);
+    if (!h) return std::nullopt;
+    return Found{h->first, ts.last[h->first]};
   };
 
   auto shade_pixel = [&](ThreadState& ts, int x, int y, float* out) {
@@ -322,7 +412,7 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
   std::atomic<bool> failed{false};
   std::string failure;
   tbb::parallel_for(0, tiles_x * tiles_y, [&](int ti) {
-    ThreadState& ts = tls.local();
+    ThreadState& ts = *tls.local();
     int tx = (ti % tiles_x) * tile, ty = (ti / tiles_x) * tile;
     for (int y = ty; y < std::min(ty + tile, img.height); ++y)
       for (int x = tx; x < std::min(tx + tile, img.width); ++x) {
@@ -334,10 +424,10 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
       }
   });
   if (failed) throw std::runtime_error(failure);
-  for (const ThreadState& ts : tls) {
-    stats.rays += ts.rays;
-    stats.range_evals += ts.stats.range_evals;
-    stats.boxes_tested += ts.stats.boxes_tested;
+  for (const auto& ts : tls) {
+    stats.rays += ts->rays;
+    stats.range_evals += ts->stats.range_evals;
+    stats.boxes_tested += ts->stats.boxes_tested;
   }
   stats.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   struct rusage ru;

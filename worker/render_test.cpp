@@ -35,6 +35,10 @@ TEST(Render, BitIdenticalForAnyThreadCountAndCrop) {
   two.threads = 2;
   Image a = render(s, one, st), b = render(s, two, st);
   ASSERT_EQ(a.pixels.size(), b.pixels.size());
+  int covered = 0;
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 48; ++x) covered += a.at(x, y)[3] > 0;
+  EXPECT_GT(covered, 300);  // identical images must not be empty ones
   EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)), 0);
   // Crops assembled together equal the full render.
   RenderOptions left = two, right = two;
@@ -118,6 +122,32 @@ TEST(Render, DirectIntersectionOfAFlatDisplacementStaysWithinTolerance) {
   // and the rest (near the pole, where the parameterization is singular)
   // stay within the tolerance.
   check_sphere_depth(small_scene("displacement d() { }"), 0.8);
+}
+
+TEST(Render, EveryObjectIsFoundThroughTheSceneBvh) {
+  // Two displaced spheres whose root boxes are unbounded (normalize(N) over a
+  // whole sphere meets the zero vector): the BVH boxes come from subcells.
+  std::vector<scene::Error> errs;
+  auto s = scene::parse_scene(R"({
+    "camera": {"eye": [0, -6, 0], "look_at": [0, 0, 0], "up": [0, 0, 1], "fov_deg": 40,
+               "width": 60, "height": 30},
+    "render": {"tile": 16},
+    "shaders": {"d": {"source": "displacement d() { P += 0.1 * snoise(P * 3) * normalize(N); }"}},
+    "objects": [
+      {"shape": {"type": "sphere", "radius": 0.8}, "transform": {"translate": [-1.2, 0, 0]},
+       "displacement": {"shader": "d"}},
+      {"shape": {"type": "sphere", "radius": 0.8}, "transform": {"translate": [1.2, 0, 0]},
+       "displacement": {"shader": "d"}}]})",
+                              "", errs);
+  ASSERT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
+  RenderStats st;
+  Image img = render(*s, RenderOptions{}, st);
+  // Sphere centres project to x = 30 -+ 1.2 / (6 * tan(20 deg)) * 15 px.
+  double off = 1.2 / (6 * std::tan(20 * M_PI / 180)) * 15;
+  EXPECT_EQ(img.at(static_cast<int>(30 - off), 15)[3], 1.0f);
+  EXPECT_EQ(img.at(static_cast<int>(30 + off), 15)[3], 1.0f);
+  EXPECT_EQ(img.at(30, 15)[3], 0.0f);  // the gap between them
+  EXPECT_GT(st.geometry_bytes, 0u);    // Embree's BVH, by its memory monitor
 }
 
 TEST(Render, ExrHasTheContractChannels) {

@@ -1,0 +1,183 @@
+#include "worker/embree_scene.h"
+
+#include <embree3/rtcore.h>
+
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace relief::render {
+
+namespace {
+
+/// The intersect context, extended with the query and the double-precision
+/// closest t (Embree's float tfar only culls, rounded up).
+struct Context {
+  RTCIntersectContext base;
+  SceneQuery* query;
+  double best_t;
+  unsigned best_id;
+  bool hit;
+};
+
+float up(double x) {
+  float f = static_cast<float>(x);
+  return static_cast<double>(f) < x ? std::nextafter(f, std::numeric_limits<float>::infinity()) : f;
+}
+float down(double x) {
+  float f = static_cast<float>(x);
+  return static_cast<double>(f) > x ? std::nextafter(f, -std::numeric_limits<float>::infinity())
+                                    : f;
+}
+
+struct Geo {
+  std::array<double, 6> box;
+  unsigned id;
+};
+
+void bounds_fn(const RTCBoundsFunctionArguments* args) {
+  // The userPtr argument is ignored by Embree 3 for this callback: use the
+  // geometry's user data.
+  const Geo* g = static_cast<const Geo*>(args->geometryUserPtr);
+  RTCBounds* b = args->bounds_o;
+  // An unbounded object spans the whole (finite) float range the BVH can
+  // handle without overflow.
+  static constexpr double kBig = 1e30;
+  auto lo = [](double x) { return down(std::max(x, -kBig)); };
+  auto hi = [](double x) { return up(std::min(x, kBig)); };
+  b->lower_x = lo(g->box[0]);
+  b->lower_y = lo(g->box[1]);
+  b->lower_z = lo(g->box[2]);
+  b->upper_x = hi(g->box[3]);
+  b->upper_y = hi(g->box[4]);
+  b->upper_z = hi(g->box[5]);
+}
+
+void intersect_fn(const RTCIntersectFunctionNArguments* args) {
+  if (!args->valid[0]) return;
+  Context* ctx = reinterpret_cast<Context*>(args->context);
+  const Geo* g = static_cast<const Geo*>(args->geometryUserPtr);
+  RTCRayHit* rh = reinterpret_cast<RTCRayHit*>(args->rayhit);
+  auto t = ctx->query->intersect(g->id, ctx->best_t);
+  if (t && *t < ctx->best_t) {
+    ctx->best_t = *t;
+    ctx->best_id = g->id;
+    ctx->hit = true;
+    rh->ray.tfar = up(*t);  // culls only boxes that start beyond the hit
+    rh->hit.geomID = g->id;
+    rh->hit.primID = 0;
+  }
+}
+
+void occluded_fn(const RTCOccludedFunctionNArguments* args) {
+  if (!args->valid[0]) return;
+  Context* ctx = reinterpret_cast<Context*>(args->context);
+  const Geo* g = static_cast<const Geo*>(args->geometryUserPtr);
+  RTCRay* r = reinterpret_cast<RTCRay*>(args->ray);
+  if (ctx->query->occluded(g->id, ctx->best_t)) {
+    ctx->hit = true;
+    r->tfar = -std::numeric_limits<float>::infinity();
+  }
+}
+
+std::atomic<std::size_t> g_bytes{0};
+bool memory_monitor(void*, ssize_t bytes, bool) {
+  g_bytes += bytes;
+  return true;
+}
+
+}  // namespace
+
+struct EmbreeScene::Impl {
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  std::vector<Geo> geos;
+  std::size_t bytes = 0;
+};
+
+EmbreeScene::EmbreeScene(const std::vector<std::array<double, 6>>& boxes) : impl_(new Impl) {
+  impl_->device = rtcNewDevice(nullptr);
+  if (!impl_->device) throw std::runtime_error("Embree: cannot create a device");
+  std::size_t before = g_bytes.load();
+  rtcSetDeviceMemoryMonitorFunction(impl_->device, memory_monitor, nullptr);
+  impl_->scene = rtcNewScene(impl_->device);
+  impl_->geos.resize(boxes.size());
+  for (unsigned i = 0; i < boxes.size(); ++i) {
+    impl_->geos[i] = {boxes[i], i};
+    RTCGeometry g = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_USER);
+    rtcSetGeometryUserPrimitiveCount(g, 1);
+    rtcSetGeometryUserData(g, &impl_->geos[i]);
+    rtcSetGeometryBoundsFunction(g, bounds_fn, nullptr);
+    rtcSetGeometryIntersectFunction(g, intersect_fn);
+    rtcSetGeometryOccludedFunction(g, occluded_fn);
+    rtcCommitGeometry(g);
+    rtcAttachGeometryByID(impl_->scene, g, i);
+    rtcReleaseGeometry(g);
+  }
+  rtcCommitScene(impl_->scene);
+  impl_->bytes = g_bytes.load() - before;
+}
+
+EmbreeScene::~EmbreeScene() {
+  if (impl_->scene) rtcReleaseScene(impl_->scene);
+  if (impl_->device) rtcReleaseDevice(impl_->device);
+  delete impl_;
+}
+
+std::size_t EmbreeScene::bvh_bytes() const { return impl_->bytes; }
+
+namespace {
+void setup_ray(RTCRay& r, const std::array<double, 3>& o, const std::array<double, 3>& d,
+               double tmin, double tmax) {
+  r.org_x = static_cast<float>(o[0]);
+  r.org_y = static_cast<float>(o[1]);
+  r.org_z = static_cast<float>(o[2]);
+  r.dir_x = static_cast<float>(d[0]);
+  r.dir_y = static_cast<float>(d[1]);
+  r.dir_z = static_cast<float>(d[2]);
+  // The float ray only selects candidate boxes: widen its range so that its
+  // rounding cannot drop one (relief intersects in double).
+  r.tnear = std::max(0.0f, down(tmin) * 0.999f);
+  r.tfar = tmax >= 3e38 ? std::numeric_limits<float>::infinity() : up(tmax) * 1.001f;
+  r.time = 0;
+  r.mask = 0xffffffffu;
+  r.id = 0;
+  r.flags = 0;
+}
+}  // namespace
+
+std::optional<std::pair<unsigned, double>> EmbreeScene::intersect(const std::array<double, 3>& o,
+                                                                  const std::array<double, 3>& d,
+                                                                  double tmin, double tmax,
+                                                                  SceneQuery& q) {
+  Context ctx;
+  rtcInitIntersectContext(&ctx.base);
+  ctx.query = &q;
+  ctx.best_t = tmax;
+  ctx.best_id = 0;
+  ctx.hit = false;
+  RTCRayHit rh;
+  setup_ray(rh.ray, o, d, tmin, tmax);
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->scene, &ctx.base, &rh);
+  if (!ctx.hit) return std::nullopt;
+  return std::make_pair(ctx.best_id, ctx.best_t);
+}
+
+bool EmbreeScene::occluded(const std::array<double, 3>& o, const std::array<double, 3>& d,
+                           double tmin, double tmax, SceneQuery& q) {
+  Context ctx;
+  rtcInitIntersectContext(&ctx.base);
+  ctx.query = &q;
+  ctx.best_t = tmax;
+  ctx.hit = false;
+  RTCRay r;
+  setup_ray(r, o, d, tmin, tmax);
+  rtcOccluded1(impl_->scene, &ctx.base, &r);
+  return ctx.hit;
+}
+
+}  // namespace relief::render

@@ -1,0 +1,44 @@
+// The one file that speaks Embree (3): the scene-level BVH over the objects'
+// world-space boxes, as user geometries whose intersect and occluded
+// callbacks call back into relief. Nothing else includes Embree headers.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <vector>
+
+namespace relief::render {
+
+/// What the BVH asks for each candidate object; implemented per thread by
+/// the renderer, which knows the current double-precision ray.
+class SceneQuery {
+ public:
+  virtual ~SceneQuery() = default;
+  /// The object's closest hit before tmax, or nullopt.
+  virtual std::optional<double> intersect(unsigned object, double tmax) = 0;
+  virtual bool occluded(unsigned object, double tmax) = 0;
+};
+
+class EmbreeScene {
+ public:
+  /// One world-space box {lo x, lo y, lo z, hi x, hi y, hi z} per object.
+  explicit EmbreeScene(const std::vector<std::array<double, 6>>& boxes);
+  ~EmbreeScene();
+  EmbreeScene(const EmbreeScene&) = delete;
+  EmbreeScene& operator=(const EmbreeScene&) = delete;
+
+  /// Closest hit along o + t d for t in (tmin, tmax): the object and t.
+  std::optional<std::pair<unsigned, double>> intersect(const std::array<double, 3>& o,
+                                                       const std::array<double, 3>& d, double tmin,
+                                                       double tmax, SceneQuery& q);
+  bool occluded(const std::array<double, 3>& o, const std::array<double, 3>& d, double tmin,
+                double tmax, SceneQuery& q);
+  /// Bytes of BVH memory, from Embree's memory monitor.
+  std::size_t bvh_bytes() const;
+
+ private:
+  struct Impl;
+  Impl* impl_;
+};
+
+}  // namespace relief::render
