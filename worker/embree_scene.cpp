@@ -35,6 +35,7 @@ float down(double x) {
 struct Geo {
   std::array<double, 6> box;
   unsigned id;
+  bool mesh = false;
 };
 
 void bounds_fn(const RTCBoundsFunctionArguments* args) {
@@ -97,7 +98,9 @@ struct EmbreeScene::Impl {
   std::size_t bytes = 0;
 };
 
-EmbreeScene::EmbreeScene(const std::vector<std::array<double, 6>>& boxes) : impl_(new Impl) {
+EmbreeScene::EmbreeScene(const std::vector<std::array<double, 6>>& boxes,
+                         const std::vector<const Mesh*>& meshes)
+    : impl_(new Impl) {
   impl_->device = rtcNewDevice(nullptr);
   if (!impl_->device) throw std::runtime_error("Embree: cannot create a device");
   std::size_t before = g_bytes.load();
@@ -105,7 +108,22 @@ EmbreeScene::EmbreeScene(const std::vector<std::array<double, 6>>& boxes) : impl
   impl_->scene = rtcNewScene(impl_->device);
   impl_->geos.resize(boxes.size());
   for (unsigned i = 0; i < boxes.size(); ++i) {
-    impl_->geos[i] = {boxes[i], i};
+    impl_->geos[i] = {boxes[i], i, i < meshes.size() && meshes[i] != nullptr};
+    if (impl_->geos[i].mesh) {
+      const Mesh& m = *meshes[i];
+      RTCGeometry g = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+      float* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+          g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), m.xyz.size() / 3));
+      std::copy(m.xyz.begin(), m.xyz.end(), v);
+      unsigned* idx = static_cast<unsigned*>(
+          rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                  3 * sizeof(unsigned), m.indices.size() / 3));
+      std::copy(m.indices.begin(), m.indices.end(), idx);
+      rtcCommitGeometry(g);
+      rtcAttachGeometryByID(impl_->scene, g, i);
+      rtcReleaseGeometry(g);
+      continue;
+    }
     RTCGeometry g = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_USER);
     rtcSetGeometryUserPrimitiveCount(g, 1);
     rtcSetGeometryUserData(g, &impl_->geos[i]);
@@ -148,10 +166,9 @@ void setup_ray(RTCRay& r, const std::array<double, 3>& o, const std::array<doubl
 }
 }  // namespace
 
-std::optional<std::pair<unsigned, double>> EmbreeScene::intersect(const std::array<double, 3>& o,
-                                                                  const std::array<double, 3>& d,
-                                                                  double tmin, double tmax,
-                                                                  SceneQuery& q) {
+std::optional<BvhHit> EmbreeScene::intersect(const std::array<double, 3>& o,
+                                             const std::array<double, 3>& d, double tmin,
+                                             double tmax, SceneQuery& q) {
   Context ctx;
   rtcInitIntersectContext(&ctx.base);
   ctx.query = &q;
@@ -163,8 +180,23 @@ std::optional<std::pair<unsigned, double>> EmbreeScene::intersect(const std::arr
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(impl_->scene, &ctx.base, &rh);
+  // Embree keeps the closest hit's geometry: a triangle, or a user geometry
+  // whose double-precision t the context holds.
+  BvhHit h;
+  unsigned id = rh.hit.geomID;
+  if (id != RTC_INVALID_GEOMETRY_ID && id < impl_->geos.size() && impl_->geos[id].mesh) {
+    h.object = id;
+    h.t = rh.ray.tfar;
+    h.mesh = true;
+    h.prim = rh.hit.primID;
+    h.b1 = rh.hit.u;
+    h.b2 = rh.hit.v;
+    return h;
+  }
   if (!ctx.hit) return std::nullopt;
-  return std::make_pair(ctx.best_id, ctx.best_t);
+  h.object = ctx.best_id;
+  h.t = ctx.best_t;
+  return h;
 }
 
 bool EmbreeScene::occluded(const std::array<double, 3>& o, const std::array<double, 3>& d,

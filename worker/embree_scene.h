@@ -19,21 +19,38 @@ class SceneQuery {
   virtual bool occluded(unsigned object, double tmax) = 0;
 };
 
+/// A world-space triangle mesh (the tessellation baseline).
+struct Mesh {
+  std::vector<float> xyz;         ///< 3 floats a vertex
+  std::vector<unsigned> indices;  ///< 3 a triangle
+};
+
+/// What the BVH found: the object, t, and for a mesh the triangle and its
+/// barycentric coordinates (b1, b2 of vertices 1 and 2).
+struct BvhHit {
+  unsigned object = 0;
+  double t = 0;
+  bool mesh = false;
+  unsigned prim = 0;
+  float b1 = 0, b2 = 0;
+};
+
 class EmbreeScene {
  public:
-  /// One world-space box {lo x, lo y, lo z, hi x, hi y, hi z} per object.
-  explicit EmbreeScene(const std::vector<std::array<double, 6>>& boxes);
+  /// One world-space box {lo x, lo y, lo z, hi x, hi y, hi z} per object; an
+  /// object with a mesh (meshes[i] != nullptr) is that mesh instead.
+  EmbreeScene(const std::vector<std::array<double, 6>>& boxes,
+              const std::vector<const Mesh*>& meshes = {});
   ~EmbreeScene();
   EmbreeScene(const EmbreeScene&) = delete;
   EmbreeScene& operator=(const EmbreeScene&) = delete;
 
-  /// Closest hit along o + t d for t in (tmin, tmax): the object and t.
-  std::optional<std::pair<unsigned, double>> intersect(const std::array<double, 3>& o,
-                                                       const std::array<double, 3>& d, double tmin,
-                                                       double tmax, SceneQuery& q);
+  /// Closest hit along o + t d for t in (tmin, tmax).
+  std::optional<BvhHit> intersect(const std::array<double, 3>& o, const std::array<double, 3>& d,
+                                  double tmin, double tmax, SceneQuery& q);
   bool occluded(const std::array<double, 3>& o, const std::array<double, 3>& d, double tmin,
                 double tmax, SceneQuery& q);
-  /// Bytes of BVH memory, from Embree's memory monitor.
+  /// Bytes of BVH and mesh memory, from Embree's memory monitor.
   std::size_t bvh_bytes() const;
 
  private:

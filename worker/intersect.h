@@ -30,6 +30,8 @@ struct Hit {
   double u = 0.0, v = 0.0;
   bool refined = false;  ///< Newton converged inside the leaf cell
   bool wall = false;     ///< reported by the discontinuity rule
+  unsigned prim = 0;     ///< tessellated meshes: the triangle
+  float b1 = 0, b2 = 0;  ///< and its barycentric coordinates
 };
 
 struct IntersectStats {

@@ -84,6 +84,10 @@ struct ObjectData {
   M4 to_world, to_object;
   double max_scale = 1;
   bool undisplaced = false;  ///< no displacement shader: exact analytic intersection
+  // The tessellation baseline: an N x N grid of the displaced surface.
+  Mesh mesh;
+  std::vector<float> normals, uvs;  ///< per vertex: world normal, (u, v)
+  bool tessellated = false;
 };
 
 shading::CompiledShader compile_ref(const scene::Scene& s, const scene::ShaderRef& ref,
@@ -229,9 +233,8 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
   BoundsDomain dom = bounds == "affine"     ? BoundsDomain::kAffine
                      : bounds == "interval" ? BoundsDomain::kInterval
                                             : BoundsDomain::kReducedAffine;
-  if (s.render.geometry == "tessellate") {
-    throw std::runtime_error("render: geometry \"tessellate\" is not implemented yet");
-  }
+  const bool tessellate = s.render.geometry == "tessellate";
+  const int tess = std::max(1, s.render.tessellation);
   int lights = 0;
   V3 ambient{0, 0, 0};
   for (const scene::Light& l : s.lights) {
@@ -299,7 +302,44 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
       boxes.push_back(world_box(*ts->isect[i], objs[i]));
     stats.range_evals += objs.size();
   }
-  EmbreeScene bvh(boxes);
+  std::vector<const Mesh*> meshes(objs.size(), nullptr);
+  if (tessellate) {
+    // Sample the displaced surface (Dual: P and its exact normal) on an
+    // N x N grid; undisplaced objects stay analytic.
+    for (std::size_t i = 0; i < objs.size(); ++i) {
+      ObjectData& d = objs[i];
+      if (d.undisplaced) continue;
+      tape::Evaluator<Dual> ev(d.displacement.hit);
+      const auto& P = *d.displacement.hit.find_output("P");
+      const auto& N = *d.displacement.hit.find_output("N");
+      int n = tess;
+      for (int j = 0; j <= n; ++j)
+        for (int k = 0; k <= n; ++k) {
+          double u = double(k) / n, v = double(j) / n;
+          Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
+          auto sp = geo::evaluate(d.surface.shape, du, dv);
+          geo::bind_globals([&](const std::string& nm, const Dual& x) { ev.set_input(nm, x); }, sp,
+                            du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
+          ev.run();
+          V3 p = xform_point(d.to_world, {ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v});
+          V3 nn = norm(xform_normal(d.to_object, {ev.reg(N[0]).v, ev.reg(N[1]).v, ev.reg(N[2]).v}));
+          for (int c = 0; c < 3; ++c) {
+            d.mesh.xyz.push_back(static_cast<float>(p[c]));
+            d.normals.push_back(static_cast<float>(nn[c]));
+          }
+          d.uvs.push_back(static_cast<float>(u));
+          d.uvs.push_back(static_cast<float>(v));
+        }
+      for (int j = 0; j < n; ++j)
+        for (int k = 0; k < n; ++k) {
+          unsigned a = j * (n + 1) + k, b = a + 1, c = a + (n + 1), e = c + 1;
+          d.mesh.indices.insert(d.mesh.indices.end(), {a, b, e, a, e, c});
+        }
+      d.tessellated = true;
+      meshes[i] = &d.mesh;
+    }
+  }
+  EmbreeScene bvh(boxes, meshes);
   stats.geometry_bytes = bvh.bvh_bytes();
 
   auto trace = [&](ThreadState& ts, const V3& o, const V3& dir, double f0, double f1, bool any,
@@ -314,7 +354,20 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
     }
     auto h = bvh.intersect(o, dir, ts.tmin, tmax, ts);
     if (!h) return std::nullopt;
-    return Found{h->first, ts.last[h->first]};
+    if (!h->mesh) return Found{h->object, ts.last[h->object]};
+    // A triangle: (u, v) interpolated from its vertices.
+    const ObjectData& od = objs[h->object];
+    const unsigned* tri = &od.mesh.indices[3 * h->prim];
+    double w0 = 1.0 - h->b1 - h->b2;
+    Hit hit;
+    hit.t = h->t;
+    hit.u = w0 * od.uvs[2 * tri[0]] + h->b1 * od.uvs[2 * tri[1]] + h->b2 * od.uvs[2 * tri[2]];
+    hit.v = w0 * od.uvs[2 * tri[0] + 1] + h->b1 * od.uvs[2 * tri[1] + 1] +
+            h->b2 * od.uvs[2 * tri[2] + 1];
+    hit.prim = h->prim;
+    hit.b1 = h->b1;
+    hit.b2 = h->b2;
+    return Found{h->object, hit};
   };
 
   auto shade_pixel = [&](ThreadState& ts, int x, int y, float* out) {
@@ -337,7 +390,17 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
       // Normal: the shape's, or the displacement shader's N (calculatenormal)
       // by the Dual hit tape.
       V3 No;
-      if (d.undisplaced) {
+      bool world_normal = false;
+      if (d.tessellated) {
+        // The mesh's shading normal: the vertices' exact normals, interpolated.
+        const unsigned* tri = &d.mesh.indices[3 * found->hit.prim];
+        double w0 = 1.0 - found->hit.b1 - found->hit.b2;
+        for (int c = 0; c < 3; ++c) {
+          No[c] = w0 * d.normals[3 * tri[0] + c] + found->hit.b1 * d.normals[3 * tri[1] + c] +
+                  found->hit.b2 * d.normals[3 * tri[2] + c];
+        }
+        world_normal = true;
+      } else if (d.undisplaced) {
         auto sp0 = geo::evaluate(d.surface.shape, found->hit.u, found->hit.v);
         No = {sp0.N.x, sp0.N.y, sp0.N.z};
       } else {
@@ -350,7 +413,7 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
         const auto& Nreg = *d.displacement.hit.find_output("N");
         No = {nev.reg(Nreg[0]).v, nev.reg(Nreg[1]).v, nev.reg(Nreg[2]).v};
       }
-      V3 N = norm(xform_normal(d.to_object, No));
+      V3 N = world_normal ? norm(No) : norm(xform_normal(d.to_object, No));
       if (dot(N, dir) > 0) N = mul(N, -1);  // face the viewer for shading and shadows
       // Surface shading in double: lights as inputs.
       tape::Evaluator<double>& sev = *ts.shade[found->object];
