@@ -6,6 +6,7 @@
 
 #include <OpenImageIO/imageio.h>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 
 namespace relief::render {
@@ -148,6 +149,46 @@ TEST(Render, EveryObjectIsFoundThroughTheSceneBvh) {
   EXPECT_EQ(img.at(static_cast<int>(30 + off), 15)[3], 1.0f);
   EXPECT_EQ(img.at(30, 15)[3], 0.0f);  // the gap between them
   EXPECT_GT(st.geometry_bytes, 0u);    // Embree's BVH, by its memory monitor
+}
+
+/// Spikes of scenes/spikes.json (base radius 0.002 on a 10 x 10 lattice),
+/// seen from straight above at 512 x 512: how many show at least one pixel
+/// well above the ground, in a 6 x 6 crop around each apex.
+int spikes_seen(const std::string& geometry) {
+  std::vector<scene::Error> errs;
+  auto s = scene::load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/spikes.json", errs);
+  EXPECT_TRUE(s);
+  s->camera.eye = {0.5, 0.5, 10};
+  s->camera.look_at = {0.5, 0.5, 0};
+  s->camera.up = {0, 1, 0};
+  s->camera.fov_deg = 2 * std::atan(0.05) * 180 / M_PI;  // the patch fills the image
+  s->camera.width = s->camera.height = 512;
+  s->render.geometry = geometry;
+  s->render.tessellation = 256;
+  s->render.shadows = false;
+  int seen = 0;
+  for (int i = 0; i < 10; ++i)
+    for (int j = 0; j < 10; ++j) {
+      int cx = static_cast<int>((i + 0.5) / 10 * 512),
+          cy = static_cast<int>((1 - (j + 0.5) / 10) * 512);
+      RenderOptions o;
+      o.crop = std::array<int, 4>{cx - 3, cy - 3, cx + 3, cy + 3};
+      RenderStats st;
+      Image img = render(*s, o, st);
+      bool up = false;
+      for (int y = 0; y < 6; ++y)
+        for (int x = 0; x < 6; ++x) up |= img.at(x, y)[4] < 10 - 0.1;  // Z: 10 on the ground
+      seen += up;
+    }
+  return seen;
+}
+
+TEST(Render, DirectHitsEverySpikeAndTessellationMissesSome) {
+  int direct = spikes_seen("direct"), tess = spikes_seen("tessellate");
+  EXPECT_EQ(direct, 100);
+  EXPECT_LT(tess, 100) << "the baseline finds every spike: the test no longer shows why "
+                          "direct intersection exists";
+  std::printf("[spikes] direct %d/100, tessellation 256: %d/100\n", direct, tess);
 }
 
 TEST(Render, ExrHasTheContractChannels) {
