@@ -1,6 +1,7 @@
 // relief shader check|eval|bounds as a user runs them (through the command
 // functions, with real files).
 #include "cli/shader_cmd.h"
+#include "cli/render_cmd.h"
 
 #include <gtest/gtest.h>
 
@@ -119,6 +120,42 @@ TEST(ShaderBounds, BadArgumentsAreUsageErrors) {
   o.domain = "affine";
   o.shape = "torus";
   EXPECT_EQ(shader_bounds(o, out, err), 2);
+}
+
+TEST(RenderCommand, BadScenesAreRefusedWithTheirJsonPath) {
+  RenderToolOptions o;
+  o.scene = write_tmp(
+      "bad.json",
+      R"({"camera": {"width": -4}, "objects": [{"shape": {"type": "sphere", "radius": 0}}]})");
+  o.out = write_tmp("never.exr", "");
+  std::ostringstream out, err;
+  EXPECT_EQ(render_command(o, out, err), 1);
+  EXPECT_NE(err.str().find("camera.width: must be >= 1"), std::string::npos) << err.str();
+  EXPECT_NE(err.str().find("objects[0].shape.radius: must be > 0"), std::string::npos) << err.str();
+  o.scene = write_tmp("broken.json", "{\"camera\": ");
+  std::ostringstream err2;
+  EXPECT_EQ(render_command(o, out, err2), 1);
+  EXPECT_NE(err2.str().find("malformed JSON"), std::string::npos);
+}
+
+TEST(RenderCommand, RendersAnExrAndStats) {
+  RenderToolOptions o;
+  o.scene = write_tmp("tiny.json",
+                      R"({"camera": {"eye": [0, -4, 0], "look_at": [0, 0, 0], "up": [0, 0, 1],
+      "width": 16, "height": 12}, "objects": [{"shape": {"type": "sphere"}}]})");
+  o.out = std::filesystem::temp_directory_path().string() + "/relief_cli_tiny.exr";
+  o.stats = std::filesystem::temp_directory_path().string() + "/relief_cli_tiny.json";
+  o.quiet = true;
+  std::ostringstream out, err;
+  ASSERT_EQ(render_command(o, out, err), 0) << err.str();
+  std::ifstream sj(o.stats);
+  auto j = nlohmann::json::parse(sj);
+  for (const char* k : {"time_s", "rays", "range_evals", "boxes_tested", "peak_rss_bytes", "cache",
+                        "geometry_bytes"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  for (const char* k : {"limit_bytes", "peak_bytes", "hits", "misses", "evictions"})
+    EXPECT_TRUE(j["cache"].contains(k)) << k;
+  EXPECT_TRUE(std::filesystem::file_size(o.out) > 0);
 }
 
 }  // namespace

@@ -191,6 +191,31 @@ TEST(Render, DirectHitsEverySpikeAndTessellationMissesSome) {
   std::printf("[spikes] direct %d/100, tessellation 256: %d/100\n", direct, tess);
 }
 
+TEST(Render, NailShaftIsAClosedWall) {
+  // The nail's shaft is a jump of the displacement (a discontinuous if on the
+  // radius): it must render as a solid wall, with no holes along its height.
+  std::vector<scene::Error> errs;
+  auto s = scene::load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/nail.json", errs);
+  ASSERT_TRUE(s);
+  s->camera.width = s->camera.height = 128;
+  RenderOptions o;
+  o.crop = std::array<int, 4>{0, 30, 128, 60};  // rows of shaft against the background
+  RenderStats st;
+  Image img = render(*s, o, st);
+  for (int y = 0; y < img.height; ++y) {
+    int runs = 0, width = 0;
+    bool in = false;
+    for (int x = 0; x < img.width; ++x) {
+      bool hit = img.at(x, y)[3] > 0;
+      if (hit && !in) ++runs;
+      width += hit;
+      in = hit;
+    }
+    EXPECT_EQ(runs, 1) << "row " << 30 + y << ": the shaft has a hole or is missing";
+    EXPECT_GE(width, 3) << "row " << 30 + y;
+  }
+}
+
 TEST(Render, ExrHasTheContractChannels) {
   scene::Scene s = small_scene("displacement d() { }");
   RenderStats st;
