@@ -1,6 +1,11 @@
 #include "cli/render_cmd.h"
 
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
 #include <fstream>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <sstream>
@@ -73,6 +78,21 @@ int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& 
     ro.crop = c;
   }
   ro.threads = o.threads;
+  // A progress bar on a terminal: tiles, rays/s and the time left.
+  auto t0 = std::chrono::steady_clock::now();
+  std::mutex mu;
+  if (!o.quiet && isatty(fileno(stderr))) {
+    ro.progress = [&](int done, int total, std::uint64_t rays) {
+      std::lock_guard<std::mutex> lock(mu);
+      double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      double eta = done > 0 ? el * (total - done) / done : 0;
+      int bar = 30 * done / std::max(total, 1);
+      std::fprintf(stderr, "\r[%.*s%*s] %d/%d tiles  %.0f rays/s  ETA %.0f s ", bar,
+                   "==============================", 30 - bar, "", done, total,
+                   el > 0 ? rays / el : 0.0, eta);
+      if (done == total) std::fprintf(stderr, "\n");
+    };
+  }
   render::RenderStats st;
   render::Image img;
   try {

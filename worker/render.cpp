@@ -473,6 +473,8 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
   int tile = s.render.tile;
   int tiles_x = (img.width + tile - 1) / tile, tiles_y = (img.height + tile - 1) / tile;
   std::atomic<bool> failed{false};
+  std::atomic<int> tiles_done{0};
+  std::atomic<std::uint64_t> rays_done{0};
   std::string failure;
   tbb::parallel_for(0, tiles_x * tiles_y, [&](int ti) {
     ThreadState& ts = *tls.local();
@@ -480,11 +482,15 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
     for (int y = ty; y < std::min(ty + tile, img.height); ++y)
       for (int x = tx; x < std::min(tx + tile, img.width); ++x) {
         try {
+          std::uint64_t r0 = ts.rays;
           shade_pixel(ts, crop[0] + x, crop[1] + y, img.at(x, y));
+          rays_done += ts.rays - r0;
         } catch (const std::exception& e) {
           if (!failed.exchange(true)) failure = e.what();
         }
       }
+    int done = ++tiles_done;
+    if (opt.progress) opt.progress(done, tiles_x * tiles_y, rays_done.load());
   });
   if (failed) throw std::runtime_error(failure);
   for (const auto& ts : tls) {

@@ -11,6 +11,8 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -26,6 +28,9 @@ struct RenderOptions {
   int threads = 0;  ///< 0: all cores
   /// Region X0,Y0,X1,Y1 (X1, Y1 exclusive); empty: the whole image.
   std::optional<std::array<int, 4>> crop;
+  /// Called from the render threads as tiles finish (tiles done, total,
+  /// rays so far); keep it cheap. Empty: no progress reports.
+  std::function<void(int, int, std::uint64_t)> progress;
 };
 
 /// Channels R G B A Z N.X N.Y N.Z cost, row-major, top row first.
