@@ -216,6 +216,94 @@ TEST(Render, NailShaftIsAClosedWall) {
   }
 }
 
+/// h(u, v) of the height-field scene below, written again here on purpose:
+/// the reference must not share code with the renderer.
+double field(double x, double y) { return 0.12 * std::sin(9 * x) * std::cos(7 * y) + 0.04; }
+
+TEST(Render, HeightFieldDepthMatchesARayMarchedReferenceOnEveryPixel) {
+  std::vector<scene::Error> errs;
+  auto s = scene::parse_scene(R"({
+    "camera": {"eye": [0.5, -0.9, 1.1], "look_at": [0.5, 0.5, 0], "up": [0, 0, 1], "fov_deg": 45,
+               "width": 40, "height": 40},
+    "render": {"tile": 8, "shadows": false},
+    "shaders": {"hf": {"source": "displacement hf() { P += (0.12 * sin(9 * u) * cos(7 * v) + 0.04) * N; }"}},
+    "objects": [{"shape": {"type": "patch", "P": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]},
+                 "displacement": {"shader": "hf"}}]})",
+                              "", errs);
+  ASSERT_TRUE(s);
+  RenderStats st;
+  Image img = render(*s, RenderOptions{}, st);
+  const scene::Camera& c = s->camera;
+  double f[3] = {0, 1.4, -1.1};
+  double fl = std::sqrt(1.4 * 1.4 + 1.1 * 1.1);
+  for (double& x : f) x /= fl;
+  double right[3] = {1, 0, 0};  // f x up, normalized: (f1*1 - f2*0, ...) = (1.4/fl, ...)
+  double rl = 1.0;
+  // right = f x (0,0,1) = (f1, -f0, 0) normalized
+  right[0] = f[1];
+  right[1] = -f[0];
+  right[2] = 0;
+  rl = std::sqrt(right[0] * right[0] + right[1] * right[1]);
+  for (double& x : right) x /= rl;
+  double up[3] = {right[1] * f[2] - right[2] * f[1], right[2] * f[0] - right[0] * f[2],
+                  right[0] * f[1] - right[1] * f[0]};
+  double px = 2 * std::tan(c.fov_deg * M_PI / 360) / 40;
+  int compared = 0;
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 40; ++x) {
+      double nx = (x + 0.5 - 20) * px, ny = -(y + 0.5 - 20) * px;
+      double d[3];
+      for (int k = 0; k < 3; ++k) d[k] = f[k] + right[k] * nx + up[k] * ny;
+      const double o[3] = {0.5, -0.9, 1.1};
+      // Dense marching with bisection.
+      auto g = [&](double t, bool& in) {
+        double p[3] = {o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]};
+        in = p[0] >= 0 && p[0] <= 1 && p[1] >= 0 && p[1] <= 1;
+        return p[2] - field(std::clamp(p[0], 0.0, 1.0), std::clamp(p[1], 0.0, 1.0));
+      };
+      std::optional<double> ref;
+      bool in0;
+      double t0 = 0.2, g0 = g(t0, in0);
+      for (double t = t0 + 2e-4; t < 4; t += 2e-4) {
+        bool in;
+        double gt = g(t, in);
+        if (in && in0 && (gt <= 0) != (g0 <= 0)) {
+          double a = t - 2e-4, b = t;
+          for (int i = 0; i < 50; ++i) {
+            double m = 0.5 * (a + b);
+            bool im;
+            ((g(m, im) <= 0) == (g0 <= 0) ? a : b) = m;
+          }
+          ref = 0.5 * (a + b);
+          break;
+        }
+        g0 = gt;
+        in0 = in;
+      }
+      const float* p = img.at(x, y);
+      if (!ref) continue;
+      // Skip the patch's outline, where a pixel straddles the edge.
+      double hx = o[0] + *ref * d[0], hy = o[1] + *ref * d[1];
+      if (hx < 0.02 || hx > 0.98 || hy < 0.02 || hy > 0.98) continue;
+      ASSERT_GT(p[3], 0.0f) << "pixel " << x << "," << y << " misses a hit the reference finds";
+      double dl = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+      double tol = std::sqrt(3.0) * 0.5 * px * *ref * dl;
+      // Silhouettes: a ray that grazes a crest within the tolerance before
+      // its hit may be reported there (hit against miss is decided to
+      // tolerance_px), so such pixels are not compared.
+      double clearance = 1e9;
+      for (double t = 0.2; t < *ref - 4 * tol / dl; t += 2e-4) {
+        bool in;
+        double gt = g(t, in);
+        if (in) clearance = std::min(clearance, gt);
+      }
+      if (clearance < 2 * tol) continue;
+      EXPECT_NEAR(p[4], *ref, tol + 1e-5) << x << "," << y;  // Z = t, as d.f = 1
+      ++compared;
+    }
+  EXPECT_GT(compared, 300);
+}
+
 TEST(Render, ExrHasTheContractChannels) {
   scene::Scene s = small_scene("displacement d() { }");
   RenderStats st;
