@@ -46,6 +46,18 @@ find_package(Threads REQUIRED)
 find_package(fmt REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(OpenImageIO REQUIRED)
+# Debian's OpenImageIO target names /usr/include/opencv4, which exists only
+# with libopencv-dev: drop include directories that do not exist.
+get_target_property(_oiio_inc OpenImageIO::OpenImageIO INTERFACE_INCLUDE_DIRECTORIES)
+set(_oiio_keep "")
+foreach(_d IN LISTS _oiio_inc)
+  if(EXISTS "${_d}")
+    list(APPEND _oiio_keep "${_d}")
+  endif()
+endforeach()
+set_target_properties(OpenImageIO::OpenImageIO PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_oiio_keep}")
+
 
 if(RELIEF_BUILD_TESTS)
   enable_testing()

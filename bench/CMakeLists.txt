@@ -12,3 +12,6 @@ add_executable(shading_bench shading_bench.cpp)
 target_link_libraries(shading_bench PRIVATE relief::shaders relief::render benchmark::benchmark
                       relief::warnings)
 target_compile_definitions(shading_bench PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(exr_compare exr_compare.cpp)
+target_link_libraries(exr_compare PRIVATE OpenImageIO::OpenImageIO relief::render relief::warnings)

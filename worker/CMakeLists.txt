@@ -3,17 +3,6 @@
 # daemon.
 find_package(TBB REQUIRED)
 find_package(embree 3 REQUIRED)
-find_package(OpenImageIO REQUIRED)
-# Debian's OpenImageIO target names /usr/include/opencv4, which exists only
-# with libopencv-dev: drop include directories that do not exist.
-get_target_property(_oiio_inc OpenImageIO::OpenImageIO INTERFACE_INCLUDE_DIRECTORIES)
-set(_oiio_keep "")
-foreach(_d IN LISTS _oiio_inc)
-  if(EXISTS "${_d}")
-    list(APPEND _oiio_keep "${_d}")
-  endif()
-endforeach()
-set_target_properties(OpenImageIO::OpenImageIO PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_oiio_keep}")
 
 add_library(relief_render intersect.cpp analytic.cpp embree_scene.cpp render.cpp)
 add_library(relief::render ALIAS relief_render)
