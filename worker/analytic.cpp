@@ -45,6 +45,10 @@ std::optional<Hit> intersect_analytic(const geo::ShapeParams& s, const Ray& r) {
     h.u = std::clamp(u, 0.0, 1.0);
     h.v = std::clamp(v, 0.0, 1.0);
     h.refined = true;
+    // Closed forms: a few roundings of quantities of the size of the ray.
+    double size = std::fabs(o[0]) + std::fabs(o[1]) + std::fabs(o[2]) +
+                  t * (std::fabs(d[0]) + std::fabs(d[1]) + std::fabs(d[2]));
+    h.error = 1e-12 * (1.0 + size);
     return h;
   };
   switch (s.type) {

@@ -139,6 +139,7 @@ bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double
   const auto& P = *s_.shader->hit.find_output("P");
   double u = 0.5 * (u0 + u1), v = 0.5 * (v0 + v1), t = h.t;
   bool converged = false;
+  double last_residual = 0.0, last_scale = 0.0;
   for (int it = 0; it < 12; ++it) {
     Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
     auto sp = geo::evaluate(s_.shape, du, dv);
@@ -179,6 +180,8 @@ bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double
     t -= x[2];
     if (!std::isfinite(u) || !std::isfinite(v) || !std::isfinite(t)) return false;
     double err = std::fabs(f[0]) + std::fabs(f[1]) + std::fabs(f[2]);
+    last_residual = err;
+    last_scale = scale;
     if (err <= 1e-11 * (1.0 + scale) && std::fabs(x[0]) + std::fabs(x[1]) < 1e-10) {
       converged = true;
       break;
@@ -195,6 +198,7 @@ bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double
   h.v = v;
   h.t = t;
   h.refined = true;
+  h.error = 4 * last_residual + 1e-12 * (1.0 + last_scale);
   return true;
 }
 
@@ -245,6 +249,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       h.u = 0.5 * (c.u0 + c.u1);
       h.v = 0.5 * (c.v0 + c.v1);
       h.wall = wall && !small;
+      h.error = std::sqrt(3.0) * size;  // until Newton refines it
       if (!h.wall) refine(r, c.u0, c.u1, c.v0, c.v1, h);
       // A refined hit is exact; an unrefined one is the box's entry, and the
       // surface it stands for lies somewhere up to the box's exit. A refined

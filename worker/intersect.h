@@ -30,6 +30,10 @@ struct Hit {
   double u = 0.0, v = 0.0;
   bool refined = false;  ///< Newton converged inside the leaf cell
   bool wall = false;     ///< reported by the discontinuity rule
+  /// Bound on the distance from the reported point to the true surface
+  /// (object space): the Newton residual when refined, the leaf box's
+  /// diagonal otherwise.
+  double error = 0.0;
   unsigned prim = 0;     ///< tessellated meshes: the triangle
   float b1 = 0, b2 = 0;  ///< and its barycentric coordinates
 };

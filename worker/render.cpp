@@ -439,9 +439,14 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
         V3 cl = mul(l.color, l.intensity);
         if (l.type == "point") cl = mul(cl, 1.0 / std::max(dot(L, L), 1e-300));
         if (s.render.shadows && dot(L, N) > 0) {
-          // Offset along the normal by the pixel footprint at the hit, so the
-          // shadow ray does not find the surface it starts on.
-          double off = 2.0 * d.surface.tolerance_px * px * found->hit.t * std::sqrt(dot(dir, dir));
+          // Offset along the normal, from the bounds' errors: the hit point is
+          // within hit.error of the surface, and the shadow ray's own leaves
+          // are boxes up to tolerance_px footprints wide (their diagonal),
+          // one of which may hold its start. Meshes have no such bound: they
+          // use the leaf term alone.
+          double fp0 = px * found->hit.t * std::sqrt(dot(dir, dir));
+          double off = found->hit.error * d.max_scale +
+                       std::sqrt(3.0) * d.surface.tolerance_px * fp0 + 1e-9 * std::sqrt(dot(P, P));
           V3 o = add(P, mul(N, off));
           double tmax = l.type == "point" ? 1.0 : 1e300;
           ++ts.rays;
