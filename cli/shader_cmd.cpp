@@ -94,8 +94,7 @@ bool make_shape(const ShaderToolOptions& o, geo::ShapeParams& s, std::ostream& e
   return true;
 }
 
-std::optional<shading::CompiledShader> compile(const ShaderToolOptions& o, std::ostream& err,
-                                               std::ostream* info) {
+std::optional<shading::CompiledShader> compile(const ShaderToolOptions& o, std::ostream& err) {
   Loaded l;
   if (!load(o, l, err)) return std::nullopt;
   shading::CompileOptions co;
@@ -104,7 +103,6 @@ std::optional<shading::CompiledShader> compile(const ShaderToolOptions& o, std::
   auto shader = shading::compile_shader(o.file, l.source, l.includes, diags, co);
   std::string text = diags.to_string();
   if (!text.empty()) err << text;
-  (void)info;
   return shader;
 }
 
@@ -160,7 +158,7 @@ std::string fmt_vec(const nlohmann::json& a) {
 }  // namespace
 
 int shader_check(const ShaderToolOptions& o, std::ostream& out, std::ostream& err) {
-  auto sh = compile(o, err, &out);
+  auto sh = compile(o, err);
   if (!sh) return 1;
   static const char* kKinds[] = {"displacement", "surface", "light"};
   out << o.file << ": ok: " << kKinds[static_cast<int>(sh->kind)] << " " << sh->name
@@ -177,7 +175,7 @@ int shader_eval(const ShaderToolOptions& o, std::ostream& out, std::ostream& err
     err << "error: --u and --v want numbers\n";
     return 2;
   }
-  auto sh = compile(o, err, nullptr);
+  auto sh = compile(o, err);
   if (!sh) return 1;
   if (sh->kind != lang::ShaderKind::kDisplacement) {
     err << o.file << ": error: eval needs a displacement shader\n";
@@ -225,7 +223,7 @@ int shader_bounds(const ShaderToolOptions& o, std::ostream& out, std::ostream& e
     err << "error: --domain must be affine, reduced-affine or interval\n";
     return 2;
   }
-  auto sh = compile(o, err, nullptr);
+  auto sh = compile(o, err);
   if (!sh) return 1;
   if (sh->kind != lang::ShaderKind::kDisplacement) {
     err << o.file << ": error: bounds needs a displacement shader\n";

@@ -51,31 +51,7 @@ V3 xform_normal(const M4& inv, V3 n) {
           inv[1] * n[0] + inv[5] * n[1] + inv[9] * n[2],
           inv[2] * n[0] + inv[6] * n[1] + inv[10] * n[2]};
 }
-M4 inverse(const M4& m) {
-  M4 out{};
-  shading::Matrix4 a;
-  std::copy(m.begin(), m.end(), a.begin());
-  // Gauss-Jordan.
-  double w[4][8];
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 8; ++j) w[i][j] = j < 4 ? a[i * 4 + j] : (j - 4 == i);
-  for (int c = 0; c < 4; ++c) {
-    int p = c;
-    for (int r = c + 1; r < 4; ++r)
-      if (std::fabs(w[r][c]) > std::fabs(w[p][c])) p = r;
-    for (int j = 0; j < 8; ++j) std::swap(w[c][j], w[p][j]);
-    double d = w[c][c];
-    for (int j = 0; j < 8; ++j) w[c][j] /= d;
-    for (int r = 0; r < 4; ++r) {
-      if (r == c) continue;
-      double f = w[r][c];
-      for (int j = 0; j < 8; ++j) w[r][j] -= f * w[c][j];
-    }
-  }
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) out[i * 4 + j] = w[i][j + 4];
-  return out;
-}
+M4 inverse(const M4& m) { return shading::inverse4(m); }
 
 struct ObjectData {
   DisplacedSurface surface;

@@ -26,26 +26,6 @@ using tape::Reg;
 
 Matrix4 identity4() { return {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}; }
 
-std::string component_name(std::string_view base, int component) {
-  static const char* kSuffix[] = {".x", ".y", ".z"};
-  return std::string(base) + kSuffix[component];
-}
-
-namespace {
-
-/// A lowered value: one register (float, bool) or three (triples); strings
-/// carry their text.
-struct Value {
-  std::vector<Reg> r;
-  std::string text;
-  Reg operator[](std::size_t i) const { return r.size() == 1 ? r[0] : r[i]; }
-};
-
-struct LowerError {
-  lang::SourceLoc loc;
-  std::string message;
-};
-
 Matrix4 inverse4(const Matrix4& m) {
   // Gauss-Jordan on [m | I].
   double a[4][8];
@@ -70,6 +50,26 @@ Matrix4 inverse4(const Matrix4& m) {
     for (int j = 0; j < 4; ++j) out[i * 4 + j] = a[i][j + 4];
   return out;
 }
+
+std::string component_name(std::string_view base, int component) {
+  static const char* kSuffix[] = {".x", ".y", ".z"};
+  return std::string(base) + kSuffix[component];
+}
+
+namespace {
+
+/// A lowered value: one register (float, bool) or three (triples); strings
+/// carry their text.
+struct Value {
+  std::vector<Reg> r;
+  std::string text;
+  Reg operator[](std::size_t i) const { return r.size() == 1 ? r[0] : r[i]; }
+};
+
+struct LowerError {
+  lang::SourceLoc loc;
+  std::string message;
+};
 
 class Lowerer {
  public:

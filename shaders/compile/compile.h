@@ -25,6 +25,8 @@ namespace relief::shading {
 /// A 4x4 row-major matrix acting on column vectors (p' = M p).
 using Matrix4 = std::array<double, 16>;
 Matrix4 identity4();
+/// The inverse (Gauss-Jordan with partial pivoting); identity if singular.
+Matrix4 inverse4(const Matrix4& m);
 
 /// A parameter value given by the scene (overrides the shader's default).
 struct ParamValue {
