@@ -104,6 +104,7 @@ geo::ShapeParams shape_of(const scene::Shape& sh) {
 struct ThreadState final : SceneQuery {
   std::vector<std::unique_ptr<Intersector>> isect;
   std::vector<std::unique_ptr<tape::Evaluator<double>>> shade;
+  std::vector<std::unique_ptr<tape::Evaluator<Dual>>> normal;  ///< hit tapes, for N
   std::uint64_t rays = 0;
   IntersectStats stats;
   // The current ray, in world space, and the objects' data.
@@ -265,6 +266,7 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
     for (const ObjectData& d : objs) {
       ts->isect.push_back(std::make_unique<Intersector>(d.surface));
       ts->shade.push_back(std::make_unique<tape::Evaluator<double>>(d.shader->shade));
+      ts->normal.push_back(std::make_unique<tape::Evaluator<Dual>>(d.displacement.hit));
     }
     return ts;
   };
@@ -380,7 +382,7 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
         auto sp0 = geo::evaluate(d.surface.shape, found->hit.u, found->hit.v);
         No = {sp0.N.x, sp0.N.y, sp0.N.z};
       } else {
-        tape::Evaluator<Dual> nev(d.displacement.hit);
+        tape::Evaluator<Dual>& nev = *ts.normal[found->object];
         Dual du = Dual::variable(found->hit.u, 0), dv = Dual::variable(found->hit.v, 1);
         auto sp = geo::evaluate(d.surface.shape, du, dv);
         geo::bind_globals([&](const std::string& n, const Dual& v) { nev.set_input(n, v); }, sp, du,
