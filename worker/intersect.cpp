@@ -48,8 +48,14 @@ struct Intersector::Impl {
   tape::Evaluator<Affine> af;
   tape::Evaluator<Interval> iv;
   tape::Evaluator<Dual> dual;
+  geo::GlobalInputs bound_in, hit_in;  ///< resolved once: binding is per cell
   Impl(const shading::CompiledShader& sh)
-      : ra(sh.bound), af(sh.bound), iv(sh.bound), dual(sh.hit) {}
+      : ra(sh.bound),
+        af(sh.bound),
+        iv(sh.bound),
+        dual(sh.hit),
+        bound_in(sh.bound),
+        hit_in(sh.hit) {}
 };
 
 Intersector::Intersector(const DisplacedSurface& s) : impl_(new Impl(*s.shader)), s_(s) {}
@@ -57,13 +63,12 @@ Intersector::~Intersector() { delete impl_; }
 
 namespace {
 template <class T>
-Box eval_box(tape::Evaluator<T>& ev, const shading::CompiledShader& sh,
+Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const shading::CompiledShader& sh,
              const geo::ShapeParams& shape, double u0, double u1, double v0, double v1,
              std::array<double, 2>* split) {
   T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
   auto sp = geo::evaluate(shape, u, v);
-  geo::bind_globals([&](const std::string& n, const T& x) { ev.set_input(n, x); }, sp, u, v,
-                    u1 - u0, v1 - v0, {0, 0, 0});
+  geo::bind_globals(ev, in, sp, u, v, u1 - u0, v1 - v0, {0, 0, 0});
   Box b;
   try {
     ev.run();
@@ -113,11 +118,11 @@ Box eval_box(tape::Evaluator<T>& ev, const shading::CompiledShader& sh,
 Box Intersector::bound(double u0, double u1, double v0, double v1, std::array<double, 2>* split) {
   switch (s_.domain) {
     case BoundsDomain::kAffine:
-      return eval_box(impl_->af, *s_.shader, s_.shape, u0, u1, v0, v1, split);
+      return eval_box(impl_->af, impl_->bound_in, *s_.shader, s_.shape, u0, u1, v0, v1, split);
     case BoundsDomain::kInterval:
-      return eval_box(impl_->iv, *s_.shader, s_.shape, u0, u1, v0, v1, split);
+      return eval_box(impl_->iv, impl_->bound_in, *s_.shader, s_.shape, u0, u1, v0, v1, split);
     default:
-      return eval_box(impl_->ra, *s_.shader, s_.shape, u0, u1, v0, v1, split);
+      return eval_box(impl_->ra, impl_->bound_in, *s_.shader, s_.shape, u0, u1, v0, v1, split);
   }
 }
 
@@ -125,8 +130,7 @@ std::array<double, 3> Intersector::point(double u, double v) {
   tape::Evaluator<Dual>& ev = impl_->dual;
   Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
   auto sp = geo::evaluate(s_.shape, du, dv);
-  geo::bind_globals([&](const std::string& n, const Dual& x) { ev.set_input(n, x); }, sp, du, dv,
-                    0.0, 0.0, {0, 0, 0});
+  geo::bind_globals(ev, impl_->hit_in, sp, du, dv, 0.0, 0.0, {0, 0, 0});
   ev.run();
   const auto& P = *s_.shader->hit.find_output("P");
   return {ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v};
@@ -143,8 +147,7 @@ bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double
   for (int it = 0; it < 12; ++it) {
     Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
     auto sp = geo::evaluate(s_.shape, du, dv);
-    geo::bind_globals([&](const std::string& n, const Dual& x) { ev.set_input(n, x); }, sp, du, dv,
-                      u1 - u0, v1 - v0, {0, 0, 0});
+    geo::bind_globals(ev, impl_->hit_in, sp, du, dv, u1 - u0, v1 - v0, {0, 0, 0});
     try {
       ev.run();
     } catch (const tape::EvalError&) {

@@ -105,6 +105,7 @@ struct ThreadState final : SceneQuery {
   std::vector<std::unique_ptr<Intersector>> isect;
   std::vector<std::unique_ptr<tape::Evaluator<double>>> shade;
   std::vector<std::unique_ptr<tape::Evaluator<Dual>>> normal;  ///< hit tapes, for N
+  std::vector<geo::GlobalInputs> normal_in;
   std::uint64_t rays = 0;
   IntersectStats stats;
   // The current ray, in world space, and the objects' data.
@@ -267,6 +268,7 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
       ts->isect.push_back(std::make_unique<Intersector>(d.surface));
       ts->shade.push_back(std::make_unique<tape::Evaluator<double>>(d.shader->shade));
       ts->normal.push_back(std::make_unique<tape::Evaluator<Dual>>(d.displacement.hit));
+      ts->normal_in.emplace_back(d.displacement.hit);
     }
     return ts;
   };
@@ -296,8 +298,7 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
           double u = double(k) / n, v = double(j) / n;
           Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
           auto sp = geo::evaluate(d.surface.shape, du, dv);
-          geo::bind_globals([&](const std::string& nm, const Dual& x) { ev.set_input(nm, x); }, sp,
-                            du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
+          geo::bind_globals(ev, sp, du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
           ev.run();
           V3 p = xform_point(d.to_world, {ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v});
           V3 nn = norm(xform_normal(d.to_object, {ev.reg(N[0]).v, ev.reg(N[1]).v, ev.reg(N[2]).v}));
@@ -385,8 +386,7 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
         tape::Evaluator<Dual>& nev = *ts.normal[found->object];
         Dual du = Dual::variable(found->hit.u, 0), dv = Dual::variable(found->hit.v, 1);
         auto sp = geo::evaluate(d.surface.shape, du, dv);
-        geo::bind_globals([&](const std::string& n, const Dual& v) { nev.set_input(n, v); }, sp, du,
-                          dv, 1e-3, 1e-3, {0, 0, 0});
+        geo::bind_globals(nev, ts.normal_in[found->object], sp, du, dv, 1e-3, 1e-3, {0, 0, 0});
         nev.run();
         const auto& Nreg = *d.displacement.hit.find_output("N");
         No = {nev.reg(Nreg[0]).v, nev.reg(Nreg[1]).v, nev.reg(Nreg[2]).v};

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "shaders/range/range.h"
+#include "shaders/tape/eval.h"
 
 namespace relief::geo {
 
@@ -108,29 +109,59 @@ inline bool parse_shape_type(const std::string& name, ShapeParams::Type& t) {
 
 namespace relief::geo {
 
-/// Binds a displacement shader's globals for one surface point (or cell):
-/// P, N, Ng, dPdu, dPdv, u, v, s = u, t = v, du, dv, E (the eye) and
-/// I = P - E. `set(name, value)` is the evaluator's set_input.
-template <class T, class Set>
-void bind_globals(Set&& set, const SurfacePoint<T>& sp, const T& u, const T& v, double du,
-                  double dv, const std::array<double, 3>& eye) {
-  const char* axes[] = {".x", ".y", ".z"};
-  for (int c = 0; c < 3; ++c) {
-    std::string a = axes[c];
-    set("P" + a, sp.P[c]);
-    set("N" + a, sp.N[c]);
-    set("Ng" + a, sp.N[c]);
-    set("dPdu" + a, sp.dPdu[c]);
-    set("dPdv" + a, sp.dPdv[c]);
-    set("E" + a, T(eye[c]));
-    set("I" + a, sp.P[c] - T(eye[c]));
+/// A displacement shader's global inputs, resolved to the tape's registers
+/// once (kNoReg where the tape does not read one), so binding a cell or a
+/// hit point costs no string work: this sits in the intersector's hot path.
+struct GlobalInputs {
+  enum Triple { kP, kN, kNg, kDPdu, kDPdv, kE, kI, kTriples };
+  enum Scalar { kU, kV, kS, kT, kDu, kDv, kScalars };
+  std::array<std::array<tape::Reg, 3>, kTriples> triple;
+  std::array<tape::Reg, kScalars> scalar;
+
+  explicit GlobalInputs(const tape::Tape& t) {
+    static const char* kTripleNames[] = {"P", "N", "Ng", "dPdu", "dPdv", "E", "I"};
+    static const char* kScalarNames[] = {"u", "v", "s", "t", "du", "dv"};
+    static const char* kAxes[] = {".x", ".y", ".z"};
+    for (int i = 0; i < kTriples; ++i)
+      for (int c = 0; c < 3; ++c)
+        triple[i][c] = t.find_input(std::string(kTripleNames[i]) + kAxes[c]);
+    for (int i = 0; i < kScalars; ++i) scalar[i] = t.find_input(kScalarNames[i]);
   }
-  set("u", u);
-  set("v", v);
-  set("s", u);
-  set("t", v);
-  set("du", T(du));
-  set("dv", T(dv));
+};
+
+/// Binds a displacement shader's globals for one surface point (or cell):
+/// P, N, Ng = N, dPdu, dPdv, u, v, s = u, t = v, du, dv, E (the eye) and
+/// I = P - E.
+template <class T>
+void bind_globals(tape::Evaluator<T>& ev, const GlobalInputs& in, const SurfacePoint<T>& sp,
+                  const T& u, const T& v, double du, double dv, const std::array<double, 3>& eye) {
+  auto set = [&](tape::Reg r, const T& x) {
+    if (r != tape::kNoReg) ev.reg(r) = x;
+  };
+  for (int c = 0; c < 3; ++c) {
+    set(in.triple[GlobalInputs::kP][c], sp.P[c]);
+    set(in.triple[GlobalInputs::kN][c], sp.N[c]);
+    set(in.triple[GlobalInputs::kNg][c], sp.N[c]);
+    set(in.triple[GlobalInputs::kDPdu][c], sp.dPdu[c]);
+    set(in.triple[GlobalInputs::kDPdv][c], sp.dPdv[c]);
+    if (in.triple[GlobalInputs::kE][c] != tape::kNoReg)
+      set(in.triple[GlobalInputs::kE][c], T(eye[c]));
+    if (in.triple[GlobalInputs::kI][c] != tape::kNoReg)
+      set(in.triple[GlobalInputs::kI][c], sp.P[c] - T(eye[c]));
+  }
+  set(in.scalar[GlobalInputs::kU], u);
+  set(in.scalar[GlobalInputs::kV], v);
+  set(in.scalar[GlobalInputs::kS], u);
+  set(in.scalar[GlobalInputs::kT], v);
+  set(in.scalar[GlobalInputs::kDu], T(du));
+  set(in.scalar[GlobalInputs::kDv], T(dv));
+}
+
+/// The same, resolving the registers on the spot (for cold paths).
+template <class T>
+void bind_globals(tape::Evaluator<T>& ev, const SurfacePoint<T>& sp, const T& u, const T& v,
+                  double du, double dv, const std::array<double, 3>& eye) {
+  bind_globals(ev, GlobalInputs(ev.tape()), sp, u, v, du, dv, eye);
 }
 
 }  // namespace relief::geo

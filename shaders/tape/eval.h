@@ -42,6 +42,7 @@ class Evaluator {
   /// Runs the tape. For Affine this resets the fresh-symbol counter first
   /// (inputs must use input symbols, ids below kFirstFreshSymbol).
   void run();
+  const Tape& tape() const { return tape_; }
   /// Instructions executed by the last run().
   std::uint64_t ops() const { return ops_; }
 
