@@ -43,12 +43,26 @@ bool slab(const Ray& r, const Box& b, double& t0, double& t1) {
   return true;
 }
 
+namespace {
+/// A cell of the traversal, with its box and where the ray meets it.
+struct Cell {
+  double u0, u1, v0, v1;
+  Box box;
+  std::array<double, 2> w;  ///< what e_u and e_v contribute to the box
+  double t0, t1;            ///< where the ray enters and leaves the box
+  double parent_size, grand_size;
+  bool parent_flagged;
+  int depth;
+};
+}  // namespace
+
 struct Intersector::Impl {
   tape::Evaluator<ReducedAffine> ra;
   tape::Evaluator<Affine> af;
   tape::Evaluator<Interval> iv;
   tape::Evaluator<Dual> dual;
   geo::GlobalInputs bound_in, hit_in;  ///< resolved once: binding is per cell
+  std::vector<Cell> stack;             ///< traversal scratch, reused by every ray
   Impl(const shading::CompiledShader& sh)
       : ra(sh.bound),
         af(sh.bound),
@@ -206,15 +220,6 @@ bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double
 }
 
 std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, bool any) {
-  struct Cell {
-    double u0, u1, v0, v1;
-    Box box;
-    std::array<double, 2> w;  ///< what e_u and e_v contribute to the box
-    double t0, t1;            ///< where the ray enters and leaves the box
-    double parent_size, grand_size;
-    bool parent_flagged;
-    int depth;
-  };
   Ray r = ray;
   auto make = [&](double u0, double u1, double v0, double v1, Cell& c) {
     c.u0 = u0;
@@ -226,8 +231,8 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     ++stats.boxes_tested;
     return slab(r, c.box, c.t0, c.t1);
   };
-  std::vector<Cell> stack;  // front to back: the nearer child is pushed last
-  stack.reserve(2 * static_cast<std::size_t>(s_.max_depth) + 2);
+  std::vector<Cell>& stack = impl_->stack;  // front to back: the nearer child is pushed last
+  stack.clear();
   std::optional<Hit> best;
   double best_limit = r.tmax;
   Cell root;
