@@ -205,16 +205,54 @@ std::array<double, 6> world_box(Intersector& is, const ObjectData& d) {
 
 }  // namespace
 
-Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats) {
-  auto t_start = std::chrono::steady_clock::now();
-  std::string bounds = opt.bounds.value_or(s.render.bounds);
-  BoundsDomain dom = bounds == "affine"     ? BoundsDomain::kAffine
-                     : bounds == "interval" ? BoundsDomain::kInterval
-                                            : BoundsDomain::kReducedAffine;
-  const bool tessellate = s.render.geometry == "tessellate";
-  const int tess = std::max(1, s.render.tessellation);
+struct Renderer::Impl {
+  Impl(const scene::Scene& scene_in, const RenderOptions& opt_in);
+  std::unique_ptr<ThreadState> make_state() const;
+
+  scene::Scene s;
+  RenderOptions opt;
+  BoundsDomain dom = BoundsDomain::kReducedAffine;
+  bool tessellate = false;
+  int tess = 256;
   int lights = 0;
   V3 ambient{0, 0, 0};
+  std::vector<ObjectData> objs;
+  const scene::Camera& cam = s.camera;
+  int spp = 1;
+  V3 f{}, right{}, up{};
+  double half = 0, px = 0;
+  std::uint64_t setup_evals = 0;
+  bool counted_setup = false;
+  std::unique_ptr<EmbreeScene> bvh;
+  // Render threads keep their state (intersectors, evaluators and, with the
+  // cache, their box caches) across render() calls of this Renderer.
+  tbb::enumerable_thread_specific<std::unique_ptr<ThreadState>> tls{
+      [this] { return make_state(); }};
+};
+
+std::unique_ptr<ThreadState> Renderer::Impl::make_state() const {
+  auto ts = std::make_unique<ThreadState>();
+  ts->objs = &objs;
+  ts->last.resize(objs.size());
+  for (const ObjectData& d : objs) {
+    ts->isect.push_back(std::make_unique<Intersector>(d.surface));
+    ts->shade.push_back(std::make_unique<tape::Evaluator<double>>(d.shader->shade));
+    ts->normal.push_back(std::make_unique<tape::Evaluator<Dual>>(d.displacement.hit));
+    ts->normal_in.emplace_back(d.displacement.hit);
+  }
+  return ts;
+}
+
+Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
+    : s(scene_in), opt(opt_in) {
+  std::string bounds = opt.bounds.value_or(s.render.bounds);
+  dom = bounds == "affine"     ? BoundsDomain::kAffine
+        : bounds == "interval" ? BoundsDomain::kInterval
+                               : BoundsDomain::kReducedAffine;
+  tessellate = s.render.geometry == "tessellate";
+  tess = std::max(1, s.render.tessellation);
+  lights = 0;
+  ambient = {0, 0, 0};
   for (const scene::Light& l : s.lights) {
     if (l.type == "ambient") {
       ambient = add(ambient, mul(l.color, l.intensity));
@@ -223,7 +261,7 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
     }
   }
   // Compile every object's shaders once (specialized to its parameters).
-  std::vector<ObjectData> objs(s.objects.size());
+  objs = std::vector<ObjectData>(s.objects.size());
   for (std::size_t i = 0; i < s.objects.size(); ++i) {
     const scene::Object& o = s.objects[i];
     ObjectData& d = objs[i];
@@ -242,37 +280,12 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
     d.surface.tolerance_px = opt.tolerance_px.value_or(s.render.tolerance_px);
     d.surface.domain = dom;
   }
-  const scene::Camera& cam = s.camera;
-  int spp = opt.spp.value_or(cam.spp);
-  std::array<int, 4> crop = opt.crop.value_or(std::array<int, 4>{0, 0, cam.width, cam.height});
-  if (crop[0] < 0 || crop[1] < 0 || crop[2] > cam.width || crop[3] > cam.height ||
-      crop[0] >= crop[2] || crop[1] >= crop[3]) {
-    throw std::runtime_error("render: --crop must lie inside the image and be non-empty");
-  }
-  Image img;
-  img.width = crop[2] - crop[0];
-  img.height = crop[3] - crop[1];
-  img.pixels.assign(static_cast<std::size_t>(img.width) * img.height * Image::kChannels, 0.0f);
-
-  V3 f = norm(sub(cam.look_at, cam.eye));
-  V3 right = norm(cross(f, cam.up));
-  V3 up = cross(right, f);
-  double half = std::tan(cam.fov_deg * M_PI / 360.0);
-  double px = 2.0 * half / std::min(cam.width, cam.height);  // one pixel, per unit distance
-
-  auto make_state = [&] {
-    auto ts = std::make_unique<ThreadState>();
-    ts->objs = &objs;
-    ts->last.resize(objs.size());
-    for (const ObjectData& d : objs) {
-      ts->isect.push_back(std::make_unique<Intersector>(d.surface));
-      ts->shade.push_back(std::make_unique<tape::Evaluator<double>>(d.shader->shade));
-      ts->normal.push_back(std::make_unique<tape::Evaluator<Dual>>(d.displacement.hit));
-      ts->normal_in.emplace_back(d.displacement.hit);
-    }
-    return ts;
-  };
-  tbb::enumerable_thread_specific<std::unique_ptr<ThreadState>> tls(make_state);
+  spp = opt.spp.value_or(cam.spp);
+  f = norm(sub(cam.look_at, cam.eye));
+  right = norm(cross(f, cam.up));
+  up = cross(right, f);
+  half = std::tan(cam.fov_deg * M_PI / 360.0);
+  px = 2.0 * half / std::min(cam.width, cam.height);  // one pixel, per unit distance
 
   // The scene BVH over the objects' world boxes (Embree).
   std::vector<std::array<double, 6>> boxes;
@@ -280,7 +293,7 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
     auto ts = make_state();
     for (std::size_t i = 0; i < objs.size(); ++i)
       boxes.push_back(world_box(*ts->isect[i], objs[i]));
-    stats.range_evals += objs.size();
+    setup_evals = objs.size();
   }
   std::vector<const Mesh*> meshes(objs.size(), nullptr);
   if (tessellate) {
@@ -318,8 +331,37 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
       meshes[i] = &d.mesh;
     }
   }
-  EmbreeScene bvh(boxes, meshes);
-  stats.geometry_bytes = bvh.bvh_bytes();
+  bvh = std::make_unique<EmbreeScene>(boxes, meshes);
+}
+
+Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, RenderStats& stats,
+                       const std::function<void(int, int, std::uint64_t)>& progress,
+                       const std::atomic<bool>* cancel) {
+  auto t_start = std::chrono::steady_clock::now();
+  Impl& im = *impl_;
+  const scene::Scene& s = im.s;
+  const scene::Camera& cam = s.camera;
+  const RenderOptions& opt = im.opt;
+  auto& objs = im.objs;
+  const int spp = im.spp;
+  const double px = im.px;
+  const V3 f = im.f, right = im.right, up = im.up, ambient = im.ambient;
+  auto& bvh = im.bvh;
+  auto& tls = im.tls;
+  if (!im.counted_setup) {
+    stats.range_evals += im.setup_evals;
+    im.counted_setup = true;
+  }
+  stats.geometry_bytes = bvh->bvh_bytes();
+  std::array<int, 4> crop = crop_opt.value_or(std::array<int, 4>{0, 0, cam.width, cam.height});
+  if (crop[0] < 0 || crop[1] < 0 || crop[2] > cam.width || crop[3] > cam.height ||
+      crop[0] >= crop[2] || crop[1] >= crop[3]) {
+    throw std::runtime_error("render: --crop must lie inside the image and be non-empty");
+  }
+  Image img;
+  img.width = crop[2] - crop[0];
+  img.height = crop[3] - crop[1];
+  img.pixels.assign(static_cast<std::size_t>(img.width) * img.height * Image::kChannels, 0.0f);
 
   auto trace = [&](ThreadState& ts, const V3& o, const V3& dir, double f0, double f1, bool any,
                    double tmax) -> std::optional<Found> {
@@ -328,10 +370,10 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
     ts.f0 = f0;
     ts.f1 = f1;
     if (any) {
-      if (bvh.occluded(o, dir, ts.tmin, tmax, ts)) return Found{0, Hit{}};
+      if (bvh->occluded(o, dir, ts.tmin, tmax, ts)) return Found{0, Hit{}};
       return std::nullopt;
     }
-    auto h = bvh.intersect(o, dir, ts.tmin, tmax, ts);
+    auto h = bvh->intersect(o, dir, ts.tmin, tmax, ts);
     if (!h) return std::nullopt;
     if (!h->mesh) return Found{h->object, ts.last[h->object]};
     // A triangle: (u, v) interpolated from its vertices.
@@ -453,13 +495,19 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
 
   int threads = opt.threads > 0 ? opt.threads : tbb::info::default_concurrency();
   tbb::global_control gc(tbb::global_control::max_allowed_parallelism, threads);
+  // Blocks of the scene's tile size; a small region (a farm tile) is cut
+  // finer so that every thread has work. Pixels do not depend on blocks.
   int tile = s.render.tile;
+  while (tile > 8 &&
+         ((img.width + tile - 1) / tile) * ((img.height + tile - 1) / tile) < 4 * threads)
+    tile /= 2;
   int tiles_x = (img.width + tile - 1) / tile, tiles_y = (img.height + tile - 1) / tile;
   std::atomic<bool> failed{false};
   std::atomic<int> tiles_done{0};
   std::atomic<std::uint64_t> rays_done{0};
   std::string failure;
   tbb::parallel_for(0, tiles_x * tiles_y, [&](int ti) {
+    if (cancel && cancel->load(std::memory_order_relaxed)) return;
     ThreadState& ts = *tls.local();
     int tx = (ti % tiles_x) * tile, ty = (ti / tiles_x) * tile;
     for (int y = ty; y < std::min(ty + tile, img.height); ++y)
@@ -473,19 +521,37 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
         }
       }
     int done = ++tiles_done;
-    if (opt.progress) opt.progress(done, tiles_x * tiles_y, rays_done.load());
+    if (progress) progress(done, tiles_x * tiles_y, rays_done.load());
   });
   if (failed) throw std::runtime_error(failure);
-  for (const auto& ts : tls) {
+  if (cancel && cancel->load()) throw Cancelled();
+  for (auto& ts : tls) {
     stats.rays += ts->rays;
     stats.range_evals += ts->stats.range_evals;
     stats.boxes_tested += ts->stats.boxes_tested;
+    // Per call: the thread states (and their caches) live on.
+    ts->rays = 0;
+    ts->stats = IntersectStats{};
   }
   stats.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   struct rusage ru;
   getrusage(RUSAGE_SELF, &ru);
   stats.peak_rss_bytes = static_cast<std::uint64_t>(ru.ru_maxrss) * 1024;
   stats.cache_limit_bytes = s.render.cache_bytes;
+  return img;
+}
+
+Renderer::Renderer(const scene::Scene& s, const RenderOptions& opt)
+    : impl_(std::make_unique<Impl>(s, opt)) {}
+Renderer::~Renderer() = default;
+
+std::uint64_t Renderer::geometry_bytes() const { return impl_->bvh->bvh_bytes(); }
+
+Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats) {
+  auto t0 = std::chrono::steady_clock::now();
+  Renderer r(s, opt);
+  Image img = r.render(opt.crop, stats, opt.progress);
+  stats.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return img;
 }
 

@@ -4,16 +4,19 @@
 // independently of threads and tile order, so the output is bit-identical
 // for any --threads.
 //
-// Objects without displacement are intersected analytically (analytic.h).
-// Not yet (issue 4): Embree as the scene BVH (objects are tested one by one
-// against their root boxes), the tessellation baseline, the box cache
-// (issue 5), a progress bar.
+// Objects without displacement are intersected analytically (analytic.h);
+// Embree holds the scene BVH (embree_scene.h). A Renderer compiles a scene
+// once and renders any number of regions of it: a farm worker keeps one per
+// job, so its threads' state carries over from tile to tile.
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -52,8 +55,36 @@ struct RenderStats {
   std::uint64_t geometry_bytes = 0;
 };
 
-/// Renders; throws std::runtime_error with a readable message when a shader
-/// does not compile or an option is invalid.
+struct Cancelled : std::runtime_error {
+  Cancelled() : std::runtime_error("render cancelled") {}
+};
+
+/// A scene compiled for rendering: shaders, intersectors, the BVH (and the
+/// tessellated meshes). Constructing it throws std::runtime_error when a
+/// shader does not compile. render() may be called many times, not
+/// concurrently; each call parallelizes over its region.
+class Renderer {
+ public:
+  Renderer(const scene::Scene& s, const RenderOptions& opt);
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  /// Renders the region (X0,Y0,X1,Y1, exclusive ends; nullopt: the whole
+  /// image). Stats are added to `stats` for this call alone.
+  /// When `cancel` becomes true the call stops early and throws Cancelled.
+  Image render(const std::optional<std::array<int, 4>>& crop, RenderStats& stats,
+               const std::function<void(int, int, std::uint64_t)>& progress = {},
+               const std::atomic<bool>* cancel = nullptr);
+  std::uint64_t geometry_bytes() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Renders once (a Renderer for one call); throws std::runtime_error with a readable message when a
+/// shader does not compile or an option is invalid.
 Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats);
 
 /// EXR through OpenImageIO with the contract channel names.

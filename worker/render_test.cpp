@@ -3,6 +3,7 @@
 #include "worker/render.h"
 
 #include <gtest/gtest.h>
+#include <algorithm>
 
 #include <OpenImageIO/imageio.h>
 #include <cmath>
@@ -52,6 +53,36 @@ TEST(Render, BitIdenticalForAnyThreadCountAndCrop) {
       const float* got = x < 20 ? l.at(x, y) : r.at(x - 20, y);
       EXPECT_EQ(std::memcmp(want, got, Image::kChannels * sizeof(float)), 0) << x << "," << y;
     }
+}
+
+TEST(Render, OneRendererManyTilesInAnyOrderEqualsTheFullRender) {
+  // What a farm worker does: one Renderer per job, tiles in any order, its
+  // threads' state carried from tile to tile.
+  scene::Scene s = small_scene("displacement d() { P += 0.1 * snoise(P * 4) * normalize(N); }");
+  RenderStats st;
+  RenderOptions o;
+  o.threads = 2;
+  Image full = render(s, o, st);
+  Renderer r(s, o);
+  const int t = 16;
+  std::vector<std::array<int, 4>> tiles;
+  for (int y = 0; y < 40; y += t)
+    for (int x = 0; x < 48; x += t)
+      tiles.push_back({x, y, std::min(x + t, 48), std::min(y + t, 40)});
+  std::reverse(tiles.begin(), tiles.end());
+  for (const auto& c : tiles) {
+    RenderStats ts;
+    Image img = r.render(c, ts);
+    EXPECT_GT(ts.rays, 0u);
+    for (int y = c[1]; y < c[3]; ++y)
+      for (int x = c[0]; x < c[2]; ++x)
+        ASSERT_EQ(std::memcmp(full.at(x, y), img.at(x - c[0], y - c[1]),
+                              Image::kChannels * sizeof(float)),
+                  0)
+            << x << "," << y;
+  }
+  std::atomic<bool> stop{true};
+  EXPECT_THROW(r.render(std::nullopt, st, {}, &stop), Cancelled);
 }
 
 /// The sphere's depth at every pixel; `exact_share` of the hits within 1e-5
