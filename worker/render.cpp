@@ -66,6 +66,12 @@ struct ObjectData {
   bool tessellated = false;
 };
 
+struct ShaderCompileError : std::runtime_error {
+  explicit ShaderCompileError(const lang::Diagnostics& d)
+      : std::runtime_error(d.to_string()), diagnostics(d) {}
+  lang::Diagnostics diagnostics;
+};
+
 shading::CompiledShader compile_ref(const scene::Scene& s, const scene::ShaderRef& ref,
                                     const char* fallback, int lights, const M4& to_object) {
   shading::CompileOptions co;
@@ -83,7 +89,7 @@ shading::CompiledShader compile_ref(const scene::Scene& s, const scene::ShaderRe
   }
   lang::Diagnostics d;
   auto sh = shading::compile_shader(file, source, lang::stock_library(), d, co);
-  if (!sh) throw std::runtime_error(d.to_string());
+  if (!sh) throw ShaderCompileError(d);
   return *sh;
 }
 
@@ -539,6 +545,37 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
   stats.peak_rss_bytes = static_cast<std::uint64_t>(ru.ru_maxrss) * 1024;
   stats.cache_limit_bytes = s.render.cache_bytes;
   return img;
+}
+
+std::vector<ShaderError> check_shaders(const scene::Scene& s) {
+  std::vector<ShaderError> out;
+  int lights = 0;
+  for (const scene::Light& l : s.lights) lights += l.type != "ambient";
+  for (std::size_t i = 0; i < s.objects.size(); ++i) {
+    const scene::Object& o = s.objects[i];
+    M4 to_object = inverse(o.transform.matrix());
+    for (int slot = 0; slot < 2; ++slot) {
+      const scene::ShaderRef& ref = slot == 0 ? o.displacement : o.surface;
+      if (ref.shader.empty()) continue;
+      try {
+        compile_ref(s, ref, "", slot == 0 ? 0 : lights, to_object);
+      } catch (const ShaderCompileError& e) {
+        ShaderError err;
+        err.path = "objects[" + std::to_string(i) + "]." + (slot == 0 ? "displacement" : "surface");
+        err.text = e.what();
+        if (const lang::Diagnostic* d = e.diagnostics.first_error()) {
+          err.file = d->file;
+          err.message = d->message;
+          err.line = static_cast<int>(d->line);
+          err.column = static_cast<int>(d->column);
+        } else {
+          err.message = e.what();
+        }
+        out.push_back(std::move(err));
+      }
+    }
+  }
+  return out;
 }
 
 Renderer::Renderer(const scene::Scene& s, const RenderOptions& opt)

@@ -83,6 +83,17 @@ class Renderer {
   std::unique_ptr<Impl> impl_;
 };
 
+/// One shader error found by check_shaders: the object and slot it belongs
+/// to, and the compiler's diagnostic (file, line, column, rendered text).
+struct ShaderError {
+  std::string path;  ///< e.g. "objects[1].displacement"
+  std::string file, message, text;
+  int line = 0, column = 0;
+};
+/// Compiles every shader the scene's objects use, as render would (with
+/// their parameters), without building any geometry. Empty: all compile.
+std::vector<ShaderError> check_shaders(const scene::Scene& s);
+
 /// Renders once (a Renderer for one call); throws std::runtime_error with a readable message when a
 /// shader does not compile or an option is invalid.
 Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats);
