@@ -115,8 +115,17 @@ int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& 
                           {"hits", 0},
                           {"misses", 0},
                           {"evictions", 0}}},
-                        {"geometry_bytes", st.geometry_bytes}};
+                        {"geometry_bytes", st.geometry_bytes},
+                        {"unresolved_cells", st.unresolved_cells}};
     std::ofstream(o.stats) << j.dump(2) << "\n";
+  }
+  if (st.unresolved_cells > 0) {
+    // Said even with -q: the image has holes where the shader's value is
+    // undefined (NaN, overflow, normalize of zero).
+    err << "warning: " << st.unresolved_cells
+        << " cells stayed unbounded or NaN however far they were split (a displacement that "
+           "overflows, divides by zero or takes sqrt/log of a negative); they are left out of "
+           "the image\n";
   }
   if (!o.quiet) {
     out << "wrote " << o.out << (o.png.empty() ? "" : " and " + o.png) << ": " << img.width << "x"

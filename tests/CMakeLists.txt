@@ -1,4 +1,5 @@
 # End-to-end and golden tests (real processes on loopback) arrive with the
+add_subdirectory(stress)
 # renderer and farm issues. Unit tests live beside their code as *_test.cpp.
 
 # Formatting: fails when a source file differs from clang-format's output.

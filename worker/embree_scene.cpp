@@ -43,11 +43,9 @@ void bounds_fn(const RTCBoundsFunctionArguments* args) {
   // geometry's user data.
   const Geo* g = static_cast<const Geo*>(args->geometryUserPtr);
   RTCBounds* b = args->bounds_o;
-  // An unbounded object spans the whole (finite) float range the BVH can
-  // handle without overflow.
-  static constexpr double kBig = 1e30;
-  auto lo = [](double x) { return down(std::max(x, -kBig)); };
-  auto hi = [](double x) { return up(std::min(x, kBig)); };
+  // Only boxes within kHuge reach the BVH (see EmbreeScene::Impl::always).
+  auto lo = [](double x) { return down(x); };
+  auto hi = [](double x) { return up(x); };
   b->lower_x = lo(g->box[0]);
   b->lower_y = lo(g->box[1]);
   b->lower_z = lo(g->box[2]);
@@ -91,10 +89,24 @@ bool memory_monitor(void*, ssize_t bytes, bool) {
 
 }  // namespace
 
+/// Past this magnitude a box stays out of the BVH: Embree's float bounds and
+/// its surface-area sums would overflow (an unbounded box, e.g. from exp()
+/// overflowing or normalize() of a zero vector, would be dropped silently).
+constexpr double kHuge = 1e18;
+
+bool huge(const std::array<double, 6>& b) {
+  for (double x : b)
+    if (!(std::fabs(x) <= kHuge)) return true;
+  return false;
+}
+
 struct EmbreeScene::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
   std::vector<Geo> geos;
+  /// Objects whose box is huge or unbounded: every ray tests them, outside
+  /// the BVH, so that none is lost.
+  std::vector<unsigned> always;
   std::size_t bytes = 0;
 };
 
@@ -122,6 +134,10 @@ EmbreeScene::EmbreeScene(const std::vector<std::array<double, 6>>& boxes,
       rtcCommitGeometry(g);
       rtcAttachGeometryByID(impl_->scene, g, i);
       rtcReleaseGeometry(g);
+      continue;
+    }
+    if (huge(boxes[i])) {
+      impl_->always.push_back(i);
       continue;
     }
     RTCGeometry g = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_USER);
@@ -180,6 +196,26 @@ std::optional<BvhHit> EmbreeScene::intersect(const std::array<double, 3>& o,
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(impl_->scene, &ctx.base, &rh);
+  bool mesh_hit = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID && rh.hit.geomID < impl_->geos.size() &&
+                  impl_->geos[rh.hit.geomID].mesh;
+  for (unsigned i : impl_->always) {
+    // Up to the closest hit so far: the BVH's (a triangle's float t, widened)
+    // or a user geometry's double t.
+    double limit = mesh_hit ? std::min(ctx.best_t, static_cast<double>(rh.ray.tfar)) : ctx.best_t;
+    auto t = q.intersect(i, limit);
+    if (t && *t < limit) {
+      ctx.best_t = *t;
+      ctx.best_id = i;
+      ctx.hit = true;
+      mesh_hit = false;
+    }
+  }
+  if (ctx.hit && !mesh_hit) {
+    BvhHit h;
+    h.object = ctx.best_id;
+    h.t = ctx.best_t;
+    return h;
+  }
   // Embree keeps the closest hit's geometry: a triangle, or a user geometry
   // whose double-precision t the context holds.
   BvhHit h;
@@ -209,7 +245,10 @@ bool EmbreeScene::occluded(const std::array<double, 3>& o, const std::array<doub
   RTCRay r;
   setup_ray(r, o, d, tmin, tmax);
   rtcOccluded1(impl_->scene, &ctx.base, &r);
-  return ctx.hit;
+  if (ctx.hit || r.tfar < 0) return true;  // a triangle sets tfar to -inf
+  for (unsigned i : impl_->always)
+    if (q.occluded(i, tmax)) return true;
+  return false;
 }
 
 }  // namespace relief::render

@@ -219,6 +219,12 @@ bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double
   return true;
 }
 
+namespace {
+/// 8 binary splits: cells of 1/16 of the domain in each parameter. Deeper,
+/// the cells under an unbounded region multiply by 2 a level for every ray.
+constexpr int kUnboundedDepth = 8;
+}  // namespace
+
 std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, bool any) {
   Ray r = ray;
   auto make = [&](double u0, double u1, double v0, double v1, Cell& c) {
@@ -246,6 +252,13 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     stack.pop_back();
     if (c.t0 > r.tmax) continue;  // pruned beyond the closest hit
     double size = c.box.unbounded() ? fp::kInf : c.box.size();
+    // A cell still unbounded (or NaN) after kUnboundedDepth splits says
+    // nothing about where the surface is (normalize of a zero vector, an
+    // overflow, a NaN): it is left out as unresolved, counted, never a hit.
+    if (size == fp::kInf && c.depth >= kUnboundedDepth) {
+      ++stats.unresolved;
+      continue;
+    }
     double footprint = r.footprint0 + r.footprint1 * std::max(c.t0, 0.0);
     bool small = size <= s_.tolerance_px * footprint;
     // Discontinuity rule: a flagged box that stopped shrinking (by 10% over

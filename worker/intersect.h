@@ -41,6 +41,8 @@ struct Hit {
 struct IntersectStats {
   std::uint64_t range_evals = 0;
   std::uint64_t boxes_tested = 0;
+  /// Cells left out because their box stayed unbounded (see traverse).
+  std::uint64_t unresolved = 0;
 };
 
 struct DisplacedSurface {

@@ -535,6 +535,7 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
     stats.rays += ts->rays;
     stats.range_evals += ts->stats.range_evals;
     stats.boxes_tested += ts->stats.boxes_tested;
+    stats.unresolved_cells += ts->stats.unresolved;
     // Per call: the thread states (and their caches) live on.
     ts->rays = 0;
     ts->stats = IntersectStats{};

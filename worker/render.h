@@ -53,6 +53,9 @@ struct RenderStats {
   std::uint64_t peak_rss_bytes = 0;
   long long cache_limit_bytes = 0;
   std::uint64_t geometry_bytes = 0;
+  /// Cells whose bound stayed unbounded or NaN however far they were split
+  /// (a shader that overflows or divides by zero): left out, never hits.
+  std::uint64_t unresolved_cells = 0;
 };
 
 struct Cancelled : std::runtime_error {

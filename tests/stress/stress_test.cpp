@@ -1,0 +1,123 @@
+// Stiff and extreme cases (scenes/stress/, docs/render.md "Stress cases"):
+// every scene renders with the direct method and with tessellation, without
+// an exception, and with no NaN or Inf in R G B A. Spikes 1e-4 wide are all
+// hit by the direct method. The full study (time, error against a reference,
+// missed features) is bench/report.sh; this is the fast subset that runs in
+// deploy/test.sh.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "proto/scene.h"
+#include "worker/render.h"
+
+namespace relief::render {
+namespace {
+
+const std::string kDir = std::string(RELIEF_SOURCE_DIR) + "/scenes/stress";
+
+scene::Scene load(const std::string& name) {
+  std::vector<scene::Error> errs;
+  auto s = scene::load_scene(kDir + "/" + name + ".json", errs);
+  EXPECT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
+  return s ? *s : scene::Scene{};
+}
+
+struct Census {
+  int hits = 0, nonfinite = 0;
+};
+
+Census census(const Image& img) {
+  Census c;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      const float* p = img.at(x, y);
+      for (int k = 0; k < 4; ++k) c.nonfinite += !std::isfinite(p[k]);
+      c.hits += p[3] > 0;
+    }
+  return c;
+}
+
+class Stress : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(Stress, RendersFiniteDirectAndTessellated) {
+  scene::Scene s = load(GetParam());
+  ASSERT_FALSE(s.objects.empty());
+  for (const char* geometry : {"direct", "tessellate"}) {
+    scene::Scene t = s;
+    t.render.geometry = geometry;
+    t.render.tessellation = 64;
+    RenderStats st;
+    RenderOptions o;
+    o.threads = 2;
+    Image img;
+    ASSERT_NO_THROW(img = render(t, o, st)) << geometry;
+    Census c = census(img);
+    EXPECT_EQ(c.nonfinite, 0) << geometry;
+    // Every case is framed so that the surface is in view.
+    EXPECT_GT(c.hits, 0) << geometry;
+    std::printf("[stress] %-22s %-10s hits %5d  evals %10llu  %.2f s\n", GetParam().c_str(),
+                geometry, c.hits, static_cast<unsigned long long>(st.range_evals), st.time_s);
+  }
+}
+
+std::vector<std::string> all_cases() {
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(kDir))
+    if (e.path().extension() == ".json") names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, Stress, ::testing::ValuesIn(all_cases()),
+                         [](const ::testing::TestParamInfo<std::string>& p) {
+                           std::string n = p.param;
+                           for (char& ch : n)
+                             if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+                           return n;
+                         });
+
+TEST(StressCases, CoverTheListedCases) {
+  // The list; a case dropped from scenes/stress/ must fail here.
+  for (const char* n : {"amplitude-1e3", "amplitude-1e-7", "frequency-1e3", "grazing", "offset-1e6",
+                        "scale-1e-5", "step", "if-else", "cellnoise", "sawtooth", "normalize-zero",
+                        "divide-near-zero", "sqrt-log-near-zero", "pow-fractional", "exp-overflow",
+                        "exp-overflow-raw", "nan", "fractal-12", "spikes-1e-4"}) {
+    EXPECT_TRUE(std::filesystem::exists(kDir + "/" + n + ".json")) << n;
+  }
+}
+
+TEST(StressCases, EverySpikeOneTenThousandthWideIsHit) {
+  // Seen from straight above, each spike's apex lies at a known pixel; the
+  // direct method must show it standing above the ground there.
+  scene::Scene s = load("spikes-1e-4");
+  s.camera.eye = {0.5, 0.5, 10};
+  s.camera.look_at = {0.5, 0.5, 0};
+  s.camera.up = {0, 1, 0};
+  s.camera.fov_deg = 2 * std::atan(0.05) * 180 / M_PI;  // the patch fills the image
+  s.camera.width = s.camera.height = 200;
+  s.render.shadows = false;
+  Renderer r(s, RenderOptions{});
+  int seen = 0;
+  for (int j = 0; j < 10; ++j)
+    for (int i = 0; i < 10; ++i) {
+      // Apex at (s, t) = ((i + 0.5) / 10, (j + 0.5) / 10); up is +y, so t
+      // grows upwards in the image.
+      int cx = static_cast<int>((i + 0.5) / 10 * 200),
+          cy = static_cast<int>((1 - (j + 0.5) / 10) * 200);
+      RenderStats st;
+      Image img = r.render(std::array<int, 4>{cx - 2, cy - 2, cx + 2, cy + 2}, st);
+      float nearest = INFINITY;
+      for (int y = 0; y < img.height; ++y)
+        for (int x = 0; x < img.width; ++x) nearest = std::min(nearest, img.at(x, y)[4]);
+      // The ground is at depth 10; the apex at 9.5.
+      seen += nearest < 9.9f;
+    }
+  EXPECT_EQ(seen, 100);
+}
+
+}  // namespace
+}  // namespace relief::render
