@@ -1,62 +1,134 @@
-// Depth error of one render against a reference, for the render benchmark:
-// mean and max |Z - Z_ref| in pixel footprints over pixels both hit, and the
-// fraction of pixels whose hit/miss differs. Prints one CSV row.
-//   build/bin/exr_compare TEST.exr REF.exr FOOTPRINT_PER_UNIT_DEPTH
+// Error of one render against a reference, for the benchmarks: depth error
+// in pixel footprints (mean, 99th percentile, max) over pixels both hit, the
+// normal error in degrees, colour RMSE and PSNR over R G B, the fraction of
+// pixels whose hit/miss differs, and a count of non-finite R G B A values.
+//   build/bin/exr_compare TEST.exr REF.exr FOOTPRINT_PER_UNIT_DEPTH [--json]
+// Without --json it prints one CSV row: depth mean, depth max, hit/miss.
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <string>
 #include <vector>
 
 namespace {
-bool read_z(const char* path, int& w, int& h, std::vector<float>& z, std::vector<float>& a) {
+
+struct Img {
+  int w = 0, h = 0, nc = 0;
+  int r = -1, g = -1, b = -1, a = -1, z = -1, nx = -1, ny = -1, nz = -1;
+  std::vector<float> px;
+  float at(std::size_t i, int c) const { return px[i * nc + c]; }
+};
+
+bool read(const char* path, Img& m) {
   auto in = OIIO::ImageInput::open(path);
   if (!in) return false;
   const OIIO::ImageSpec& s = in->spec();
-  w = s.width;
-  h = s.height;
-  int zc = s.channelindex("Z"), ac = s.channelindex("A");
-  if (zc < 0 || ac < 0) return false;
-  std::vector<float> all(static_cast<std::size_t>(w) * h * s.nchannels);
-  if (!in->read_image(0, 0, 0, s.nchannels, OIIO::TypeDesc::FLOAT, all.data())) return false;
-  z.resize(static_cast<std::size_t>(w) * h);
-  a.resize(z.size());
-  for (std::size_t i = 0; i < z.size(); ++i) {
-    z[i] = all[i * s.nchannels + zc];
-    a[i] = all[i * s.nchannels + ac];
-  }
-  return true;
+  m.w = s.width;
+  m.h = s.height;
+  m.nc = s.nchannels;
+  m.r = s.channelindex("R");
+  m.g = s.channelindex("G");
+  m.b = s.channelindex("B");
+  m.a = s.channelindex("A");
+  m.z = s.channelindex("Z");
+  m.nx = s.channelindex("N.X");
+  m.ny = s.channelindex("N.Y");
+  m.nz = s.channelindex("N.Z");
+  if (m.z < 0 || m.a < 0 || m.r < 0 || m.g < 0 || m.b < 0) return false;
+  m.px.resize(static_cast<std::size_t>(m.w) * m.h * m.nc);
+  return in->read_image(0, 0, 0, m.nc, OIIO::TypeDesc::FLOAT, m.px.data());
 }
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 4) {
-    std::fprintf(stderr, "usage: exr_compare TEST.exr REF.exr FOOTPRINT_PER_UNIT_DEPTH\n");
+  bool json = argc == 5 && std::strcmp(argv[4], "--json") == 0;
+  if (argc != 4 && !json) {
+    std::fprintf(stderr, "usage: exr_compare TEST.exr REF.exr FOOTPRINT_PER_UNIT_DEPTH [--json]\n");
     return 2;
   }
-  int w1, h1, w2, h2;
-  std::vector<float> z1, a1, z2, a2;
-  if (!read_z(argv[1], w1, h1, z1, a1) || !read_z(argv[2], w2, h2, z2, a2) || w1 != w2 ||
-      h1 != h2) {
-    std::fprintf(stderr, "exr_compare: cannot read or sizes differ\n");
+  Img t, ref;
+  if (!read(argv[1], t) || !read(argv[2], ref) || t.w != ref.w || t.h != ref.h) {
+    std::fprintf(stderr, "exr_compare: cannot read, or the sizes differ\n");
     return 2;
   }
   double fp = std::atof(argv[3]);
-  double sum = 0, mx = 0;
-  long both = 0, differ = 0;
-  for (std::size_t i = 0; i < z1.size(); ++i) {
-    bool h_1 = a1[i] > 0, h_2 = a2[i] > 0;
-    if (h_1 != h_2) {
+  std::vector<double> depth;
+  double sum = 0, mx = 0, nsum = 0, nmax = 0, se = 0;
+  long differ = 0, nonfinite = 0, normals = 0;
+  std::size_t n = static_cast<std::size_t>(t.w) * t.h;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int c : {t.r, t.g, t.b, t.a}) nonfinite += !std::isfinite(t.at(i, c));
+    for (int k = 0; k < 3; ++k) {
+      double d = double(t.at(i, k == 0   ? t.r
+                                : k == 1 ? t.g
+                                         : t.b)) -
+                 double(ref.at(i, k == 0   ? ref.r
+                                  : k == 1 ? ref.g
+                                           : ref.b));
+      se += std::isfinite(d) ? d * d : 1.0;
+    }
+    bool h1 = t.at(i, t.a) > 0, h2 = ref.at(i, ref.a) > 0;
+    if (h1 != h2) {
       ++differ;
       continue;
     }
-    if (!h_1) continue;
-    double e = std::fabs(double(z1[i]) - double(z2[i])) / (fp * double(z2[i]));
+    if (!h1) continue;
+    double e = std::fabs(double(t.at(i, t.z)) - double(ref.at(i, ref.z))) /
+               (fp * double(ref.at(i, ref.z)));
+    if (!std::isfinite(e)) e = 1e30;
+    depth.push_back(e);
     sum += e;
     mx = std::max(mx, e);
-    ++both;
+    if (t.nx >= 0 && ref.nx >= 0) {
+      double a[3] = {t.at(i, t.nx), t.at(i, t.ny), t.at(i, t.nz)};
+      double b[3] = {ref.at(i, ref.nx), ref.at(i, ref.ny), ref.at(i, ref.nz)};
+      double c[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]};
+      double d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+      // atan2 of |a x b| and a . b: accurate for small angles, where acos is not.
+      double deg = std::atan2(std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]), d) * 180.0 / M_PI;
+      if (!std::isfinite(deg)) deg = 180;
+      nsum += deg;
+      nmax = std::max(nmax, deg);
+      ++normals;
+    }
   }
-  std::printf("%.4f,%.4f,%.5f\n", both ? sum / both : 0.0, mx, double(differ) / z1.size());
+  double mean = depth.empty() ? 0.0 : sum / depth.size();
+  double p99 = 0;
+  if (!depth.empty()) {
+    std::size_t k = std::min(depth.size() - 1, static_cast<std::size_t>(0.99 * depth.size()));
+    std::nth_element(depth.begin(), depth.begin() + k, depth.end());
+    p99 = depth[k];
+  }
+  // Colour: OpenImageIO's compare over R G B (the first three channels of
+  // relief's EXR), as idiff reports it.
+  double rmse = std::sqrt(se / (3.0 * n)), psnr = rmse > 0 ? 20.0 * std::log10(1.0 / rmse) : 999.0;
+  if (t.r == 0 && t.g == 1 && t.b == 2 && ref.r == 0 && ref.g == 1 && ref.b == 2) {
+    OIIO::ImageBuf ta(argv[1]), ra(argv[2]);
+    OIIO::ROI roi(0, t.w, 0, t.h, 0, 1, 0, 3);
+    auto cr = OIIO::ImageBufAlgo::compare(ta, ra, 0.0f, 0.0f, roi);
+    if (!ta.has_error() && !ra.has_error()) {
+      rmse = cr.rms_error;
+      psnr = cr.PSNR;
+    }
+  }
+  double hm = double(differ) / n;
+  if (!std::isfinite(psnr)) psnr = 999.0;  // identical colours
+  if (!json) {
+    std::printf("%.4f,%.4f,%.5f\n", mean, mx, hm);
+    return 0;
+  }
+  std::printf(
+      "{\"depth_mean_px\":%.6g,\"depth_p99_px\":%.6g,\"depth_max_px\":%.6g,"
+      "\"normal_mean_deg\":%.6g,\"normal_max_deg\":%.6g,\"rmse\":%.6g,\"psnr_db\":%.4g,"
+      "\"hit_miss_differ\":%.6g,\"nonfinite_rgba\":%ld,\"pixels_both_hit\":%zu}\n",
+      mean, p99, mx, normals ? nsum / normals : 0.0, nmax, rmse, psnr, hm, nonfinite, depth.size());
   return 0;
 }
