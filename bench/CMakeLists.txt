@@ -15,3 +15,7 @@ target_compile_definitions(shading_bench PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SO
 
 add_executable(exr_compare exr_compare.cpp)
 target_link_libraries(exr_compare PRIVATE OpenImageIO::OpenImageIO relief::render relief::warnings)
+
+add_executable(dce_bench dce_bench.cpp)
+target_link_libraries(dce_bench PRIVATE relief::shaders relief::render relief::warnings)
+target_compile_definitions(dce_bench PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
