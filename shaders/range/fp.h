@@ -25,9 +25,14 @@ inline constexpr double kInf = std::numeric_limits<double>::infinity();
 inline constexpr double kMaxFinite = DBL_MAX;
 /// 2^-52: |x| * kStep >= one ulp of x for every normal x.
 inline constexpr double kStep = 0x1p-52;
-/// The smallest subnormal; the absolute error of one correctly rounded
-/// multiplication, division or square root whose result underflows is below it.
-inline constexpr double kTiny = 0x1p-1074;
+/// The absolute slack of one rounded multiplication, division or square
+/// root: above the error of any result that underflows (which is below the
+/// smallest subnormal, 2^-1074). It is 2^-960 rather than 2^-1074 on
+/// purpose: slack of subnormal size made the error terms of values near zero
+/// subnormal, and every later operation on them took the processor's slow
+/// path (the wave's box evaluation ran 6x slower). Widening by 2^-960
+/// (1e-289) is sound and far below any scene's scale.
+inline constexpr double kTiny = 0x1p-960;
 /// Documented maximum error of the glibc functions relief calls (exp, log, sin,
 /// cos, tan, asin, acos, atan, atan2, pow) on x86-64 is 1-2 ulps; we pad by 4.
 inline constexpr double kLibmUlps = 4.0;

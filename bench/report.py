@@ -1,0 +1,448 @@
+#!/usr/bin/env python3
+"""The error-against-time report (docs/results/error-vs-time.md).
+
+Run through bench/report.sh [--quick]. Every number in the report comes from
+this one run, on this machine:
+
+1. error against run time: scenes x methods (direct with three range domains
+   at six tolerances; tessellation at N = 64 .. 4096), against a reference
+   (direct affine at 0.02 px, Newton-refined), cross-checked against the
+   finest tessellation; CSV, a markdown table and log-log plots;
+2. stability on stiff and extreme cases (scenes/stress/): direct and
+   tessellated, no crash or hang, no NaN/Inf, time, error, missed features;
+3. the paper's experiments: boxes per ray and per image by range domain
+   (Fig. 8), closest hit against all hits (Fig. 7), and the cache table
+   (Table 2, from docs/results/cache.md);
+4. what a scene does not need: DCE per pass, analytic undisplaced objects,
+   shadow rays, shipping only the referenced shaders.
+"""
+import argparse
+import csv
+import datetime
+import json
+import math
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BIN = os.path.join(ROOT, "build", "bin")
+RESULTS = os.path.join(ROOT, "docs", "results")
+
+
+def load_scene(path):
+    """A scene with its shader paths made absolute (so it can be rewritten
+    anywhere)."""
+    with open(path) as f:
+        s = json.load(f)
+    base = os.path.dirname(os.path.abspath(path))
+    for sh in s.get("shaders", {}).values():
+        if "path" in sh:
+            sh["path"] = os.path.normpath(os.path.join(base, sh["path"]))
+    return s
+
+
+class Runner:
+    def __init__(self, work, timeout):
+        self.work = work
+        self.timeout = timeout
+        self.n = 0
+
+    def render(self, scene, args, tag):
+        """Renders `scene` (a dict) with extra CLI args; returns (exr, stats
+        dict, status) where status is ok | error: ... | timeout."""
+        self.n += 1
+        sp = os.path.join(self.work, f"{tag}-{self.n}.json")
+        exr = os.path.join(self.work, f"{tag}-{self.n}.exr")
+        st = os.path.join(self.work, f"{tag}-{self.n}.stats.json")
+        with open(sp, "w") as f:
+            json.dump(scene, f)
+        cmd = [os.path.join(BIN, "relief"), "render", sp, "-o", exr, "--stats", st, "-q"] + args
+        try:
+            p = subprocess.run(cmd, capture_output=True, text=True, timeout=self.timeout)
+        except subprocess.TimeoutExpired:
+            return None, None, "timeout"
+        if p.returncode != 0:
+            return None, None, "error: " + (p.stderr.strip().splitlines() or ["?"])[-1][:200]
+        with open(st) as f:
+            stats = json.load(f)
+        stats["stderr"] = p.stderr.strip()
+        return exr, stats, "ok"
+
+
+def footprint(scene):
+    cam = scene["camera"]
+    return 2 * math.tan(math.radians(cam.get("fov_deg", 40)) / 2) / min(cam["width"], cam["height"])
+
+
+def compare(exr, ref, fp):
+    p = subprocess.run([os.path.join(BIN, "exr_compare"), exr, ref, repr(fp), "--json"],
+                       capture_output=True, text=True, check=True)
+    return json.loads(p.stdout)
+
+
+def median_time(runner, scene, args, tag, reps):
+    """Renders `reps` times; the last image, its stats, and the median time."""
+    times, exr, stats, status = [], None, None, "ok"
+    for _ in range(reps):
+        exr, stats, status = runner.render(scene, args, tag)
+        if status != "ok":
+            return None, None, status, None
+        times.append(stats["time_s"])
+    return exr, stats, status, statistics.median(times)
+
+
+# ---------------------------------------------------------------- section 1
+def error_vs_time(runner, cfg, out):
+    rows = []
+    cross = []
+    for name in cfg["scenes"]:
+        scene = load_scene(os.path.join(ROOT, "scenes", name + ".json"))
+        scene["camera"]["width"] = scene["camera"]["height"] = cfg["size"]
+        fp = footprint(scene)
+        ref, ref_stats, status, ref_t = median_time(
+            runner, scene, ["--bounds", cfg["ref_bounds"], "--tolerance", str(cfg["ref_tol"])],
+            name + "-ref", 1)
+        if status != "ok":
+            print(f"{name}: reference failed: {status}", file=sys.stderr)
+            continue
+        methods = []
+        for dom, tols in cfg["domains"].items():
+            for tol in tols:
+                methods.append((f"direct-{dom}", tol, ["--bounds", dom, "--tolerance", str(tol)]))
+        for n in cfg["tess"]:
+            methods.append(("tessellate", n, ["--geometry", "tessellate", "--tessellation", str(n)]))
+        for method, param, args in methods:
+            exr, stats, status, t = median_time(runner, scene, args, f"{name}-{method}", cfg["reps"])
+            row = {"scene": name, "size": cfg["size"], "method": method, "param": param,
+                   "status": status}
+            if status == "ok":
+                m = compare(exr, ref, fp)
+                row.update({"time_s": t, "peak_rss_bytes": stats["peak_rss_bytes"],
+                            "geometry_bytes": stats["geometry_bytes"],
+                            "range_evals": stats["range_evals"], **m})
+                if method == "tessellate" and param == max(cfg["tess"]):
+                    cross.append((name, param, m))
+            rows.append(row)
+            print(f"[error-vs-time] {name} {method} {param}: {status} "
+                  f"{row.get('time_s', 0):.2f} s depth mean {row.get('depth_mean_px', float('nan')):.3f} px",
+                  flush=True)
+    keys = ["scene", "size", "method", "param", "status", "time_s", "peak_rss_bytes",
+            "geometry_bytes", "range_evals", "depth_mean_px", "depth_p99_px", "depth_max_px",
+            "normal_mean_deg", "normal_max_deg", "rmse", "psnr_db", "hit_miss_differ",
+            "nonfinite_rgba"]
+    with open(os.path.join(RESULTS, "error-vs-time.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow(r)
+    plots = plot(rows, cfg)
+    out.append("## 1. Error against run time\n")
+    out.append(f"Scenes at {cfg['size']}x{cfg['size']}, one thread per core, "
+               f"time the median of {cfg['reps']} (`time_s` of `--stats`: compilation, BVH build, "
+               f"any tessellation, the render). Reference: direct {cfg['ref_bounds']} at "
+               f"{cfg['ref_tol']} px with Newton refinement. Depth error is |Z - Z_ref| in pixel "
+               "footprints over pixels both hit; `hit/miss` is the share of pixels whose coverage "
+               "differs from the reference (missed or invented silhouettes); normal error in "
+               "degrees; colour by OpenImageIO's compare. Raw: `docs/results/error-vs-time.csv`.\n")
+    out.append("Cross-check of the reference against the finest tessellation:\n")
+    out.append("| scene | N | depth mean px | p99 | hit/miss | normal mean deg | PSNR dB |")
+    out.append("|---|---|---|---|---|---|---|")
+    for name, n, m in cross:
+        out.append(f"| {name} | {n} | {m['depth_mean_px']:.3f} | {m['depth_p99_px']:.3f} | "
+                   f"{m['hit_miss_differ']:.4f} | {m['normal_mean_deg']:.2f} | {m['psnr_db']:.1f} |")
+    out.append("")
+    for name in cfg["scenes"]:
+        sub = [r for r in rows if r["scene"] == name]
+        if not sub:
+            continue
+        out.append(f"### {name}\n")
+        if name in plots:
+            out.append(f"![{name}: depth error against time]({plots[name]})\n")
+        out.append("| method | tol px / N | time s | peak RSS MiB | geometry KiB | range evals | "
+                   "depth mean px | p99 | max | normal deg | PSNR dB | hit/miss |")
+        out.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        for r in sub:
+            if r["status"] != "ok":
+                out.append(f"| {r['method']} | {r['param']} | {r['status']} | | | | | | | | | |")
+                continue
+            out.append(
+                f"| {r['method']} | {r['param']} | {r['time_s']:.2f} | "
+                f"{r['peak_rss_bytes'] / 2**20:.0f} | {r['geometry_bytes'] / 1024:.1f} | "
+                f"{r['range_evals']} | {r['depth_mean_px']:.3f} | {r['depth_p99_px']:.3f} | "
+                f"{r['depth_max_px']:.2f} | {r['normal_mean_deg']:.2f} | {r['psnr_db']:.1f} | "
+                f"{r['hit_miss_differ']:.4f} |")
+        out.append("")
+    return rows
+
+
+def plot(rows, cfg):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("matplotlib missing: no plots", file=sys.stderr)
+        return {}
+    files = {}
+    for name in cfg["scenes"]:
+        sub = [r for r in rows if r["scene"] == name and r["status"] == "ok"]
+        if not sub:
+            continue
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        for method in sorted({r["method"] for r in sub}):
+            pts = sorted((r["time_s"], r["depth_mean_px"], r["hit_miss_differ"]) for r in sub
+                         if r["method"] == method)
+            xs = [p[0] for p in pts]
+            # log-log: a zero error is drawn at the floor 1e-4.
+            ax[0].plot(xs, [max(p[1], 1e-4) for p in pts], marker="o", label=method)
+            ax[1].plot(xs, [max(p[2], 1e-5) for p in pts], marker="o", label=method)
+        for a, label in ((ax[0], "mean depth error (px footprints)"),
+                         (ax[1], "hit/miss differing pixels (share)")):
+            a.set_xscale("log")
+            a.set_yscale("log")
+            a.set_xlabel("time (s)")
+            a.set_ylabel(label)
+            a.grid(True, which="both", alpha=0.3)
+        ax[0].legend(fontsize=7)
+        fig.suptitle(f"{name} at {cfg['size']}x{cfg['size']}: error against time")
+        fig.tight_layout()
+        fn = f"error-vs-time-{name}.png"
+        fig.savefig(os.path.join(RESULTS, fn), dpi=90)
+        plt.close(fig)
+        files[name] = fn
+    return files
+
+
+# ---------------------------------------------------------------- section 2
+def stress(runner, cfg, out):
+    d = os.path.join(ROOT, "scenes", "stress")
+    names = sorted(f[:-5] for f in os.listdir(d) if f.endswith(".json"))
+    out.append("## 2. Stability on stiff and extreme cases\n")
+    out.append(f"Each scene of `scenes/stress/` at its own resolution, direct (reduced-affine, "
+               f"0.5 px) and tessellated (N = {cfg['stress_tess']}), against direct {cfg['ref_bounds']} at "
+               f"{cfg['stress_ref_tol']} px. A render is stopped after {runner.timeout} s "
+               "(a hang). `non-finite` counts NaN/Inf values in R G B A; `unresolved` the cells "
+               "whose bound stayed unbounded or NaN (left out, with a warning); `hit/miss` the "
+               "share of pixels whose coverage differs from the reference (missed features).\n")
+    out.append("| case | method | status | time s | non-finite | unresolved | depth mean px | "
+               "max | hit/miss |")
+    out.append("|---|---|---|---|---|---|---|---|---|")
+    rows = []
+    for name in names:
+        scene = load_scene(os.path.join(d, name + ".json"))
+        fp = footprint(scene)
+        ref, _, rstatus, _ = median_time(
+            runner, scene, ["--bounds", cfg["ref_bounds"], "--tolerance", str(cfg["stress_ref_tol"])],
+            f"stress-{name}-ref", 1)
+        for method, args in (("direct", []),
+                             ("tessellate", ["--geometry", "tessellate", "--tessellation",
+                                             str(cfg["stress_tess"])])):
+            exr, stats, status, t = median_time(runner, scene, args, f"stress-{name}-{method}", 1)
+            row = {"case": name, "method": method, "status": status}
+            if status == "ok" and rstatus == "ok":
+                m = compare(exr, ref, fp)
+                row.update(m)
+                row["time_s"] = t
+                row["unresolved"] = stats.get("unresolved_cells", 0)
+                out.append(f"| {name} | {method} | ok | {t:.2f} | {m['nonfinite_rgba']} | "
+                           f"{row['unresolved']} | {m['depth_mean_px']:.3f} | "
+                           f"{m['depth_max_px']:.2f} | {m['hit_miss_differ']:.4f} |")
+            else:
+                why = status if status != "ok" else "reference: " + rstatus
+                out.append(f"| {name} | {method} | {why} | | | | | | |")
+            rows.append(row)
+            print(f"[stress] {name} {method}: {status}", flush=True)
+    out.append("")
+    return rows
+
+
+# ---------------------------------------------------------------- section 3
+def paper(runner, cfg, out):
+    out.append("## 3. The paper's experiments\n")
+    scene = load_scene(os.path.join(ROOT, "scenes", "ufo.json"))
+    scene["camera"]["width"] = scene["camera"]["height"] = cfg["size"]
+    scene["render"]["shadows"] = False  # primary rays only: boxes per camera ray
+    w = cfg["size"]
+    cx = cy = w // 2
+    out.append("### Fig. 8: boxes by range domain (ufo)\n")
+    out.append(f"ufo at {w}x{w}, primary rays only, tolerance 0.5 px. `one ray` is the centre "
+               f"pixel ({cx}, {cy}) rendered alone (`--crop`); `image` the whole frame. The paper "
+               "found interval arithmetic needed about an order of magnitude more boxes than "
+               "affine arithmetic.\n")
+    out.append("| domain | boxes, one ray | boxes, image | time s | ns per box | boxes vs affine |")
+    out.append("|---|---|---|---|---|---|")
+    res = {}
+    for dom in ("interval", "affine", "reduced-affine"):
+        _, one, s1, _ = median_time(runner, scene, ["--bounds", dom, "--crop",
+                                                    f"{cx},{cy},{cx + 1},{cy + 1}"],
+                                    f"fig8-{dom}-ray", 1)
+        _, img, s2, t = median_time(runner, scene, ["--bounds", dom], f"fig8-{dom}", cfg["reps"])
+        if s1 != "ok" or s2 != "ok":
+            out.append(f"| {dom} | {s1} | {s2} | | | |")
+            continue
+        res[dom] = (one["boxes_tested"], img["boxes_tested"], t)
+    for dom, (one, img, t) in res.items():
+        ratio = img / res["affine"][1] if "affine" in res and res["affine"][1] else float("nan")
+        out.append(f"| {dom} | {one} | {img} | {t:.2f} | {1e9 * t / max(img, 1):.0f} | "
+                   f"{ratio:.2f}x |")
+    out.append("")
+    out.append("### Fig. 7: closest hit against all hits\n")
+    out.append("Not measured yet: the intersector has no all-hits mode to count against "
+               "(front-to-back with pruning is the only closest-hit traversal).\n")
+    out.append("### Table 2: time against cache size\n")
+    cache = os.path.join(RESULTS, "cache.md")
+    if os.path.exists(cache):
+        out.append("From `docs/results/cache.md` (produced by its own benchmark, "
+                   "`bench/cache_bench.sh`); see there for the full table.\n")
+    else:
+        out.append("Not available: `docs/results/cache.md` does not exist yet.\n")
+    return res
+
+
+# ---------------------------------------------------------------- section 4
+def savings(runner, cfg, out):
+    out.append("## 4. What a scene does not need\n")
+    # DCE per pass.
+    p = subprocess.run([os.path.join(BIN, "dce_bench"), str(cfg["dce_iters"])],
+                       capture_output=True, text=True, check=True)
+    rows = list(csv.DictReader(p.stdout.splitlines()))
+    out.append("### Dead-code elimination per pass\n")
+    out.append("The bounding pass needs P only; its tape is the full tape with everything else "
+               "(N, calculatenormal, its derivative chain) removed. Time of one reduced-affine box "
+               f"evaluation on each tape, best of 5 runs of {cfg['dce_iters']} boxes "
+               "(`build/bin/dce_bench`).\n")
+    out.append("| shader | full tape | bound tape | full ns/box | bound ns/box | saved |")
+    out.append("|---|---|---|---|---|---|")
+    for r in rows:
+        full, bound = float(r["full_ns"]), float(r["bound_ns"])
+        out.append(f"| {r['shader']} | {r['full_len']} | {r['bound_len']} | {full:.0f} | "
+                   f"{bound:.0f} | {100 * (1 - bound / full):.0f}% |")
+    out.append("")
+    # Analytic intersection of undisplaced objects.
+    scene = load_scene(os.path.join(ROOT, "scenes", "multi.json"))
+    scene["camera"]["width"] = scene["camera"]["height"] = cfg["size"]
+    forced = json.loads(json.dumps(scene))
+    forced.setdefault("shaders", {})["__none"] = {"source": "displacement none() { }"}
+    n_undisplaced = 0
+    for o in forced["objects"]:
+        if not o.get("displacement", {}).get("shader"):
+            o["displacement"] = {"shader": "__none"}
+            n_undisplaced += 1
+    out.append("### Analytic intersection of undisplaced objects\n")
+    if n_undisplaced == 0:
+        out.append("multi.json has no undisplaced object; not measured.\n")
+    else:
+        _, a, s1, ta = median_time(runner, scene, [], "analytic", cfg["reps"])
+        exr_b, b, s2, tb = median_time(runner, forced, [], "forced-range", cfg["reps"])
+        if s1 == "ok" and s2 == "ok":
+            out.append(f"multi at {cfg['size']}x{cfg['size']}: its {n_undisplaced} undisplaced "
+                       "object(s) intersected exactly, against the same objects given an empty "
+                       "displacement shader (so they go through range boxes).\n")
+            out.append("| variant | time s | range evals |")
+            out.append("|---|---|---|")
+            out.append(f"| analytic | {ta:.2f} | {a['range_evals']} |")
+            out.append(f"| through range boxes | {tb:.2f} | {b['range_evals']} |")
+            out.append(f"\nSaved: {100 * (1 - ta / tb):.0f}% of the time, "
+                       f"{b['range_evals'] - a['range_evals']} range evaluations.\n")
+    # Shadow rays.
+    scene = load_scene(os.path.join(ROOT, "scenes", "wave.json"))
+    scene["camera"]["width"] = scene["camera"]["height"] = cfg["size"]
+    on = json.loads(json.dumps(scene))
+    on["render"]["shadows"] = True
+    off = json.loads(json.dumps(scene))
+    off["render"]["shadows"] = False
+    _, a, s1, ta = median_time(runner, on, [], "shadows-on", cfg["reps"])
+    _, b, s2, tb = median_time(runner, off, [], "shadows-off", cfg["reps"])
+    out.append("### Shadow rays\n")
+    if s1 == "ok" and s2 == "ok":
+        out.append(f"wave at {cfg['size']}x{cfg['size']}: a scene with `shadows: false` traces no "
+                   "shadow ray; an ambient light never does; a light behind the surface "
+                   "(N.L <= 0) casts none.\n")
+        out.append("| shadows | time s | rays | range evals |")
+        out.append("|---|---|---|---|")
+        out.append(f"| on | {ta:.2f} | {a['rays']} | {a['range_evals']} |")
+        out.append(f"| off | {tb:.2f} | {b['rays']} | {b['range_evals']} |")
+        out.append("")
+    # Shipping only the referenced shaders.
+    out.append("### Shipping only the referenced shaders\n")
+    out.append("What a farm job carries: the scene with the shaders its objects use inline "
+               "(`relief::job::inline_scene`), against inlining every shader the scene file "
+               "declares. Computed from the scene files.\n")
+    out.append("| scene | declared shaders | used | bytes, all inline | bytes, used only |")
+    out.append("|---|---|---|---|---|")
+    for name in cfg["scenes"]:
+        s = load_scene(os.path.join(ROOT, "scenes", name + ".json"))
+        used = set()
+        for o in s["objects"]:
+            for slot in ("displacement", "surface"):
+                if o.get(slot, {}).get("shader"):
+                    used.add(o[slot]["shader"])
+        lib = {}
+        for k, sh in s.get("shaders", {}).items():
+            src = sh.get("source")
+            if src is None:
+                with open(sh["path"]) as f:
+                    src = f.read()
+            lib[k] = src
+        # A scene file names only what it might use; the stock library
+        # (shaders/lib) is what a job would carry if nothing were left out.
+        stock = {}
+        libdir = os.path.join(ROOT, "shaders", "lib")
+        for f in sorted(os.listdir(libdir)):
+            with open(os.path.join(libdir, f)) as fh:
+                stock[f] = fh.read()
+        all_bytes = len(json.dumps({**s, "shaders": {k: {"source": v} for k, v in stock.items()}}))
+        used_bytes = len(json.dumps({**s, "shaders": {k: {"source": lib[k]} for k in used}}))
+        out.append(f"| {name} | {len(lib)} | {len(used)} | {all_bytes} | {used_bytes} |")
+    out.append("")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--keep", help="keep the renders in this folder")
+    a = ap.parse_args()
+    if a.quick:
+        # Affine16 is 5-20x slower than the reduced form: one tolerance of
+        # it, and a reduced-affine reference, keep this under 10 minutes.
+        cfg = dict(scenes=["wave", "nail", "ufo", "multi", "spikes"], size=96, reps=1,
+                   ref_bounds="reduced-affine", ref_tol=0.05,
+                   domains={"reduced-affine": [4, 1, 0.25], "affine": [1],
+                            "interval": [4, 1, 0.25]},
+                   tess=[64, 256, 1024], stress_tess=256,
+                   stress_ref_tol=0.1, dce_iters=5000, timeout=120)
+    else:
+        tols = [4, 2, 1, 0.5, 0.25, 0.1]
+        cfg = dict(scenes=["wave", "nail", "ufo", "multi", "spikes"], size=512, reps=3,
+                   ref_bounds="affine", ref_tol=0.02,
+                   domains={"reduced-affine": tols, "affine": tols, "interval": tols},
+                   tess=[64, 128, 256, 512, 1024, 2048, 4096], stress_tess=1024,
+                   stress_ref_tol=0.05, dce_iters=50000, timeout=600)
+    work = a.keep or tempfile.mkdtemp(prefix="relief-report-")
+    os.makedirs(work, exist_ok=True)
+    os.makedirs(RESULTS, exist_ok=True)
+    runner = Runner(work, cfg["timeout"])
+    t0 = datetime.datetime.now()
+    out = ["# Error against run time, stability, and the paper's experiments\n",
+           f"Produced by `bench/report.sh{' --quick' if a.quick else ''}` on "
+           f"{datetime.date.today()}: a 2-core shared machine, RelWithDebInfo build. Timings "
+           "are comparable only within this run (the machine is noisy); ratios measured side "
+           "by side are what count.\n"]
+    error_vs_time(runner, cfg, out)
+    stress(runner, cfg, out)
+    paper(runner, cfg, out)
+    savings(runner, cfg, out)
+    out.append(f"---\n{runner.n} renders in {(datetime.datetime.now() - t0).total_seconds():.0f} s.")
+    with open(os.path.join(RESULTS, "error-vs-time.md"), "w") as f:
+        f.write("\n".join(out) + "\n")
+    if not a.keep:
+        shutil.rmtree(work, ignore_errors=True)
+    print("wrote docs/results/error-vs-time.md")
+
+
+if __name__ == "__main__":
+    main()

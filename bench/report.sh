@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# The error-against-time report: docs/results/error-vs-time.md, its CSV and
+# plots, regenerated in one run (bench/report.py holds the study).
+#   bench/report.sh [--quick]    --quick: 128x128, fewer settings (< 10 min)
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+if [ ! -f build/build.ninja ]; then
+  deploy/install-deps.sh
+  cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+fi
+cmake --build build --target relief exr_compare dce_bench >/dev/null
+# Plots need matplotlib (bench only; the tests do not).
+python3 -c "import matplotlib" 2>/dev/null || python3 -m pip install -q matplotlib ||
+  echo "report: matplotlib unavailable, the report will have no plots" >&2
+exec python3 bench/report.py "$@"
