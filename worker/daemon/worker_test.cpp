@@ -1,0 +1,239 @@
+// The worker's state machine against an in-memory coordinator (a fake
+// Transport): registration, leases, one spec fetch per job, pixels equal to
+// a local render of the same crop, the corruption hook, re-registration,
+// backoff through transport failures, the protocol-version exit.
+#include "worker/daemon/worker.h"
+
+#include <gtest/gtest.h>
+
+#include <deque>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+
+#include "proto/job.h"
+#include "proto/relief.pb.h"
+#include "worker/render.h"
+
+namespace relief::worker_daemon {
+namespace {
+
+std::string small_wave(int size, int tile) {
+  std::vector<scene::Error> errors;
+  auto text = job::inline_scene_file(std::string(RELIEF_SOURCE_DIR) + "/scenes/wave.json", errors);
+  EXPECT_TRUE(text) << (errors.empty() ? "" : errors[0].to_string());
+  auto j = nlohmann::json::parse(*text);
+  j["camera"]["width"] = size;
+  j["camera"]["height"] = size;
+  j["render"]["tile"] = tile;
+  return j.dump();
+}
+
+http::Response reply(long status, const std::string& body = "") {
+  http::Response r;
+  r.status = status;
+  r.body = body;
+  return r;
+}
+
+// A coordinator in memory: one job, its tiles handed out in order.
+struct FakeCoordinator : Transport {
+  std::mutex mu;
+  std::string scene_text, hash = "abc123";
+  std::deque<job::TileRect> queue;
+  std::map<int, std::string> results;  // tile index -> pixels
+  std::map<int, bool> checksum_ok;
+  int releases = 0, spec_fetches = 0, registrations = 0, empty_polls = 0, heartbeats = 0;
+  int fail_next_transport = 0;  // the next N calls fail as if refused
+  bool forget_worker_once = false;
+  bool refuse_protocol = false;
+  Worker* worker = nullptr;
+  int next_lease = 0;
+
+  http::Response call(const std::string& method, const std::string& path, const std::string& body,
+                      long) override {
+    std::lock_guard<std::mutex> lock(mu);
+    if (fail_next_transport > 0) {
+      --fail_next_transport;
+      http::Response r;
+      r.error = "connection refused";
+      return r;
+    }
+    if (path == "/v1/workers/register") {
+      if (refuse_protocol)
+        return reply(409, R"({"error":{"code":"protocol_version","message":"want v2"}})");
+      wire::WorkerRegistration reg;
+      EXPECT_TRUE(reg.ParseFromString(body));
+      EXPECT_EQ(reg.protocol_version(), wire::PROTOCOL_VERSION);
+      ++registrations;
+      wire::RegistrationReply rr;
+      rr.set_worker_id("w" + std::to_string(registrations));
+      rr.set_protocol_version(wire::PROTOCOL_VERSION);
+      rr.set_heartbeat_interval_ms(50);
+      rr.set_lease_timeout_ms(1000);
+      return reply(200, rr.SerializeAsString());
+    }
+    if (path == "/v1/leases") {
+      wire::LeaseRequest lr;
+      EXPECT_TRUE(lr.ParseFromString(body));
+      if (forget_worker_once) {
+        forget_worker_once = false;
+        return reply(404, R"({"error":{"code":"unknown_worker","message":"who?"}})");
+      }
+      if (queue.empty()) {
+        if (++empty_polls >= 3 && worker) worker->request_stop();
+        return reply(204);
+      }
+      auto t = queue.front();
+      queue.pop_front();
+      wire::Lease l;
+      l.set_lease_id("L" + std::to_string(next_lease++));
+      l.set_attempt(1);
+      auto* task = l.mutable_task();
+      task->set_job_id("J1");
+      task->set_tile_index(t.index);
+      task->set_x0(t.x0);
+      task->set_y0(t.y0);
+      task->set_x1(t.x1);
+      task->set_y1(t.y1);
+      task->set_content_hash(hash);
+      return reply(200, l.SerializeAsString());
+    }
+    if (path == "/v1/workers/specs/" + hash) {
+      ++spec_fetches;
+      wire::JobSpec spec;
+      spec.set_scene(scene_text);
+      return reply(200, spec.SerializeAsString());
+    }
+    if (path.ends_with("/heartbeat")) {
+      ++heartbeats;
+      wire::HeartbeatReply hr;
+      return reply(200, hr.SerializeAsString());
+    }
+    if (path.ends_with("/result")) {
+      wire::TileResult tr;
+      EXPECT_TRUE(tr.ParseFromString(body));
+      EXPECT_EQ(tr.channels(), 9);
+      int lease = std::atoi(path.substr(std::string("/v1/leases/L").size()).c_str());
+      bool ok = job::checksum(tr.pixels()) == tr.checksum();
+      checksum_ok[lease] = ok;
+      if (!ok) return reply(422, R"({"error":{"code":"bad_tile","message":"checksum"}})");
+      results[lease] = tr.pixels();
+      wire::TileResultReply rep;
+      rep.set_accepted(true);
+      return reply(200, rep.SerializeAsString());
+    }
+    if (path.ends_with("/deregister")) return reply(200, "{}");
+    if (path.ends_with("/release")) {
+      ++releases;
+      return reply(200, "");
+    }
+    ADD_FAILURE() << "unexpected " << method << " " << path;
+    return reply(404, R"({"error":{"code":"not_found","message":"no route"}})");
+  }
+};
+
+Options fast_options() {
+  Options o;
+  o.threads = 1;
+  o.backoff_initial_ms = 5;
+  o.backoff_max_ms = 20;
+  o.idle_poll_initial_ms = 1;
+  o.idle_poll_max_ms = 5;
+  return o;
+}
+
+struct Harness {
+  FakeCoordinator* fake;
+  std::unique_ptr<Worker> w;
+  explicit Harness(Options o = fast_options(), int size = 32, int tile = 16) {
+    auto f = std::make_unique<FakeCoordinator>();
+    fake = f.get();
+    fake->scene_text = small_wave(size, tile);
+    for (const auto& t : job::tile_grid(size, size, tile)) fake->queue.push_back(t);
+    w = std::make_unique<Worker>(o, std::move(f));
+    fake->worker = w.get();
+  }
+};
+
+TEST(WorkerDaemon, RendersEveryTileLikeALocalCropRender) {
+  Harness h;
+  auto tiles = job::tile_grid(32, 32, 16);
+  EXPECT_EQ(h.w->run(), kExitOk);
+  EXPECT_EQ(h.w->state(), State::stopped);
+  EXPECT_EQ(h.fake->spec_fetches, 1);
+  EXPECT_EQ(h.w->counters().renderers_built.load(), 1);
+  ASSERT_EQ(h.fake->results.size(), tiles.size());
+
+  std::vector<scene::Error> errors;
+  auto s = scene::parse_scene(h.fake->scene_text, "", errors);
+  ASSERT_TRUE(s);
+  for (std::size_t i = 0; i < tiles.size(); ++i) {
+    render::RenderOptions ro;
+    ro.threads = 1;
+    ro.crop = std::array<int, 4>{tiles[i].x0, tiles[i].y0, tiles[i].x1, tiles[i].y1};
+    render::RenderStats st;
+    auto img = render::render(*s, ro, st);
+    EXPECT_EQ(h.fake->results[static_cast<int>(i)],
+              job::encode_floats(img.pixels.data(), img.pixels.size()))
+        << "tile " << i;
+  }
+}
+
+TEST(WorkerDaemon, CorruptionHookBreaksTheChecksumOfTheFirstNResults) {
+  Options o = fast_options();
+  o.corrupt_tiles = 1;
+  Harness h(o);
+  EXPECT_EQ(h.w->run(), kExitOk);
+  EXPECT_FALSE(h.fake->checksum_ok[0]);
+  for (int i = 1; i < 4; ++i) EXPECT_TRUE(h.fake->checksum_ok[i]) << i;
+  EXPECT_EQ(h.w->counters().results_rejected.load(), 1);
+  EXPECT_EQ(h.w->counters().results_accepted.load(), 3);
+}
+
+TEST(WorkerDaemon, BacksOffThroughTransportFailuresAndReRegistersWhenForgotten) {
+  Harness h;
+  h.fake->fail_next_transport = 4;
+  h.fake->forget_worker_once = true;
+  EXPECT_EQ(h.w->run(), kExitOk);
+  EXPECT_EQ(h.fake->registrations, 2);
+  EXPECT_EQ(h.fake->results.size(), 4u);
+}
+
+TEST(WorkerDaemon, ProtocolMismatchExitsNonZero) {
+  Harness h;
+  h.fake->refuse_protocol = true;
+  EXPECT_EQ(h.w->run(), kExitProtocol);
+  EXPECT_EQ(h.w->state(), State::stopped);
+}
+
+TEST(WorkerDaemon, StopBeforeRegistrationExitsCleanly) {
+  Harness h;
+  h.fake->fail_next_transport = 1000000;
+  std::thread stopper([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    h.w->request_stop();
+  });
+  EXPECT_EQ(h.w->run(), kExitOk);
+  stopper.join();
+  EXPECT_TRUE(h.fake->results.empty());
+}
+
+TEST(WorkerDaemon, HurryCancelsTheRenderAndReleasesTheLease) {
+  // A larger tile so the render is still running when the hurry arrives;
+  Harness h(fast_options(), 128, 128);
+  std::thread stopper([&] {
+    while (h.w->state() != State::rendering)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    h.w->request_hurry();
+  });
+  EXPECT_EQ(h.w->run(), kExitOk);
+  stopper.join();
+  // Either the hurry caught the render (released) or the render had already
+  // finished (uploaded); never both, never neither.
+  EXPECT_EQ(h.w->counters().tiles_released.load() + h.w->counters().results_accepted.load(), 1);
+  EXPECT_EQ(h.fake->releases, h.w->counters().tiles_released.load());
+}
+
+}  // namespace
+}  // namespace relief::worker_daemon
