@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 
+#include "cli/farm_cmd.h"
 #include "cli/render_cmd.h"
 #include "cli/shader_cmd.h"
 
@@ -57,6 +58,37 @@ int main(int argc, char** argv) {
   rend->add_option("--crop", ro.crop, "X0,Y0,X1,Y1 (X1, Y1 exclusive)");
   rend->add_flag("-q,--quiet", ro.quiet, "print nothing on success");
 
+  // The farm: submit, status, fetch, cancel (cli/farm_cmd.h).
+  relief::cli::FarmOptions fo;
+  relief::cli::SubmitOptions so;
+  std::string job_id, fetch_out, fetch_png;
+  auto farm = [&](CLI::App* c) {
+    c->add_option("--coordinator", fo.coordinator,
+                  "coordinator URL (default: env RELIEF_COORDINATOR or http://127.0.0.1:7878)");
+    c->add_option("--token", fo.token, "client token (default: env RELIEF_CLIENT_TOKEN)");
+    c->add_flag("-q,--quiet", fo.quiet, "no progress bar or messages");
+  };
+  CLI::App* submit = app.add_subcommand("submit", "submit a scene to the farm; prints the job id");
+  farm(submit);
+  submit->add_option("scene", so.scene, "scene file (.json)")->required();
+  submit->add_flag("--wait", so.wait, "wait for the job, with a progress bar on a terminal");
+  submit->add_option("-o,--output", so.out, "when done, download the EXR here (implies --wait)");
+  submit->add_option("--png", so.png, "when done, download the PNG preview here (implies --wait)");
+  submit->add_option("--priority", so.priority, "higher runs first");
+  submit->add_option("--name", so.name, "job name for listings");
+  CLI::App* status = app.add_subcommand("status", "the farm's jobs, or one job");
+  farm(status);
+  status->add_option("job", job_id, "job id (default: list every job)");
+  status->add_flag("--json", fo.json, "print the coordinator's JSON");
+  CLI::App* fetch = app.add_subcommand("fetch", "download a job's image (partial while running)");
+  farm(fetch);
+  fetch->add_option("job", job_id, "job id")->required();
+  fetch->add_option("-o,--output", fetch_out, "output EXR");
+  fetch->add_option("--png", fetch_png, "output PNG preview");
+  CLI::App* cancel = app.add_subcommand("cancel", "cancel a job");
+  farm(cancel);
+  cancel->add_option("job", job_id, "job id")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -66,5 +98,10 @@ int main(int argc, char** argv) {
   if (eval->parsed()) rc = relief::cli::shader_eval(o, std::cout, std::cerr);
   if (bounds->parsed()) rc = relief::cli::shader_bounds(o, std::cout, std::cerr);
   if (rend->parsed()) rc = relief::cli::render_command(ro, std::cout, std::cerr);
+  if (submit->parsed()) rc = relief::cli::submit_command(fo, so, std::cout, std::cerr);
+  if (status->parsed()) rc = relief::cli::status_command(fo, job_id, std::cout, std::cerr);
+  if (fetch->parsed())
+    rc = relief::cli::fetch_command(fo, job_id, fetch_out, fetch_png, std::cout, std::cerr);
+  if (cancel->parsed()) rc = relief::cli::cancel_command(fo, job_id, std::cout, std::cerr);
   return rc;
 }

@@ -1,0 +1,288 @@
+#include "cli/farm_cmd.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <sstream>
+#include <thread>
+
+#include "proto/job.h"
+#include "worker/daemon/http_client.h"
+
+namespace relief::cli {
+namespace {
+
+using json = nlohmann::json;
+
+http::Client client(const FarmOptions& f) {
+  http::Client c(f.coordinator, f.token);
+  c.connect_timeout_ms = 3000;
+  return c;
+}
+
+std::string fmt_eta(double s) {
+  if (!(s >= 0)) return "-";
+  char b[32];
+  if (s < 60)
+    std::snprintf(b, sizeof b, "%.0fs", s);
+  else if (s < 3600)
+    std::snprintf(b, sizeof b, "%dm%02ds", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
+  else
+    std::snprintf(b, sizeof b, "%dh%02dm", static_cast<int>(s) / 3600,
+                  (static_cast<int>(s) / 60) % 60);
+  return b;
+}
+
+int num(const json& j, const char* k) {
+  return j.contains(k) && j[k].is_number() ? j[k].get<int>() : 0;
+}
+double dnum(const json& j, const char* k, double d = 0) {
+  return j.contains(k) && j[k].is_number() ? j[k].get<double>() : d;
+}
+std::string str(const json& j, const char* k) {
+  return j.contains(k) && j[k].is_string() ? j[k].get<std::string>() : "";
+}
+
+// Reports a failed request; returns the exit status.
+int fail(std::ostream& err, const http::Response& r, const std::string& what,
+         const std::string& scene_json = "") {
+  if (r.transport_failed())
+    err << "error: " << what << ": cannot reach the coordinator: " << r.error << "\n";
+  else
+    err << "error: " << what << ": " << describe_error(r.status, r.body, scene_json);
+  return 1;
+}
+
+int download_images(const http::Client& c, const std::string& id, const std::string& exr,
+                    const std::string& png, bool quiet, std::ostream& out, std::ostream& err) {
+  std::string complete;
+  if (!exr.empty()) {
+    auto r = c.download("/v1/jobs/" + id + "/image.exr", exr);
+    if (!r.ok()) return fail(err, r, "fetching " + id + " image.exr");
+    complete = r.header("x-relief-complete");
+  }
+  if (!png.empty()) {
+    auto r = c.download("/v1/jobs/" + id + "/image.png", png);
+    if (!r.ok()) return fail(err, r, "fetching " + id + " image.png");
+    if (complete.empty()) complete = r.header("x-relief-complete");
+  }
+  if (complete == "false") err << "warning: job " << id << " is not done: the image is partial\n";
+  if (!quiet) {
+    if (!exr.empty()) out << "wrote " << exr << "\n";
+    if (!png.empty()) out << "wrote " << png << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+FarmOptions resolve(FarmOptions o) {
+  if (o.coordinator.empty()) {
+    const char* e = std::getenv("RELIEF_COORDINATOR");
+    o.coordinator = e && *e ? e : "http://127.0.0.1:7878";
+  }
+  if (o.token.empty()) {
+    if (const char* t = std::getenv("RELIEF_CLIENT_TOKEN")) o.token = t;
+  }
+  return o;
+}
+
+std::string describe_error(long status, const std::string& body, const std::string& scene_json) {
+  auto j = json::parse(body, nullptr, false);
+  if (!j.is_object() || !j.contains("error") || !j["error"].is_object()) {
+    return "HTTP " + std::to_string(status) + (body.empty() ? "" : ": " + body.substr(0, 300)) +
+           "\n";
+  }
+  const json& e = j["error"];
+  std::string code = str(e, "code"), msg = str(e, "message"), file = str(e, "file"),
+              path = str(e, "path"), text = str(e, "text");
+  int line = num(e, "line"), column = num(e, "column");
+  std::ostringstream o;
+  if (line > 0) {
+    o << (file.empty() ? "<shader>" : file) << ":" << line << ":" << column << ": error: " << msg
+      << "\n";
+    if (!text.empty() && text.find('^') != std::string::npos) {
+      o << text << (text.back() == '\n' ? "" : "\n");
+    } else if (msg.find('^') == std::string::npos) {
+      // The coordinator sent no caret: find the source line among the
+      // scene's inline shaders (the file names the shader, or its path).
+      auto s = json::parse(scene_json, nullptr, false);
+      if (s.is_object() && s.contains("shaders") && s["shaders"].is_object()) {
+        for (const auto& [name, sh] : s["shaders"].items()) {
+          if (!sh.is_object() || !sh.contains("source") || !sh["source"].is_string()) continue;
+          if (!file.empty() && file != name && file.find(name) == std::string::npos) continue;
+          std::istringstream src(sh["source"].get<std::string>());
+          std::string l;
+          for (int i = 1; std::getline(src, l); ++i) {
+            if (i != line) continue;
+            o << "  " << l << "\n  " << std::string(std::max(0, column - 1), ' ') << "^\n";
+            break;
+          }
+          break;
+        }
+      }
+    }
+    o << "(HTTP " << status << " " << code << ")\n";
+    return o.str();
+  }
+  o << "HTTP " << status << " " << code << ": " << (path.empty() ? "" : path + ": ") << msg << "\n";
+  return o.str();
+}
+
+int submit_command(const FarmOptions& f0, const SubmitOptions& o, std::ostream& out,
+                   std::ostream& err) {
+  FarmOptions f = resolve(f0);
+  std::vector<scene::Error> errors;
+  auto text = job::inline_scene_file(o.scene, errors);
+  if (!text) {
+    for (const auto& e : errors) err << o.scene << ": " << e.to_string() << "\n";
+    return 1;
+  }
+  auto doc = json::parse(*text, nullptr, false);
+  if (!doc.is_object()) {
+    err << o.scene << ": not a JSON object\n";
+    return 1;
+  }
+  if (!o.name.empty() || o.priority) {
+    json jobj = json::object();
+    if (!o.name.empty()) jobj["name"] = o.name;
+    if (o.priority) jobj["priority"] = *o.priority;
+    doc["job"] = jobj;
+  }
+  std::string body = doc.dump();
+  auto c = client(f);
+  auto r = c.post("/v1/jobs", body, "application/json", 60000);
+  if (r.status != 201 && r.status != 200) return fail(err, r, "submitting " + o.scene, body);
+  auto st = json::parse(r.body, nullptr, false);
+  std::string id = st.is_object() ? str(st, "id") : "";
+  if (id.empty()) {
+    err << "error: the coordinator's reply has no job id: " << r.body.substr(0, 200) << "\n";
+    return 1;
+  }
+  out << id << std::endl;
+  bool wait = o.wait || !o.out.empty() || !o.png.empty();
+  if (!wait) return 0;
+
+  bool bar = !f.quiet && isatty(fileno(stderr));
+  auto away_since = std::chrono::steady_clock::now();
+  bool away = false;
+  std::string state;
+  for (;;) {
+    auto s = c.get("/v1/jobs/" + id, 10000);
+    if (s.transport_failed() || s.status >= 500) {
+      // The coordinator restarts without losing jobs: keep asking a while.
+      auto now = std::chrono::steady_clock::now();
+      if (!away) {
+        away = true;
+        away_since = now;
+        if (!f.quiet) err << (bar ? "\n" : "") << "coordinator unavailable; waiting...\n";
+      } else if (now - away_since > std::chrono::minutes(5)) {
+        return fail(err, s, "waiting for " + id);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      continue;
+    }
+    away = false;
+    if (!s.ok()) return fail(err, s, "waiting for " + id);
+    auto j = json::parse(s.body, nullptr, false);
+    if (!j.is_object()) {
+      err << "error: unreadable job status\n";
+      return 1;
+    }
+    state = str(j, "state");
+    int done = num(j, "tiles_done"), total = num(j, "tiles_total");
+    if (bar) {
+      int w = 30 * done / std::max(total, 1);
+      std::fprintf(stderr, "\r[%.*s%*s] %d/%d tiles  %d workers  ETA %s  %-9s", w,
+                   "==============================", 30 - w, "", done, total, num(j, "workers"),
+                   fmt_eta(dnum(j, "eta_s", -1)).c_str(), state.c_str());
+      std::fflush(stderr);
+    }
+    if (state == "done" || state == "failed" || state == "cancelled") {
+      if (bar) std::fprintf(stderr, "\n");
+      if (state != "done") {
+        err << "error: job " << id << " " << state
+            << (str(j, "error").empty() ? "" : ": " + str(j, "error")) << "\n";
+        return 1;
+      }
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(f.poll_s));
+  }
+  return download_images(c, id, o.out, o.png, f.quiet, out, err);
+}
+
+int status_command(const FarmOptions& f0, const std::string& job, std::ostream& out,
+                   std::ostream& err) {
+  FarmOptions f = resolve(f0);
+  auto c = client(f);
+  auto r = c.get(job.empty() ? "/v1/jobs" : "/v1/jobs/" + job);
+  if (!r.ok()) return fail(err, r, job.empty() ? "listing jobs" : "job " + job);
+  if (f.json) {
+    out << r.body << (r.body.ends_with("\n") ? "" : "\n");
+    return 0;
+  }
+  auto j = json::parse(r.body, nullptr, false);
+  if (!j.is_object()) {
+    err << "error: unreadable reply\n";
+    return 1;
+  }
+  if (!job.empty()) {
+    out << "id:        " << str(j, "id") << "\n"
+        << "name:      " << str(j, "name") << "\n"
+        << "state:     " << str(j, "state") << "\n"
+        << "priority:  " << num(j, "priority") << "\n"
+        << "size:      " << num(j, "width") << "x" << num(j, "height") << "\n"
+        << "tiles:     " << num(j, "tiles_done") << "/" << num(j, "tiles_total") << " done, "
+        << num(j, "tiles_running") << " running, " << num(j, "tiles_queued") << " queued\n"
+        << "progress:  " << std::fixed << std::setprecision(1) << 100 * dnum(j, "progress") << "%\n"
+        << "eta:       " << fmt_eta(dnum(j, "eta_s", -1)) << "\n"
+        << "workers:   " << num(j, "workers") << "\n";
+    if (!str(j, "error").empty()) out << "error:     " << str(j, "error") << "\n";
+    return 0;
+  }
+  char line[256];
+  std::snprintf(line, sizeof line, "%-24s %-10s %8s %11s %7s %7s  %s\n", "ID", "STATE", "PROGRESS",
+                "TILES", "WORKERS", "ETA", "NAME");
+  out << line;
+  if (j.contains("jobs") && j["jobs"].is_array()) {
+    for (const auto& k : j["jobs"]) {
+      std::string tiles =
+          std::to_string(num(k, "tiles_done")) + "/" + std::to_string(num(k, "tiles_total"));
+      std::snprintf(line, sizeof line, "%-24s %-10s %7.1f%% %11s %7d %7s  %s\n",
+                    str(k, "id").c_str(), str(k, "state").c_str(), 100 * dnum(k, "progress"),
+                    tiles.c_str(), num(k, "workers"), fmt_eta(dnum(k, "eta_s", -1)).c_str(),
+                    str(k, "name").c_str());
+      out << line;
+    }
+  }
+  return 0;
+}
+
+int fetch_command(const FarmOptions& f0, const std::string& job, const std::string& exr,
+                  const std::string& png, std::ostream& out, std::ostream& err) {
+  FarmOptions f = resolve(f0);
+  if (exr.empty() && png.empty()) {
+    err << "error: fetch wants -o OUT.exr and/or --png OUT.png\n";
+    return 2;
+  }
+  return download_images(client(f), job, exr, png, f.quiet, out, err);
+}
+
+int cancel_command(const FarmOptions& f0, const std::string& job, std::ostream& out,
+                   std::ostream& err) {
+  FarmOptions f = resolve(f0);
+  auto r = client(f).del("/v1/jobs/" + job);
+  if (!r.ok()) return fail(err, r, "cancelling " + job);
+  auto j = json::parse(r.body, nullptr, false);
+  std::string state = j.is_object() ? str(j, "state") : "";
+  if (!f.quiet) out << job << " " << (state.empty() ? "cancelled" : state) << "\n";
+  return 0;
+}
+
+}  // namespace relief::cli
