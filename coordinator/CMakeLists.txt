@@ -1,2 +1,26 @@
-# relief_coordinator: HTTP API, scheduler, SQLite store, tile assembly, and the
-# relief-coordinator daemon. Not built yet: the render-farm issue adds it here.
+# relief_coordinator: HTTP API, scheduler, SQLite store, tile assembly
+# (docs/http-api.md); relief-coordinator is a thin main.cpp over it.
+find_package(SQLite3 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(PkgConfig REQUIRED)
+# Debian's cpp-httplib is a compiled library: its pkg-config target carries
+# the CPPHTTPLIB_*_SUPPORT macros it was built with (without them: crashes).
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+
+add_library(relief_coordinator db.cpp coordinator.cpp server.cpp)
+add_library(relief::coordinator ALIAS relief_coordinator)
+target_include_directories(relief_coordinator PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(relief_coordinator PUBLIC relief::proto relief::render
+                      PRIVATE SQLite::SQLite3 PkgConfig::HTTPLIB spdlog::spdlog
+                              nlohmann_json::nlohmann_json Threads::Threads relief::warnings)
+
+add_executable(relief-coordinator main.cpp)
+target_link_libraries(relief-coordinator PRIVATE relief::coordinator CLI11::CLI11 spdlog::spdlog
+                      relief::warnings)
+
+if(RELIEF_BUILD_TESTS)
+  relief_add_test(coordinator_test SOURCES coordinator_test.cpp
+    LIBS relief::coordinator PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO
+    LABELS coordinator TIMEOUT 120)
+  target_compile_definitions(coordinator_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()

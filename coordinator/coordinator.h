@@ -1,0 +1,123 @@
+// The coordinator's service layer: jobs, tiles, leases and workers kept in
+// SQLite (WAL), the lease scheduler, and tile assembly. It knows nothing of
+// HTTP: every method either returns its reply or throws ApiError, which the
+// HTTP layer (server.h) turns into a status and the JSON error body. Every
+// state change is one SQLite transaction, so a process killed at any moment
+// restarts on the same data directory with every accepted tile intact.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "proto/relief.pb.h"
+#include "proto/scene.h"
+#include "worker/render.h"
+
+namespace relief::coordinator {
+
+/// An error with its HTTP status and the fields of the JSON error body.
+struct ApiError : std::runtime_error {
+  ApiError(int status_, std::string code_, const std::string& message)
+      : std::runtime_error(message), status(status_), code(std::move(code_)) {}
+  int status;
+  std::string code;
+  int line = 0, column = 0;  ///< shader errors only (1-based)
+  std::string file, path;    ///< shader file; JSON path of a scene error
+};
+
+struct Options {
+  std::string data_dir;  ///< holds relief.db
+  int lease_timeout_ms = 30000;
+  int heartbeat_interval_ms = 5000;
+  int max_tiles_per_job = 65536;
+  int max_tile_failures = 3;    ///< a tile's third failure fails it, and its job
+  int max_worker_failures = 3;  ///< failures of one worker on one job: blocklisted
+  int max_tile_leases = 10;     ///< leases granted without a result: the tile fails
+  scene::Limits limits;
+  /// Milliseconds since the Unix epoch; tests substitute a clock they advance.
+  std::function<std::int64_t()> clock;
+};
+
+/// One tile's counters, for GET /v1/jobs/{id}?tiles=1 (tests read them to
+/// prove no completed tile was rendered twice).
+struct TileInfo {
+  int index = 0;
+  std::string state;  ///< queued | leased | done | failed | cancelled
+  int attempts = 0;   ///< leases granted
+  int failures = 0;
+  int results_received = 0;  ///< valid results posted, duplicates included
+  int results_accepted = 0;  ///< 0 or 1
+};
+
+/// A job's image assembled from its accepted tiles.
+struct Assembled {
+  render::Image image;
+  bool complete = false;
+};
+
+struct Metrics {
+  std::map<std::string, int> jobs;   ///< by state
+  std::map<std::string, int> tiles;  ///< queued, running, done, failed
+  int workers_alive = 0;
+  std::uint64_t lease_expiries_total = 0;
+  std::uint64_t tiles_accepted_total = 0;
+  std::vector<double> latency_bounds;          ///< histogram upper bounds, seconds
+  std::vector<std::uint64_t> latency_buckets;  ///< cumulative counts per bound
+  std::uint64_t latency_count = 0;
+  double latency_sum_s = 0;
+};
+
+class Coordinator {
+ public:
+  /// Opens (or creates) data_dir/relief.db and recovers: leases whose
+  /// deadline passed are expired and their tiles re-queued; live ones stay.
+  explicit Coordinator(Options opt);
+  ~Coordinator();
+  Coordinator(const Coordinator&) = delete;
+  Coordinator& operator=(const Coordinator&) = delete;
+
+  const Options& options() const { return opt_; }
+
+  // ----- client API
+  /// `body`: scene JSON with inline shaders and an optional "job" object.
+  wire::JobStatus submit(const std::string& body);
+  std::vector<wire::JobStatus> list_jobs();
+  wire::JobStatus job(const std::string& id);
+  std::vector<TileInfo> tiles(const std::string& id);
+  wire::JobStatus cancel(const std::string& id);
+  Assembled assemble(const std::string& id);
+
+  // ----- worker API
+  wire::RegistrationReply register_worker(const wire::WorkerRegistration& reg);
+  void deregister_worker(const std::string& worker_id);
+  wire::JobSpec spec(const std::string& content_hash);
+  /// nullopt: no work now (HTTP 204).
+  std::optional<wire::Lease> lease(const wire::LeaseRequest& req);
+  wire::HeartbeatReply heartbeat(const std::string& lease_id, const wire::Heartbeat& hb);
+  wire::TileResultReply result(const std::string& lease_id, const wire::TileResult& r);
+  void fail(const std::string& lease_id, const wire::TileFailure& f);
+  void release(const std::string& lease_id, const wire::LeaseRelease& r);
+
+  /// Expires every live lease whose deadline has passed and re-queues its
+  /// tile; returns how many. The server's sweeper calls it; every worker
+  /// call runs it first too.
+  int expire_leases();
+
+  Metrics metrics();
+
+ private:
+  struct Impl;
+  Options opt_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace relief::coordinator
