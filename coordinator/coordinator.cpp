@@ -271,7 +271,6 @@ struct Coordinator::Impl {
                tile_name(l.job, l.tile) + " failed " + std::to_string(failures) +
                    " times; last error: " + message);
     }
-    if (cursors.count(l.worker) && cursors[l.worker].job == l.job) cursors.erase(l.worker);
   }
 
   int expire_locked() {
@@ -833,13 +832,7 @@ wire::TileResultReply Coordinator::result(const std::string& lease_id, const wir
     throw ApiError(422, "bad_tile",
                    "job " + l->job + " tile " + std::to_string(l->tile) + ": " + bad);
   }
-  const std::string jstate = m.job_state(l->job);
-  if (!active_state(jstate)) {
-    if (l->state == "live") m.set_lease_state(l->id, "cancelled");
-    t.commit();
-    return reply;
-  }
-  if (tstate != "queued" && tstate != "leased") {
+  if (tstate == "done") {
     // Already done (a late duplicate): counted, not stored.
     Stmt(db, "UPDATE tiles SET results_received=results_received+1 WHERE job=? AND idx=?")
         .bind(1, l->job)
@@ -849,6 +842,12 @@ wire::TileResultReply Coordinator::result(const std::string& lease_id, const wir
     t.commit();
     spdlog::info("duplicate result for job {} tile {} from lease {} ignored", l->job, l->tile,
                  l->id);
+    return reply;
+  }
+  if (!active_state(m.job_state(l->job)) || (tstate != "queued" && tstate != "leased")) {
+    // The job was cancelled or failed: the work is no longer wanted.
+    if (l->state == "live") m.set_lease_state(l->id, "cancelled");
+    t.commit();
     return reply;
   }
   const std::int64_t now = m.now();
