@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <ostream>
@@ -138,7 +139,11 @@ int submit_command(const FarmOptions& f0, const SubmitOptions& o, std::ostream& 
                    std::ostream& err) {
   FarmOptions f = resolve(f0);
   std::vector<scene::Error> errors;
-  auto text = job::inline_scene_file(o.scene, errors);
+  // Absolute: job::inline_scene_file takes an empty folder (a bare file
+  // name's parent) to mean "no paths allowed".
+  std::error_code ec;
+  auto abs = std::filesystem::absolute(o.scene, ec);
+  auto text = job::inline_scene_file(ec ? o.scene : abs.string(), errors);
   if (!text) {
     for (const auto& e : errors) err << o.scene << ": " << e.to_string() << "\n";
     return 1;
