@@ -105,8 +105,13 @@ std::string describe_error(long status, const std::string& body, const std::stri
   int line = num(e, "line"), column = num(e, "column");
   std::ostringstream o;
   if (line > 0) {
-    o << (file.empty() ? "<shader>" : file) << ":" << line << ":" << column << ": error: " << msg
-      << "\n";
+    // The coordinator's message may carry the location already.
+    std::string loc = ":" + std::to_string(line) + ":" + std::to_string(column) + ":";
+    if (msg.find(loc) != std::string::npos)
+      o << msg << (msg.ends_with("\n") ? "" : "\n");
+    else
+      o << (file.empty() ? "<shader>" : file) << ":" << line << ":" << column << ": error: " << msg
+        << "\n";
     if (!text.empty() && text.find('^') != std::string::npos) {
       o << text << (text.back() == '\n' ? "" : "\n");
     } else if (msg.find('^') == std::string::npos) {

@@ -1,5 +1,6 @@
-# End-to-end and golden tests (real processes on loopback) arrive with the
-# renderer and farm issues. Unit tests live beside their code as *_test.cpp.
+# End-to-end and golden tests (real processes on loopback). Unit tests live
+# beside their code as *_test.cpp.
+add_subdirectory(e2e)
 
 # Formatting: fails when a source file differs from clang-format's output.
 find_program(RELIEF_CLANG_FORMAT NAMES clang-format clang-format-14)

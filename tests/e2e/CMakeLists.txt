@@ -1,0 +1,23 @@
+# Farm end-to-end tests: real relief-coordinator and relief-worker processes
+# on 127.0.0.1 (free ports), driven by farm_e2e.py (stdlib only, Debian's
+# /usr/bin/python3). exr_identical compares images bit for bit.
+add_executable(exr_identical exr_identical.cpp)
+target_link_libraries(exr_identical PRIVATE OpenImageIO::OpenImageIO relief::warnings)
+add_executable(ulp_nudge ulp_nudge.cpp)
+target_link_libraries(ulp_nudge PRIVATE OpenImageIO::OpenImageIO relief::warnings)
+
+if(RELIEF_BUILD_TESTS)
+  find_program(RELIEF_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  if(NOT RELIEF_SYSTEM_PYTHON)
+    find_program(RELIEF_SYSTEM_PYTHON NAMES python3)
+  endif()
+  set(_e2e_cases basic one_vs_two_workers kill_worker kill_coordinator corrupt_tile bad_requests
+                 cancel)
+  foreach(_case IN LISTS _e2e_cases)
+    add_test(NAME e2e_${_case}
+             COMMAND ${RELIEF_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/farm_e2e.py
+                     --bin ${CMAKE_BINARY_DIR}/bin --source ${PROJECT_SOURCE_DIR}
+                     --work ${CMAKE_CURRENT_BINARY_DIR}/work --case ${_case})
+    set_tests_properties(e2e_${_case} PROPERTIES LABELS "e2e" TIMEOUT 180)
+  endforeach()
+endif()
