@@ -1,6 +1,7 @@
 # End-to-end and golden tests (real processes on loopback). Unit tests live
 # beside their code as *_test.cpp.
 add_subdirectory(e2e)
+add_subdirectory(deploy)
 
 # Formatting: fails when a source file differs from clang-format's output.
 find_program(RELIEF_CLANG_FORMAT NAMES clang-format clang-format-14)
