@@ -12,7 +12,7 @@ if(RELIEF_BUILD_TESTS)
     find_program(RELIEF_SYSTEM_PYTHON NAMES python3)
   endif()
   set(_e2e_cases basic one_vs_two_workers kill_worker kill_coordinator corrupt_tile bad_requests
-                 cancel)
+                 cancel drain)
   foreach(_case IN LISTS _e2e_cases)
     add_test(NAME e2e_${_case}
              COMMAND ${RELIEF_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/farm_e2e.py

@@ -6,7 +6,7 @@ against a local `relief render` of the same scene (exr_identical).
     farm_e2e.py --bin build/bin --source . --work DIR --case NAME
 
 Cases: basic, one_vs_two_workers, kill_worker, kill_coordinator,
-corrupt_tile, bad_requests, cancel. Standard library only (Debian's
+corrupt_tile, bad_requests, cancel, drain. Standard library only (Debian's
 /usr/bin/python3). Exit 0 on pass, 1 on failure (with the daemons' logs).
 No timing thresholds: waits are bounded only so that a hang fails instead
 of blocking ctest."""
@@ -14,6 +14,7 @@ of blocking ctest."""
 import argparse
 import json
 import os
+import re
 import shutil
 import signal
 import socket
@@ -498,6 +499,78 @@ def case_cancel():
         # Cancelling twice is an error, not a crash.
         r = c.relief("cancel", jid, "--coordinator", c.url, check_rc=False)
         check(r.returncode != 0, "second cancel succeeded")
+    except BaseException:
+        c.dump_logs()
+        raise
+    finally:
+        c.stop()
+
+
+def leases_in_log(path):
+    """{lease id: last outcome} from a worker log: started, uploaded,
+    released, dropped or rejected."""
+    out = {}
+    for line in open(path):
+        m = re.search(r"lease (\S+): job \S+ tile", line)
+        if m:
+            out[m.group(1)] = "started"
+            continue
+        m = re.search(r"lease (\S+): tile \d+ uploaded", line)
+        if m:
+            out[m.group(1)] = "uploaded"
+            continue
+        m = re.search(r"released lease (\S+)", line)
+        if m:
+            out[m.group(1)] = "released"
+    return out
+
+
+def case_drain():
+    """SIGTERM finishes the tile and deregisters (exit 0); a second SIGTERM
+    cancels the render and releases the lease (exit 0). Either way the
+    worker holds no lease once it is gone, with no lease expiry needed."""
+    c = Cluster("drain")
+    try:
+        c.start_coordinator()
+        # The render-cancel path of the hurry is covered by the worker's unit
+        # test (WorkerDaemon.HurryCancelsTheRenderAndReleasesTheLease); here
+        # tiles are quick, so the second signal may find the worker idle.
+        scene = slow_scene(c)
+        ref = reference(scene, os.path.join(c.dir, "ref.exr"))
+        jid = c.submit(scene)
+        for hurry in (False, True):
+            w = c.start_worker()
+            log = c.logs[-1]
+            wait_for("the worker to render", lambda: "-> rendering" in open(log).read())
+            w.send_signal(signal.SIGTERM)
+            if hurry:
+                # Two signals at once may merge into one: wait for the first.
+                wait_for("the worker to drain",
+                         lambda: "-> draining" in open(log).read() or w.poll() is not None)
+                if w.poll() is None:
+                    w.send_signal(signal.SIGTERM)
+            rc = w.wait(timeout=WAIT_S)
+            text = open(log).read()
+            check(rc == 0, "worker exit %d after %s" % (rc, "two SIGTERMs" if hurry else "SIGTERM"))
+            check("-> draining" in text and "deregistered" in text, "no drain/deregister in log")
+            leases = leases_in_log(log)
+            check(leases, "the worker took no lease")
+            if not hurry:
+                check(list(leases.values()).count("uploaded") >= 1,
+                      "the draining worker did not finish its tile: %s" % leases)
+            # A lease granted after the SIGTERM is released, not rendered.
+            allowed = ("uploaded", "released")
+            for lid, outcome in leases.items():
+                check(outcome in allowed, "lease %s ended %s after %s" %
+                      (lid, outcome, "hurry" if hurry else "drain"))
+            j = c.job(jid)
+            check(j["tiles_running"] == 0, "a lease is still held after the worker left: %s" % j)
+            print("  %s: %d leases, outcomes %s" % ("hurry" if hurry else "drain", len(leases),
+                                                    sorted(set(leases.values()))))
+        c.start_worker()
+        j = c.wait_state(jid)
+        check(j["state"] == "done", "job ended %s" % j["state"])
+        assert_identical(fetch(c, jid, os.path.join(c.dir, "farm.exr")), ref)
     except BaseException:
         c.dump_logs()
         raise

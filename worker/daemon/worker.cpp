@@ -340,7 +340,9 @@ struct Worker::Impl {
     spdlog::info("lease {}: job {} tile {} [{},{})x[{},{}) attempt {}", lease.lease_id(),
                  task.job_id(), task.tile_index(), task.x0(), task.x1(), task.y0(), task.y1(),
                  lease.attempt());
-    if (stop_level() >= 2) {
+    if (stop_level() >= 1) {
+      // Granted after the stop request: not the current tile; give it back
+      // now rather than make the coordinator wait for the lease to expire.
       post_release(lease);
       return after_tile();
     }
