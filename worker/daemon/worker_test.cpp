@@ -41,12 +41,15 @@ struct FakeCoordinator : Transport {
   std::mutex mu;
   std::string scene_text, hash = "abc123";
   std::deque<job::TileRect> queue;
+  std::deque<std::string> queue_hash;  // per queued tile; empty: `hash`
+  std::map<std::string, int> fetches_by_hash;
   std::map<int, std::string> results;  // tile index -> pixels
   std::map<int, bool> checksum_ok;
   int releases = 0, spec_fetches = 0, registrations = 0, empty_polls = 0, heartbeats = 0;
   int fail_next_transport = 0;  // the next N calls fail as if refused
   bool forget_worker_once = false;
   bool refuse_protocol = false;
+  bool cancel_on_heartbeat = false;
   Worker* worker = nullptr;
   int next_lease = 0;
 
@@ -86,6 +89,11 @@ struct FakeCoordinator : Transport {
       }
       auto t = queue.front();
       queue.pop_front();
+      std::string h = hash;
+      if (!queue_hash.empty()) {
+        h = queue_hash.front();
+        queue_hash.pop_front();
+      }
       wire::Lease l;
       l.set_lease_id("L" + std::to_string(next_lease++));
       l.set_attempt(1);
@@ -96,11 +104,12 @@ struct FakeCoordinator : Transport {
       task->set_y0(t.y0);
       task->set_x1(t.x1);
       task->set_y1(t.y1);
-      task->set_content_hash(hash);
+      task->set_content_hash(h);
       return reply(200, l.SerializeAsString());
     }
-    if (path == "/v1/workers/specs/" + hash) {
+    if (path.starts_with("/v1/workers/specs/")) {
       ++spec_fetches;
+      ++fetches_by_hash[path.substr(std::string("/v1/workers/specs/").size())];
       wire::JobSpec spec;
       spec.set_scene(scene_text);
       return reply(200, spec.SerializeAsString());
@@ -108,6 +117,7 @@ struct FakeCoordinator : Transport {
     if (path.ends_with("/heartbeat")) {
       ++heartbeats;
       wire::HeartbeatReply hr;
+      hr.set_cancel(cancel_on_heartbeat);
       return reply(200, hr.SerializeAsString());
     }
     if (path.ends_with("/result")) {
@@ -200,6 +210,30 @@ TEST(WorkerDaemon, BacksOffThroughTransportFailuresAndReRegistersWhenForgotten) 
   EXPECT_EQ(h.fake->results.size(), 4u);
 }
 
+// Tiles of two jobs, alternating: with --max-jobs 1 every switch rebuilds
+// the renderer, with 2 both stay compiled; either way each spec is fetched
+// once.
+int renderers_for_alternating_jobs(int max_jobs) {
+  Options o = fast_options();
+  o.max_jobs = max_jobs;
+  Harness h(o, 16, 16);
+  h.fake->queue.clear();
+  for (int i = 0; i < 6; ++i) {
+    h.fake->queue.push_back(job::tile_grid(16, 16, 16)[0]);
+    h.fake->queue_hash.push_back(i % 2 ? "hashB" : "hashA");
+  }
+  EXPECT_EQ(h.w->run(), kExitOk);
+  EXPECT_EQ(h.fake->fetches_by_hash["hashA"], 1);
+  EXPECT_EQ(h.fake->fetches_by_hash["hashB"], 1);
+  EXPECT_EQ(h.w->counters().results_accepted.load(), 6);
+  return h.w->counters().renderers_built.load();
+}
+
+TEST(WorkerDaemon, KeepsOneRendererPerJobAndEvictsLeastRecentlyUsed) {
+  EXPECT_EQ(renderers_for_alternating_jobs(2), 2);
+  EXPECT_EQ(renderers_for_alternating_jobs(1), 6);
+}
+
 TEST(WorkerDaemon, ProtocolMismatchExitsNonZero) {
   Harness h;
   h.fake->refuse_protocol = true;
@@ -233,6 +267,19 @@ TEST(WorkerDaemon, HurryCancelsTheRenderAndReleasesTheLease) {
   // finished (uploaded); never both, never neither.
   EXPECT_EQ(h.w->counters().tiles_released.load() + h.w->counters().results_accepted.load(), 1);
   EXPECT_EQ(h.fake->releases, h.w->counters().tiles_released.load());
+}
+
+TEST(WorkerDaemon, AHeartbeatCancelDropsTheTile) {
+  Harness h(fast_options(), 128, 128);
+  h.fake->cancel_on_heartbeat = true;
+  EXPECT_EQ(h.w->run(), kExitOk);
+  // The 50 ms heartbeat normally lands mid-render; if the render won the
+  // race the tile was uploaded instead. Never both.
+  EXPECT_EQ(h.w->counters().tiles_cancelled.load() + h.w->counters().results_accepted.load(), 1);
+  if (h.w->counters().tiles_cancelled.load() == 1) {
+    EXPECT_TRUE(h.fake->results.empty());
+    EXPECT_EQ(h.fake->releases, 0);  // dropped, not released: the lease is already gone
+  }
 }
 
 }  // namespace
