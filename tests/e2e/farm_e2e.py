@@ -473,10 +473,26 @@ def case_cancel():
     try:
         c.start_coordinator()
         scene = slow_scene(c)
-        jid = c.submit(scene)
+        # `relief submit --wait` on the job that gets cancelled: it must end
+        # non-zero and say why.
+        waiter = subprocess.Popen([os.path.join(ARGS.bin, "relief"), "submit", scene,
+                                   "--coordinator", c.url, "--wait", "-o",
+                                   os.path.join(c.dir, "never.exr")],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                  env=c.env())
+        jid = waiter.stdout.readline().strip()
+        check(jid, "submit --wait printed no job id")
         c.start_worker()
         wait_for("2 tiles done", lambda: c.job(jid)["tiles_done"] >= 2)
         r = c.relief("cancel", jid, "--coordinator", c.url)
+        try:
+            _, werr = waiter.communicate(timeout=WAIT_S)
+        except subprocess.TimeoutExpired:
+            waiter.kill()
+            raise Fail("submit --wait did not end after the cancel")
+        check(waiter.returncode != 0 and "cancelled" in werr,
+              "submit --wait on a cancelled job: exit %d, %s" % (waiter.returncode, werr))
+        check(not os.path.exists(os.path.join(c.dir, "never.exr")), "an image was written")
         check("cancelled" in r.stdout, "cancel printed " + r.stdout)
         at_cancel = c.job(jid, tiles=True)
         check(at_cancel["state"] == "cancelled", "state after cancel: " + at_cancel["state"])

@@ -73,6 +73,10 @@ int main(int argc, char** argv) {
       o.cache_bytes = b;
     }
   }
+  if (coordinator.rfind("http://", 0) != 0 && coordinator.rfind("https://", 0) != 0) {
+    spdlog::error("--coordinator wants an http:// or https:// URL, got '{}'", coordinator);
+    return 2;
+  }
   o.name = name;
   if (const char* c = std::getenv("RELIEF_WORKER_CORRUPT_TILES")) o.corrupt_tiles = std::atoi(c);
 
