@@ -58,6 +58,7 @@ PY
   echo "$work/wave-$1.json"
 }
 
+load0=$(cut -d' ' -f1-3 /proc/loadavg)
 rows=()
 declare -A wall
 spec_bytes=0
@@ -118,6 +119,7 @@ fi
 geo=$(jget geometry_bytes <"$work/tess.json")
 tess=$("$py" -c 'import json; print(json.load(open("scenes/wave.json"))["render"]["tessellation"])')
 
+load1=$(cut -d' ' -f1-3 /proc/loadavg)
 {
   echo "# Farm benchmark"
   echo
@@ -125,7 +127,9 @@ tess=$("$py" -c 'import json; print(json.load(open("scenes/wave.json"))["render"
   echo "a machine shared with other builds, so absolute times are noisy; compare within one run."
   echo "Scene: scenes/wave.json at ${size}x${size}, spp 1; workers run \`--threads 1\`; coordinator and"
   echo "workers on 127.0.0.1. Wall time is from \`relief submit\` to the job's \`done\` (the"
-  echo "\`--wait\` poll, 0.5 s granularity), before the EXR download."
+  echo "\`--wait\` poll, 0.5 s granularity), before the EXR download. Load average (1, 5, 15 min)"
+  echo "at the start: $load0; at the end: $load1. With two cores, a load above 2 means the"
+  echo "workers competed for CPU with other processes, which caps the 2-worker speed-up."
   echo
   echo "| tile | workers | tiles | wall s | tiles/s | Mpx/s | coordinator CPU ms/tile |"
   echo "|---:|---:|---:|---:|---:|---:|---:|"
