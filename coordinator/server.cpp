@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <ctime>
 #include <filesystem>
@@ -143,6 +144,7 @@ struct Server::Impl {
   std::mutex mu;
   std::condition_variable cv;
   bool stopping = false;
+  std::atomic<bool> listen_returned{false};
   std::mt19937_64 rng{std::random_device{}()};
 };
 
@@ -331,7 +333,7 @@ Server::Server(Coordinator& c, ServerOptions opt)
         std::string code = "bad_request", msg = "bad request";
         if (res.status == 413) {
           code = "too_large";
-          msg = "the body is over the limit of " + std::to_string(opt_.max_body_bytes) + " bytes";
+          msg = "the body is over the server's limit";
         } else if (res.status == 404) {
           code = "not_found";
           msg = "not found";
@@ -365,10 +367,19 @@ void Server::start() {
       throw std::runtime_error("cannot bind " + opt_.host + ":" + std::to_string(opt_.port));
     port_ = opt_.port;
   }
-  impl_->listener = std::thread([this] { impl_->http.listen_after_bind(); });
+  impl_->listener = std::thread([this] {
+    impl_->http.listen_after_bind();
+    impl_->listen_returned = true;
+  });
   // stop() before the listener runs would be lost (httplib ignores it), so
   // start() returns once it runs.
-  while (!h.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  while (!h.is_running() && !impl_->listen_returned)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  if (!h.is_running()) {
+    impl_->listener.join();
+    throw std::runtime_error("the HTTP server on " + opt_.host + ":" + std::to_string(port_) +
+                             " stopped at once");
+  }
   const auto every =
       std::chrono::milliseconds(std::clamp(c_.options().lease_timeout_ms / 4, 50, 1000));
   impl_->sweeper = std::thread([this, every] {
