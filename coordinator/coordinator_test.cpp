@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -198,7 +199,7 @@ json error_of(const httplib::Result& r) {
 
 }  // namespace
 
-TEST(Coordinator, FarmRenderOfRealTilesIsByteIdenticalToTheDirectRender) {
+TEST(Coordinator, FarmRenderOfRealTilesIsBitIdenticalToTheDirectRender) {
   Farm f;
   const json scene = wave_scene(64, 48, 32);
   json st = f.submit(scene);
@@ -263,11 +264,15 @@ TEST(Coordinator, FarmRenderOfRealTilesIsByteIdenticalToTheDirectRender) {
   EXPECT_EQ(exr->get_header_value("X-Relief-Complete"), "true");
   render::RenderStats stats;
   render::Image full = renderer.render(std::nullopt, stats);
-  const fs::path ref = f.dir / "ref.exr";
-  render::write_exr(full, ref.string());
-  EXPECT_TRUE(exr->body == read_file(ref)) << "farm EXR differs from the direct render's";
+  // The pixels are bit-identical; the files differ only by the DateTime
+  // attribute OpenImageIO stamps at write time.
   render::Image back = read_exr_bytes(exr->body, f.dir);
-  EXPECT_EQ(back.pixels, full.pixels);
+  ASSERT_EQ(back.pixels.size(), full.pixels.size());
+  EXPECT_EQ(std::memcmp(back.pixels.data(), full.pixels.data(), full.pixels.size() * sizeof(float)),
+            0);
+  std::size_t hits = 0;
+  for (std::size_t i = 3; i < full.pixels.size(); i += 9) hits += full.pixels[i] > 0;
+  EXPECT_GT(hits, 0u) << "the scene shows nothing: the comparison would prove little";
 
   auto png = f.client().Get("/v1/jobs/" + id + "/image.png");
   ASSERT_TRUE(png);
