@@ -442,8 +442,8 @@ wire::JobStatus Coordinator::submit(const std::string& body) {
         name = f->get<std::string>();
         if (name.size() > 1024) throw scene_error({{"job.name", "longer than 1024 bytes"}});
       } else if (f.key() == "priority") {
-        if (!f->is_number_integer() || f->get<long long>() < -1000000 ||
-            f->get<long long>() > 1000000)
+        // Compared as double: a huge unsigned value must not wrap into range.
+        if (!f->is_number_integer() || f->get<double>() < -1000000 || f->get<double>() > 1000000)
           throw scene_error({{"job.priority", "must be an integer in [-1000000, 1000000]"}});
         priority = f->get<int>();
       } else {

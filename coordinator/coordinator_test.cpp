@@ -357,6 +357,13 @@ TEST(Coordinator, BadRequestsAreJsonErrorsAndTheServerKeepsServing) {
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 400);
   EXPECT_EQ(error_of(r)["path"], "job.colour");
+  // A priority that would wrap into range.
+  bad = wave_scene();
+  bad["job"] = {{"priority", 18446744073709551615ull}};
+  r = c.Post("/v1/jobs", bad.dump(), "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 400);
+  EXPECT_EQ(error_of(r)["path"], "job.priority");
   // Over the body limit (1 MiB here).
   r = c.Post("/v1/jobs", std::string((1 << 20) + 10, ' '), "application/json");
   ASSERT_TRUE(r);

@@ -37,7 +37,9 @@ int main(int argc, char** argv) {
   app.add_option("--http-threads", sopt.threads, "HTTP worker threads (above the worker count)")
       ->capture_default_str()
       ->check(CLI::Range(2, 1024));
-  app.add_option("--log-level", level, "trace|debug|info|warn|error|off")->capture_default_str();
+  app.add_option("--log-level", level, "log level")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.add_flag("--insecure", insecure, "allow running without tokens off loopback");
   CLI11_PARSE(app, argc, argv);
 
