@@ -1,6 +1,9 @@
 #include "coordinator/coordinator.h"
 
+#include <fcntl.h>
 #include <spdlog/spdlog.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -403,6 +406,16 @@ struct Coordinator::Impl {
 Coordinator::Coordinator(Options opt) : opt_(std::move(opt)) {
   if (!opt_.clock) opt_.clock = system_ms;
   std::filesystem::create_directories(opt_.data_dir);
+  // Two coordinators on one store would lease every tile twice. The lock
+  // goes with the process, so a killed coordinator does not hold it.
+  const std::string lock_path = opt_.data_dir + "/relief.lock";
+  lock_fd_ = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock_fd_ < 0) throw std::runtime_error("cannot open " + lock_path);
+  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    ::close(lock_fd_);
+    lock_fd_ = -1;
+    throw std::runtime_error("another relief-coordinator is using " + opt_.data_dir);
+  }
   impl_ = std::make_unique<Impl>(opt_);
   Db& db = impl_->db;
   db.exec("PRAGMA journal_mode=WAL");
@@ -420,7 +433,10 @@ Coordinator::Coordinator(Options opt) : opt_(std::move(opt)) {
                active, n);
 }
 
-Coordinator::~Coordinator() = default;
+Coordinator::~Coordinator() {
+  impl_.reset();
+  if (lock_fd_ >= 0) ::close(lock_fd_);
+}
 
 wire::JobStatus Coordinator::submit(const std::string& body) {
   std::vector<scene::Error> errors;

@@ -80,6 +80,7 @@ class Coordinator {
  public:
   /// Opens (or creates) data_dir/relief.db and recovers: leases whose
   /// deadline passed are expired and their tiles re-queued; live ones stay.
+  /// Throws when another coordinator holds the directory.
   explicit Coordinator(Options opt);
   ~Coordinator();
   Coordinator(const Coordinator&) = delete;
@@ -117,6 +118,7 @@ class Coordinator {
  private:
   struct Impl;
   Options opt_;
+  int lock_fd_ = -1;  ///< flock on data_dir/relief.lock: one coordinator per store
   std::unique_ptr<Impl> impl_;
 };
 

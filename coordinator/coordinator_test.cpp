@@ -591,6 +591,14 @@ TEST(Coordinator, StateSurvivesAReopenOnTheSameDataDir) {
   EXPECT_EQ(img.at(63, 47)[0], static_cast<float>(63 * 1000 + 47));
 }
 
+TEST(Coordinator, ASecondCoordinatorOnTheSameStoreIsRefused) {
+  Farm f;
+  Options o;
+  o.data_dir = f.dir.string();
+  EXPECT_THROW(Coordinator second(o), std::runtime_error);
+  f.submit(wave_scene());  // the first one is unharmed
+}
+
 TEST(Coordinator, ExpiredLeasesAreRequeuedOnRestart) {
   Farm f;
   const std::string id = f.submit(wave_scene(32, 32, 32))["id"];

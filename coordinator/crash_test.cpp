@@ -103,7 +103,7 @@ TEST(CoordinatorProcess, SigkillMidStreamLosesNoTileAndRendersNoneTwice) {
   ASSERT_TRUE(r && r->status == 200);
   wire::RegistrationReply rr;
   ASSERT_TRUE(rr.ParseFromString(r->body));
-  const std::string worker = rr.worker_id();
+  std::string worker = rr.worker_id();
 
   // The worker: lease, post, repeat; calls that hit the dead process are
   // retried until the restarted one answers.
@@ -123,9 +123,25 @@ TEST(CoordinatorProcess, SigkillMidStreamLosesNoTileAndRendersNoneTwice) {
     };
     wire::LeaseRequest lr;
     lr.set_worker_id(worker);
-    while (!stop) {
+    for (int rounds = 0; !stop && rounds < 100000; ++rounds) {
       auto res = post("/v1/leases", lr.SerializeAsString());
-      if (!res || res->status == 204) break;
+      ASSERT_TRUE(res);
+      if (res->status == 204) {
+        auto st = wc.Get("/v1/jobs/" + id);
+        ASSERT_TRUE(st && st->status == 200);
+        if (json::parse(st->body)["state"] == "done") break;
+        // A lease granted just before the kill whose reply never came holds
+        // its tile until it expires; deregistering gives it back now, as a
+        // worker that restarts does.
+        ASSERT_TRUE(post("/v1/workers/" + worker + "/deregister", ""));
+        auto again = post("/v1/workers/register", reg.SerializeAsString());
+        ASSERT_TRUE(again && again->status == 200);
+        wire::RegistrationReply rr2;
+        ASSERT_TRUE(rr2.ParseFromString(again->body));
+        worker = rr2.worker_id();
+        lr.set_worker_id(worker);
+        continue;
+      }
       ASSERT_EQ(res->status, 200) << res->body;
       wire::Lease l;
       ASSERT_TRUE(l.ParseFromString(res->body));
