@@ -4,12 +4,9 @@
 // is a 404 and a known path with the wrong method a 405, both as JSON.
 #pragma once
 
-#include <condition_variable>
 #include <cstddef>
 #include <memory>
-#include <mutex>
 #include <string>
-#include <thread>
 
 #include "coordinator/coordinator.h"
 
