@@ -300,6 +300,16 @@ struct Coordinator::Impl {
     return static_cast<int>(gone.size());
   }
 
+  /// The start of result, fail and release: overdue leases expired, the
+  /// lease found (404 when never granted), its worker marked seen.
+  LeaseRow begin_lease_call(const std::string& lease_id) {
+    expire_locked();
+    auto l = lease_row(lease_id);
+    if (!l) throw ApiError(404, "unknown_lease", "no lease '" + lease_id + "'");
+    touch_worker(l->worker);
+    return *l;
+  }
+
   bool worker_known(const std::string& worker) {
     Stmt q(db, "SELECT state FROM workers WHERE id=?");
     q.bind(1, worker);
@@ -811,17 +821,14 @@ wire::TileResultReply Coordinator::result(const std::string& lease_id, const wir
   Impl& m = *impl_;
   Db& db = m.db;
   Txn t(db);
-  m.expire_locked();
-  auto l = m.lease_row(lease_id);
-  if (!l) throw ApiError(404, "unknown_lease", "no lease '" + lease_id + "'");
-  m.touch_worker(l->worker);
+  const Impl::LeaseRow l = m.begin_lease_call(lease_id);
   wire::TileResultReply reply;
   reply.set_accepted(false);
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
   std::string tstate;
   {
     Stmt q(db, "SELECT x0, y0, x1, y1, state FROM tiles WHERE job=? AND idx=?");
-    q.bind(1, l->job).bind(2, l->tile);
+    q.bind(1, l.job).bind(2, l.tile);
     if (!q.step()) throw DbError("lease without a tile");
     x0 = q.i32(0);
     y0 = q.i32(1);
@@ -843,53 +850,52 @@ wire::TileResultReply Coordinator::result(const std::string& lease_id, const wir
     bad = "checksum mismatch";
   }
   if (!bad.empty()) {
-    if (l->state == "live") m.record_failure(*l, "bad tile: " + bad);
+    if (l.state == "live") m.record_failure(l, "bad tile: " + bad);
     t.commit();
     throw ApiError(422, "bad_tile",
-                   "job " + l->job + " tile " + std::to_string(l->tile) + ": " + bad);
+                   "job " + l.job + " tile " + std::to_string(l.tile) + ": " + bad);
   }
   if (tstate == "done") {
     // Already done (a late duplicate): counted, not stored.
     Stmt(db, "UPDATE tiles SET results_received=results_received+1 WHERE job=? AND idx=?")
-        .bind(1, l->job)
-        .bind(2, l->tile)
+        .bind(1, l.job)
+        .bind(2, l.tile)
         .run();
-    if (l->state == "live") m.set_lease_state(l->id, "done");
+    if (l.state == "live") m.set_lease_state(l.id, "done");
     t.commit();
-    spdlog::info("duplicate result for job {} tile {} from lease {} ignored", l->job, l->tile,
-                 l->id);
+    spdlog::info("duplicate result for job {} tile {} from lease {} ignored", l.job, l.tile, l.id);
     return reply;
   }
-  if (!active_state(m.job_state(l->job)) || (tstate != "queued" && tstate != "leased")) {
+  if (!active_state(m.job_state(l.job)) || (tstate != "queued" && tstate != "leased")) {
     // The job was cancelled or failed: the work is no longer wanted.
-    if (l->state == "live") m.set_lease_state(l->id, "cancelled");
+    if (l.state == "live") m.set_lease_state(l.id, "cancelled");
     t.commit();
     return reply;
   }
   const std::int64_t now = m.now();
-  const std::int64_t latency = std::max<std::int64_t>(0, now - l->granted);
+  const std::int64_t latency = std::max<std::int64_t>(0, now - l.granted);
   Stmt(db, "INSERT OR REPLACE INTO results(job, tile, pixels, checksum) VALUES(?, ?, ?, ?)")
-      .bind(1, l->job)
-      .bind(2, l->tile)
+      .bind(1, l.job)
+      .bind(2, l.tile)
       .bind_blob(3, r.pixels())
       .bind(4, static_cast<std::int64_t>(r.checksum()))
       .run();
   Stmt(db,
        "UPDATE tiles SET state='done', done_by=?, latency_ms=?, "
        "results_received=results_received+1, results_accepted=1 WHERE job=? AND idx=?")
-      .bind(1, l->worker)
+      .bind(1, l.worker)
       .bind(2, latency)
-      .bind(3, l->job)
-      .bind(4, l->tile)
+      .bind(3, l.job)
+      .bind(4, l.tile)
       .run();
-  m.set_lease_state(l->id, "done");
+  m.set_lease_state(l.id, "done");
   Stmt left(db, "SELECT COUNT(*) FROM tiles WHERE job=? AND state!='done'");
-  left.bind(1, l->job);
+  left.bind(1, l.job);
   const bool finished = left.step() && left.i64(0) == 0;
   if (finished) {
     Stmt(db, "UPDATE jobs SET state='done', finished_ms=? WHERE id=?")
         .bind(1, now)
-        .bind(2, l->job)
+        .bind(2, l.job)
         .run();
   }
   t.commit();
@@ -900,7 +906,7 @@ wire::TileResultReply Coordinator::result(const std::string& lease_id, const wir
     if (sec <= kLatencyBounds[i]) m.latency_hist[i]++;
   m.latency_count++;
   m.latency_sum += sec;
-  if (finished) spdlog::info("job {} done", l->job);
+  if (finished) spdlog::info("job {} done", l.job);
   return reply;
 }
 
@@ -908,11 +914,8 @@ void Coordinator::fail(const std::string& lease_id, const wire::TileFailure& f) 
   std::lock_guard lock(impl_->mu);
   Impl& m = *impl_;
   Txn t(m.db);
-  m.expire_locked();
-  auto l = m.lease_row(lease_id);
-  if (!l) throw ApiError(404, "unknown_lease", "no lease '" + lease_id + "'");
-  m.touch_worker(l->worker);
-  if (l->state == "live") m.record_failure(*l, f.message().substr(0, 4096));
+  const Impl::LeaseRow l = m.begin_lease_call(lease_id);
+  if (l.state == "live") m.record_failure(l, f.message().substr(0, 4096));
   t.commit();
 }
 
@@ -920,16 +923,13 @@ void Coordinator::release(const std::string& lease_id, const wire::LeaseRelease&
   std::lock_guard lock(impl_->mu);
   Impl& m = *impl_;
   Txn t(m.db);
-  m.expire_locked();
-  auto l = m.lease_row(lease_id);
-  if (!l) throw ApiError(404, "unknown_lease", "no lease '" + lease_id + "'");
-  m.touch_worker(l->worker);
-  if (l->state == "live") {
-    m.set_lease_state(l->id, "released");
-    m.requeue(l->job, l->tile);
+  const Impl::LeaseRow l = m.begin_lease_call(lease_id);
+  if (l.state == "live") {
+    m.set_lease_state(l.id, "released");
+    m.requeue(l.job, l.tile);
   }
   t.commit();
-  m.cursors.erase(l->worker);
+  m.cursors.erase(l.worker);
 }
 
 int Coordinator::expire_leases() {
