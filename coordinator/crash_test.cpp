@@ -1,7 +1,8 @@
 // The relief-coordinator binary killed with SIGKILL while a worker streams
 // results into it, then restarted on the same --data: the job finishes, no
 // accepted tile is lost, and no tile is leased again except one whose lease
-// was in flight at the kill. Then SIGTERM stops it with status 0.
+// was in flight at the kill. Then SIGTERM stops it with status 0. Also the
+// binary's own rules: no tokens off loopback, tokens from the environment.
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -20,6 +21,7 @@
 #include <optional>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "proto/job.h"
 #include "proto/relief.pb.h"
@@ -43,15 +45,29 @@ int free_port() {
   return ntohs(a.sin_port);
 }
 
-pid_t spawn(const fs::path& data, int port) {
+/// The binary with these arguments and only this environment (built before
+/// fork: the child of a threaded process may only exec).
+pid_t spawn_env(const std::vector<std::string>& args, const std::vector<std::string>& env) {
+  std::vector<std::string> a = {RELIEF_COORDINATOR_BIN};
+  a.insert(a.end(), args.begin(), args.end());
+  std::vector<char*> argv, envp;
+  for (std::string& s : a) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  std::vector<std::string> e = env;
+  for (std::string& s : e) envp.push_back(s.data());
+  envp.push_back(nullptr);
   pid_t pid = fork();
   if (pid == 0) {
-    const std::string listen = "127.0.0.1:" + std::to_string(port);
-    execl(RELIEF_COORDINATOR_BIN, RELIEF_COORDINATOR_BIN, "--listen", listen.c_str(), "--data",
-          data.c_str(), "--log-level", "warn", static_cast<char*>(nullptr));
+    execve(RELIEF_COORDINATOR_BIN, argv.data(), envp.data());
     _exit(127);
   }
   return pid;
+}
+
+pid_t spawn(const fs::path& data, int port) {
+  return spawn_env({"--listen", "127.0.0.1:" + std::to_string(port), "--data", data.string(),
+                    "--log-level", "warn"},
+                   {});
 }
 
 bool wait_healthy(int port) {
@@ -188,6 +204,41 @@ TEST(CoordinatorProcess, SigkillMidStreamLosesNoTileAndRendersNoneTwice) {
   EXPECT_EQ(r->get_header_value("X-Relief-Complete"), "true");
 
   kill(pid, SIGTERM);
+  waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
+  fs::remove_all(data);
+}
+
+TEST(CoordinatorProcess, RefusesToListenOffLoopbackWithoutTokens) {
+  char tmpl[] = "/tmp/relief-coord-auth-XXXXXX";
+  const fs::path data = mkdtemp(tmpl);
+  const std::string listen = "0.0.0.0:" + std::to_string(free_port());
+  // One token alone is not enough.
+  pid_t pid = spawn_env({"--listen", listen, "--data", data.string()}, {"RELIEF_WORKER_TOKEN=w"});
+  int status = 0;
+  waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << status;
+  fs::remove_all(data);
+}
+
+TEST(CoordinatorProcess, TokensComeFromTheEnvironment) {
+  char tmpl[] = "/tmp/relief-coord-env-XXXXXX";
+  const fs::path data = mkdtemp(tmpl);
+  const int port = free_port();
+  pid_t pid = spawn_env({"--listen", "127.0.0.1:" + std::to_string(port), "--data", data.string(),
+                         "--log-level", "warn"},
+                        {"RELIEF_CLIENT_TOKEN=c-env", "RELIEF_WORKER_TOKEN=w-env"});
+  ASSERT_TRUE(wait_healthy(port));
+  httplib::Client c("127.0.0.1", port);
+  auto r = c.Get("/v1/jobs");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 401);
+  c.set_bearer_token_auth("c-env");
+  r = c.Get("/v1/jobs");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  kill(pid, SIGTERM);
+  int status = 0;
   waitpid(pid, &status, 0);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
   fs::remove_all(data);
