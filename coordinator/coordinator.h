@@ -6,13 +6,10 @@
 // restarts on the same data directory with every accepted tile intact.
 #pragma once
 
-#include <array>
-#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -80,6 +77,7 @@ class Coordinator {
  public:
   /// Opens (or creates) data_dir/relief.db and recovers: leases whose
   /// deadline passed are expired and their tiles re-queued; live ones stay.
+  /// Throws when another coordinator holds the directory.
   explicit Coordinator(Options opt);
   ~Coordinator();
   Coordinator(const Coordinator&) = delete;
@@ -117,6 +115,7 @@ class Coordinator {
  private:
   struct Impl;
   Options opt_;
+  int lock_fd_ = -1;  ///< flock on data_dir/relief.lock: one coordinator per store
   std::unique_ptr<Impl> impl_;
 };
 
