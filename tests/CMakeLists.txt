@@ -1,6 +1,8 @@
-# End-to-end and golden tests (real processes on loopback) arrive with the
+# End-to-end and golden tests (real processes on loopback), and the stress
+# cases. Unit tests live beside their code as *_test.cpp.
+add_subdirectory(e2e)
+add_subdirectory(deploy)
 add_subdirectory(stress)
-# renderer and farm issues. Unit tests live beside their code as *_test.cpp.
 
 # Formatting: fails when a source file differs from clang-format's output.
 find_program(RELIEF_CLANG_FORMAT NAMES clang-format clang-format-14)
