@@ -52,6 +52,8 @@ int main(int argc, char** argv) {
   rend->add_option("--tessellation", ro.tessellation, "N for an N x N grid");
   rend->add_option("--tolerance", ro.tolerance, "tolerance in pixel footprints");
   rend->add_option("--cache", ro.cache, "box-cache budget in bytes, or unlimited");
+  rend->add_option("--cache-policy", ro.cache_policy, "box-cache eviction: paper or clock");
+  rend->add_option("--ray-order", ro.ray_order, "rays within a tile: scanline, morton or hilbert");
   rend->add_option("--threads", ro.threads, "render threads (default: all cores)");
   rend->add_option("--spp", ro.spp, "samples per pixel");
   rend->add_option("--crop", ro.crop, "X0,Y0,X1,Y1 (X1, Y1 exclusive)");

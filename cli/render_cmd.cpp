@@ -65,6 +65,20 @@ int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& 
       s->render.cache_bytes = b;
     }
   }
+  if (o.cache_policy) {
+    if (*o.cache_policy != "paper" && *o.cache_policy != "clock") {
+      err << "error: --cache-policy must be paper or clock\n";
+      return 2;
+    }
+    s->render.cache_policy = *o.cache_policy;
+  }
+  if (o.ray_order) {
+    if (*o.ray_order != "scanline" && *o.ray_order != "morton" && *o.ray_order != "hilbert") {
+      err << "error: --ray-order must be scanline, morton or hilbert\n";
+      return 2;
+    }
+    s->render.ray_order = *o.ray_order;
+  }
   if (o.crop) {
     std::array<int, 4> c{};
     std::stringstream ss(*o.crop);
@@ -111,10 +125,14 @@ int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& 
                         {"peak_rss_bytes", st.peak_rss_bytes},
                         {"cache",
                          {{"limit_bytes", st.cache_limit_bytes},
-                          {"peak_bytes", 0},
-                          {"hits", 0},
-                          {"misses", 0},
-                          {"evictions", 0}}},
+                          {"peak_bytes", st.cache_peak_bytes},
+                          {"hits", st.cache_hits},
+                          {"misses", st.cache_misses},
+                          {"evictions", st.cache_evictions},
+                          {"evals_saved", st.cache_evals_saved},
+                          {"sweeps", st.cache_sweeps},
+                          {"policy", s->render.cache_policy},
+                          {"ray_order", s->render.ray_order}}},
                         {"geometry_bytes", st.geometry_bytes}};
     std::ofstream(o.stats) << j.dump(2) << "\n";
   }

@@ -12,7 +12,7 @@ struct RenderToolOptions {
   std::optional<std::string> bounds, geometry, crop;
   std::optional<double> tolerance;
   std::optional<int> spp, tessellation;
-  std::optional<std::string> cache;
+  std::optional<std::string> cache, cache_policy, ray_order;
   int threads = 0;
   bool quiet = false;
 };

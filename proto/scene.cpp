@@ -231,6 +231,8 @@ std::optional<Scene> parse_scene(const std::string& text, const std::string& bas
           r.error("cache_bytes", "must be a byte count >= 0 or \"unlimited\"");
         }
       }
+      r.string("cache_policy", s.render.cache_policy, {"paper", "clock"});
+      r.string("ray_order", s.render.ray_order, {"scanline", "morton", "hilbert"});
       r.integer("tile", s.render.tile, lim.min_tile, lim.max_tile);
       r.boolean("shadows", s.render.shadows);
     }

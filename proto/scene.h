@@ -37,7 +37,9 @@ struct RenderSettings {
   std::string bounds = "reduced-affine";  ///< affine | reduced-affine | interval
   std::string geometry = "direct";        ///< direct | tessellate
   int tessellation = 256;
-  long long cache_bytes = 2097152;  ///< -1: unlimited
+  long long cache_bytes = 2097152;     ///< -1: unlimited
+  std::string cache_policy = "clock";  ///< paper | clock
+  std::string ray_order = "hilbert";   ///< scanline | morton | hilbert (within a tile)
   int tile = 32;
   bool shadows = true;
 };

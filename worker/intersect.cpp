@@ -47,12 +47,13 @@ namespace {
 /// A cell of the traversal, with its box and where the ray meets it.
 struct Cell {
   double u0, u1, v0, v1;
-  Box box;
-  std::array<double, 2> w;  ///< what e_u and e_v contribute to the box
-  double t0, t1;            ///< where the ray enters and leaves the box
+  Box box;        ///< the node's float box, exactly
+  bool split_u;   ///< the node's split direction
+  double t0, t1;  ///< where the ray enters and leaves the box
   double parent_size, grand_size;
   bool parent_flagged;
   int depth;
+  std::uint32_t node;  ///< its node in the cache, or BoxCache::kNone
 };
 }  // namespace
 
@@ -61,8 +62,10 @@ struct Intersector::Impl {
   tape::Evaluator<Affine> af;
   tape::Evaluator<Interval> iv;
   tape::Evaluator<Dual> dual;
-  geo::GlobalInputs bound_in, hit_in;  ///< resolved once: binding is per cell
-  std::vector<Cell> stack;             ///< traversal scratch, reused by every ray
+  geo::GlobalInputs bound_in, hit_in;    ///< resolved once: binding is per cell
+  std::vector<Cell> stack;               ///< traversal scratch, reused by every ray
+  BoxCache* cache = nullptr;             ///< the thread's pool (not owned)
+  std::uint32_t root = BoxCache::kNone;  ///< this object's root node in it
   Impl(const shading::CompiledShader& sh)
       : ra(sh.bound),
         af(sh.bound),
@@ -74,6 +77,17 @@ struct Intersector::Impl {
 
 Intersector::Intersector(const DisplacedSurface& s) : impl_(new Impl(*s.shader)), s_(s) {}
 Intersector::~Intersector() { delete impl_; }
+
+void Intersector::set_cache(BoxCache* cache) {
+  impl_->cache = cache && cache->enabled() ? cache : nullptr;
+  impl_->root = BoxCache::kNone;
+}
+
+CacheNode Intersector::node(double u0, double u1, double v0, double v1) {
+  std::array<double, 2> w{};
+  Box b = bound(u0, u1, v0, v1, &w);
+  return cache_node(b.lo.data(), b.hi.data(), b.discontinuous, w[0] >= w[1]);
+}
 
 namespace {
 template <class T>
@@ -92,6 +106,7 @@ Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const shading:
       b.hi[k] = fp::kInf;
     }
     b.discontinuous = true;
+    if (split) *split = {u1 - u0, v1 - v0};  // the longer side
     return b;
   }
   const auto& P = *sh.bound.find_output("P");
@@ -221,13 +236,23 @@ bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double
 
 std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, bool any) {
   Ray r = ray;
-  auto make = [&](double u0, double u1, double v0, double v1, Cell& c) {
+  BoxCache* cache = impl_->cache;
+  constexpr std::uint32_t kNone = BoxCache::kNone;
+  if (cache) cache->begin_ray();
+  // Every decision below reads the cell's node (float box, flags, split), be
+  // it fetched from the cache or just evaluated: the image does not depend
+  // on the cache.
+  auto set = [&](Cell& c, double u0, double u1, double v0, double v1, const CacheNode& n) {
     c.u0 = u0;
     c.u1 = u1;
     c.v0 = v0;
     c.v1 = v1;
-    c.box = bound(u0, u1, v0, v1, &c.w);
-    ++stats.range_evals;
+    for (int k = 0; k < 3; ++k) {
+      c.box.lo[k] = n.lo[k];
+      c.box.hi[k] = n.hi[k];
+    }
+    c.box.discontinuous = n.discontinuous();
+    c.split_u = n.split_u();
     ++stats.boxes_tested;
     return slab(r, c.box, c.t0, c.t1);
   };
@@ -236,7 +261,18 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
   std::optional<Hit> best;
   double best_limit = r.tmax;
   Cell root;
-  if (!make(0, 1, 0, 1, root)) return std::nullopt;
+  CacheNode rn;
+  if (cache && impl_->root != kNone) {
+    rn = cache->node(impl_->root);
+    ++stats.cache_hits;
+  } else {
+    rn = node(0, 1, 0, 1);
+    ++stats.range_evals;
+    ++stats.cache_misses;
+    if (cache) impl_->root = cache->make_root(rn);
+  }
+  root.node = cache ? impl_->root : kNone;
+  if (!set(root, 0, 1, 0, 1, rn)) return std::nullopt;
   root.parent_size = root.grand_size = fp::kInf;
   root.parent_flagged = false;
   root.depth = 0;
@@ -281,11 +317,37 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       continue;
     }
     // Split along the parameter whose coefficients widen the box most.
-    bool split_u = c.w[0] >= c.w[1];
+    bool split_u = c.split_u;
     double mu = 0.5 * (c.u0 + c.u1), mv = 0.5 * (c.v0 + c.v1);
+    double au1 = split_u ? mu : c.u1, av1 = split_u ? c.v1 : mv;  // first child: low half
+    double du0 = split_u ? mu : c.u0, dv0 = split_u ? c.v0 : mv;  // second: high half
+    CacheNode na, nd;
+    std::uint32_t first = c.node != kNone ? cache->children(c.node) : kNone;
+    if (first != kNone) {
+      na = cache->node(first);
+      nd = cache->node(first + 1);
+      stats.cache_hits += 2;
+    } else {
+      na = node(c.u0, au1, c.v0, av1);
+      nd = node(du0, c.u1, dv0, c.v1);
+      stats.range_evals += 2;
+      stats.cache_misses += 2;
+      if (c.node != kNone) {
+        // The current ray's blocks are never evicted, so the handles on the
+        // stack stay valid; checked all the same.
+        if (cache->make_room()) {
+          for (Cell& s : stack)
+            if (s.node != kNone && !cache->live(s.node)) s.node = kNone;
+          if (!cache->live(c.node)) c.node = kNone;
+        }
+        if (c.node != kNone) first = cache->attach(c.node, na, nd);
+      }
+    }
     Cell a, d;
-    bool ha = split_u ? make(c.u0, mu, c.v0, c.v1, a) : make(c.u0, c.u1, c.v0, mv, a);
-    bool hd = split_u ? make(mu, c.u1, c.v0, c.v1, d) : make(c.u0, c.u1, mv, c.v1, d);
+    bool ha = set(a, c.u0, au1, c.v0, av1, na);
+    bool hd = set(d, du0, c.u1, dv0, c.v1, nd);
+    a.node = first;
+    d.node = first == kNone ? kNone : first + 1;
     for (Cell* k : {&a, &d}) {
       k->parent_size = size;
       k->grand_size = c.parent_size;

@@ -11,6 +11,7 @@
 
 #include "shaders/compile/compile.h"
 #include "shaders/tape/eval.h"
+#include "worker/cache.h"
 #include "worker/shape.h"
 
 namespace relief::render {
@@ -41,6 +42,8 @@ struct Hit {
 struct IntersectStats {
   std::uint64_t range_evals = 0;
   std::uint64_t boxes_tested = 0;
+  std::uint64_t cache_hits = 0;    ///< cell boxes read from the box cache
+  std::uint64_t cache_misses = 0;  ///< cell boxes evaluated (every one, with no cache)
 };
 
 struct DisplacedSurface {
@@ -71,6 +74,11 @@ class Intersector {
   Intersector(const Intersector&) = delete;
   Intersector& operator=(const Intersector&) = delete;
 
+  /// Traversal reads and stores cell boxes in `cache` (a thread's pool,
+  /// shared by its intersectors; not owned; nullptr: none). Whatever the
+  /// cache holds, the traversal takes the same decisions: it always works on
+  /// the cell's node (float box rounded outward, flags, split direction).
+  void set_cache(BoxCache* cache);
   /// The box of the displaced surface over a cell (one range evaluation).
   Box bound(double u0, double u1, double v0, double v1, std::array<double, 2>* split = nullptr);
   std::optional<Hit> closest(const Ray& ray, IntersectStats& stats);
@@ -78,6 +86,9 @@ class Intersector {
   bool occluded(const Ray& ray, IntersectStats& stats);
   /// The displaced point at (u, v) (Dual hit tape).
   std::array<double, 3> point(double u, double v);
+  /// The cell's cache node: its bound rounded outward to float, with the
+  /// discontinuity flag and the split direction (one range evaluation).
+  CacheNode node(double u0, double u1, double v0, double v1);
 
  private:
   struct Impl;

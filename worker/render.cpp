@@ -108,6 +108,7 @@ geo::ShapeParams shape_of(const scene::Shape& sh) {
 /// The per-thread state: one intersector per object, and the query the BVH
 /// calls back for each candidate object of the current ray.
 struct ThreadState final : SceneQuery {
+  std::unique_ptr<BoxCache> cache;  ///< this thread's pool, shared by its intersectors
   std::vector<std::unique_ptr<Intersector>> isect;
   std::vector<std::unique_ptr<tape::Evaluator<double>>> shade;
   std::vector<std::unique_ptr<tape::Evaluator<Dual>>> normal;  ///< hit tapes, for N
@@ -118,7 +119,8 @@ struct ThreadState final : SceneQuery {
   const std::vector<ObjectData>* objs = nullptr;
   std::array<double, 3> o{}, d{};
   double tmin = 1e-9, f0 = 0, f1 = 0;
-  std::vector<Hit> last;  ///< per object: its last hit
+  std::vector<Hit> last;                   ///< per object: its last hit
+  std::vector<std::pair<int, int>> order;  ///< scratch: a tile's pixels in ray order
 
   Ray object_ray(unsigned i, double tmax) const;
   std::optional<double> intersect(unsigned object, double tmax) override;
@@ -213,7 +215,8 @@ std::array<double, 6> world_box(Intersector& is, const ObjectData& d) {
 
 struct Renderer::Impl {
   Impl(const scene::Scene& scene_in, const RenderOptions& opt_in);
-  std::unique_ptr<ThreadState> make_state() const;
+  /// with_cache: a render thread's state, with a share of the cache budget.
+  std::unique_ptr<ThreadState> make_state(bool with_cache) const;
 
   scene::Scene s;
   RenderOptions opt;
@@ -229,19 +232,30 @@ struct Renderer::Impl {
   double half = 0, px = 0;
   std::uint64_t setup_evals = 0;
   bool counted_setup = false;
+  // The cache budget covers the process: each of `threads` render threads
+  // gets limit / threads. A thread state made past that many (a farm worker
+  // whose renders land on other threads) gets none, so the sum stays within.
+  int threads = 1;
+  long long thread_limit = 0;  ///< -1: unlimited
+  CachePolicy policy = CachePolicy::kClock;
+  RayOrder order = RayOrder::kHilbert;
+  mutable std::atomic<int> caches_made{0};
   std::unique_ptr<EmbreeScene> bvh;
   // Render threads keep their state (intersectors, evaluators and, with the
   // cache, their box caches) across render() calls of this Renderer.
   tbb::enumerable_thread_specific<std::unique_ptr<ThreadState>> tls{
-      [this] { return make_state(); }};
+      [this] { return make_state(true); }};
 };
 
-std::unique_ptr<ThreadState> Renderer::Impl::make_state() const {
+std::unique_ptr<ThreadState> Renderer::Impl::make_state(bool with_cache) const {
   auto ts = std::make_unique<ThreadState>();
   ts->objs = &objs;
   ts->last.resize(objs.size());
+  if (with_cache && thread_limit != 0 && caches_made.fetch_add(1) < threads)
+    ts->cache = std::make_unique<BoxCache>(thread_limit, policy);
   for (const ObjectData& d : objs) {
     ts->isect.push_back(std::make_unique<Intersector>(d.surface));
+    ts->isect.back()->set_cache(ts->cache.get());
     ts->shade.push_back(std::make_unique<tape::Evaluator<double>>(d.shader->shade));
     ts->normal.push_back(std::make_unique<tape::Evaluator<Dual>>(d.displacement.hit));
     ts->normal_in.emplace_back(d.displacement.hit);
@@ -255,6 +269,13 @@ Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
   dom = bounds == "affine"     ? BoundsDomain::kAffine
         : bounds == "interval" ? BoundsDomain::kInterval
                                : BoundsDomain::kReducedAffine;
+  threads = opt.threads > 0 ? opt.threads : tbb::info::default_concurrency();
+  long long limit = s.render.cache_bytes;
+  thread_limit = limit < 0 ? -1 : limit / threads;
+  if (!parse_cache_policy(s.render.cache_policy, policy))
+    throw std::runtime_error("render: cache_policy must be paper or clock");
+  if (!parse_ray_order(s.render.ray_order, order))
+    throw std::runtime_error("render: ray_order must be scanline, morton or hilbert");
   tessellate = s.render.geometry == "tessellate";
   tess = std::max(1, s.render.tessellation);
   lights = 0;
@@ -296,7 +317,7 @@ Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
   // The scene BVH over the objects' world boxes (Embree).
   std::vector<std::array<double, 6>> boxes;
   {
-    auto ts = make_state();
+    auto ts = make_state(false);
     for (std::size_t i = 0; i < objs.size(); ++i)
       boxes.push_back(world_box(*ts->isect[i], objs[i]));
     setup_evals = objs.size();
@@ -347,7 +368,6 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
   Impl& im = *impl_;
   const scene::Scene& s = im.s;
   const scene::Camera& cam = s.camera;
-  const RenderOptions& opt = im.opt;
   auto& objs = im.objs;
   const int spp = im.spp;
   const double px = im.px;
@@ -398,7 +418,11 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
   };
 
   auto shade_pixel = [&](ThreadState& ts, int x, int y, float* out) {
-    std::uint64_t evals0 = ts.stats.range_evals;
+    // cost: the cell boxes the pixel's rays used, each a range evaluation
+    // without the cache; read from it or not, the count is the same, so the
+    // channel too is independent of cache, threads and crops.
+    auto boxes = [&] { return ts.stats.cache_hits + ts.stats.cache_misses; };
+    std::uint64_t evals0 = boxes();
     int m = static_cast<int>(std::ceil(std::sqrt(double(spp))));
     double acc[4] = {0, 0, 0, 0};
     for (int k = 0; k < spp; ++k) {
@@ -496,10 +520,10 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
     }
     for (int c = 0; c < 4; ++c) out[c] = static_cast<float>(acc[c] / spp);
     if (out[3] == 0.0f && out[4] == 0.0f) out[4] = std::numeric_limits<float>::infinity();
-    out[8] = static_cast<float>(ts.stats.range_evals - evals0);
+    out[8] = static_cast<float>(boxes() - evals0);
   };
 
-  int threads = opt.threads > 0 ? opt.threads : tbb::info::default_concurrency();
+  int threads = im.threads;
   tbb::global_control gc(tbb::global_control::max_allowed_parallelism, threads);
   // Blocks of the scene's tile size; a small region (a farm tile) is cut
   // finer so that every thread has work. Pixels do not depend on blocks.
@@ -516,16 +540,20 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
     if (cancel && cancel->load(std::memory_order_relaxed)) return;
     ThreadState& ts = *tls.local();
     int tx = (ti % tiles_x) * tile, ty = (ti / tiles_x) * tile;
-    for (int y = ty; y < std::min(ty + tile, img.height); ++y)
-      for (int x = tx; x < std::min(tx + tile, img.width); ++x) {
-        try {
-          std::uint64_t r0 = ts.rays;
-          shade_pixel(ts, crop[0] + x, crop[1] + y, img.at(x, y));
-          rays_done += ts.rays - r0;
-        } catch (const std::exception& e) {
-          if (!failed.exchange(true)) failure = e.what();
-        }
+    int tw = std::min(tile, img.width - tx), th = std::min(tile, img.height - ty);
+    // Rays in the scene's order within the tile (the cache's coherence);
+    // pixels do not depend on it.
+    tile_order(im.order, tw, th, ts.order);
+    for (auto [ox, oy] : ts.order) {
+      int x = tx + ox, y = ty + oy;
+      try {
+        std::uint64_t r0 = ts.rays;
+        shade_pixel(ts, crop[0] + x, crop[1] + y, img.at(x, y));
+        rays_done += ts.rays - r0;
+      } catch (const std::exception& e) {
+        if (!failed.exchange(true)) failure = e.what();
       }
+    }
     int done = ++tiles_done;
     if (progress) progress(done, tiles_x * tiles_y, rays_done.load());
   });
@@ -535,10 +563,20 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
     stats.rays += ts->rays;
     stats.range_evals += ts->stats.range_evals;
     stats.boxes_tested += ts->stats.boxes_tested;
+    stats.cache_hits += ts->stats.cache_hits;
+    stats.cache_misses += ts->stats.cache_misses;
+    stats.cache_evals_saved += ts->stats.cache_hits;
+    if (ts->cache) {
+      stats.cache_evictions += ts->cache->stats().evictions;
+      stats.cache_sweeps += ts->cache->stats().sweeps;
+      stats.cache_peak_bytes += ts->cache->peak_bytes();
+      ts->cache->stats() = CacheStats{};
+    }
     // Per call: the thread states (and their caches) live on.
     ts->rays = 0;
     ts->stats = IntersectStats{};
   }
+  if (!im.tessellate) stats.geometry_bytes += stats.cache_peak_bytes;
   stats.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   struct rusage ru;
   getrusage(RUSAGE_SELF, &ru);
@@ -582,7 +620,13 @@ Renderer::Renderer(const scene::Scene& s, const RenderOptions& opt)
     : impl_(std::make_unique<Impl>(s, opt)) {}
 Renderer::~Renderer() = default;
 
-std::uint64_t Renderer::geometry_bytes() const { return impl_->bvh->bvh_bytes(); }
+std::uint64_t Renderer::geometry_bytes() const {
+  std::uint64_t b = impl_->bvh->bvh_bytes();
+  if (!impl_->tessellate)
+    for (auto& ts : impl_->tls)
+      if (ts->cache) b += ts->cache->peak_bytes();
+  return b;
+}
 
 Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats) {
   auto t0 = std::chrono::steady_clock::now();

@@ -51,7 +51,13 @@ struct RenderStats {
   double time_s = 0;
   std::uint64_t rays = 0, range_evals = 0, boxes_tested = 0;
   std::uint64_t peak_rss_bytes = 0;
-  long long cache_limit_bytes = 0;
+  long long cache_limit_bytes = 0;  ///< the whole process's budget; -1: unlimited
+  /// The box caches (docs/cache.md): the sum of the threads' peaks (over
+  /// the Renderer's life), and this call's hits, misses (= evaluated cell
+  /// boxes), evicted nodes and range evaluations saved (= hits).
+  std::uint64_t cache_peak_bytes = 0;
+  std::uint64_t cache_hits = 0, cache_misses = 0, cache_evictions = 0, cache_evals_saved = 0;
+  std::uint64_t cache_sweeps = 0;  ///< eviction passes
   std::uint64_t geometry_bytes = 0;
 };
 
