@@ -101,6 +101,7 @@ BoxCache::BoxCache(long long limit_bytes, CachePolicy policy)
   } else {
     capacity_ = static_cast<std::uint32_t>(std::min<long long>(
         limit_bytes / static_cast<long long>(kBlockBytes), CacheNode::kChildMask - 1));
+    if (policy == CachePolicy::kClock) admit_leaves_ = 2.0;
   }
 }
 
@@ -195,11 +196,12 @@ bool BoxCache::is_protected(std::uint32_t block) const {
 
 void BoxCache::evict() {
   ++stats_.sweeps;
-  // The current ray's blocks are always kept (its traversal stands on them);
-  // the paper's policy keeps the previous ray's too. Both sets are closed
-  // under ancestors: a ray reaches a block only through its parent.
+  // The current ray's blocks are kept (its traversal stands on them), and
+  // the previous ray's (the paper's policy; the next ray mostly retraces
+  // it). Both sets are closed under ancestors: a ray reaches a block only
+  // through its parent.
   keep_.assign(cur_.begin(), cur_.end());
-  if (policy_ == CachePolicy::kPaper) keep_.insert(keep_.end(), prev_.begin(), prev_.end());
+  keep_.insert(keep_.end(), prev_.begin(), prev_.end());
   std::sort(keep_.begin(), keep_.end());
   keep_.erase(std::unique(keep_.begin(), keep_.end()), keep_.end());
 

@@ -24,7 +24,10 @@ namespace relief::render {
 
 enum class CachePolicy {
   kPaper,  ///< on overflow, drop everything but the previous and current ray's blocks
-  kClock,  ///< reference bits swept over the tree; the deepest blocks go first
+  /// Keeps the previous and current ray's blocks too; reference bits swept
+  /// over the tree, unreferenced then the deepest blocks go, until half the
+  /// pool is free; near-leaf cells are not admitted (admit_leaves()).
+  kClock,
 };
 enum class RayOrder { kScanline, kMorton, kHilbert };
 
@@ -95,6 +98,11 @@ class BoxCache {
   /// False once the block holding h was evicted (valid until the next
   /// allocation after make_room()).
   bool live(std::uint32_t h) const;
+  /// Admission: the children of a cell whose box is within this many leaf
+  /// sizes (tolerance_px footprints) are not stored. 2 for a bounded kClock
+  /// pool, 0 (store everything) for kPaper and an unlimited pool. Caching
+  /// decisions never change an image: they only decide what is evaluated.
+  double admit_leaves() const { return admit_leaves_; }
   /// Stores h's two children in a free block (call make_room() first); kNone
   /// if the pool is still full.
   std::uint32_t attach(std::uint32_t h, const CacheNode& a, const CacheNode& b);
@@ -112,6 +120,7 @@ class BoxCache {
   CachePolicy policy_;
   std::uint32_t capacity_ = 0;  ///< blocks
   std::uint32_t used_ = 0, peak_ = 0;
+  double admit_leaves_ = 0.0;
   std::vector<Block> blocks_;
   std::uint32_t free_head_ = kNone;  ///< free list through the blocks' first words
   std::vector<std::uint32_t> roots_;

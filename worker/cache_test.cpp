@@ -110,9 +110,8 @@ TEST(Cache, PoolStaysWithinBudgetAndEvicts) {
           f = c.attach(h, leaf(float(ray)), leaf(float(i)));
         }
         if (f == BoxCache::kNone) {
-          // Only the paper's policy can fail here: it must keep the
-          // previous ray too, and the two rays do not fit together.
-          EXPECT_EQ(p, CachePolicy::kPaper);
+          // Both policies keep the previous ray's blocks too: when the two
+          // rays do not fit together, this one goes on uncached.
           break;
         }
         h = f + ((ray >> (i % 3)) & 1);  // 8 different paths, in turn

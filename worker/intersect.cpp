@@ -332,7 +332,9 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       nd = node(du0, c.u1, dv0, c.v1);
       stats.range_evals += 2;
       stats.cache_misses += 2;
-      if (c.node != kNone) {
+      // A cell within a few leaf sizes of its leaves is seldom shared by the
+      // next ray: a bounded kClock pool does not store its children.
+      if (c.node != kNone && !(size <= cache->admit_leaves() * s_.tolerance_px * footprint)) {
         // The current ray's blocks are never evicted, so the handles on the
         // stack stay valid; checked all the same.
         if (cache->make_room()) {
