@@ -11,6 +11,7 @@
 #include <limits>
 #include <random>
 #include <set>
+#include <thread>
 
 #include "shaders/lang/stock_library.h"
 #include "worker/intersect.h"
@@ -288,6 +289,65 @@ TEST(Cache, RenderIsBitIdenticalForEverySizePolicyAndOrder) {
           EXPECT_EQ(st.cache_evictions, 0u) << what;
         }
       }
+}
+
+TEST(CacheConcurrency, TwoThreadsPrivateCachesOneSurface) {
+  // Two std::threads share one compiled shader and surface (read only), each
+  // with its own intersector and a small private pool that evicts all the
+  // time: each gets exactly the uncached hits. No TBB here, so that
+  // ThreadSanitizer sees every synchronization (see docs/cache.md).
+  auto sh = compile("displacement w() { P += (0.05 * sin(20 * u) * cos(17 * v)) * N; }");
+  DisplacedSurface s;
+  s.shader = &sh;
+  std::vector<Ray> rays;
+  for (int j = 0; j < 20; ++j)
+    for (int i = 0; i < 20; ++i) {
+      Ray r;
+      r.o = {-0.1 + 1.2 * i / 19.0, -0.1 + 1.2 * j / 19.0, 3};
+      r.d = {0.1, 0.05, -1};
+      r.footprint1 = 2e-3;
+      rays.push_back(r);
+    }
+  std::vector<std::optional<Hit>> want;
+  {
+    Intersector plain(s);
+    IntersectStats st;
+    for (const Ray& r : rays) want.push_back(plain.closest(r, st));
+  }
+  std::vector<std::optional<Hit>> got[2];
+  std::uint64_t evictions[2] = {0, 0}, peak[2] = {0, 0};
+  auto work = [&](int k) {
+    BoxCache cache(2048, k == 0 ? CachePolicy::kClock : CachePolicy::kPaper);
+    Intersector it(s);
+    it.set_cache(&cache);
+    IntersectStats st;
+    for (int pass = 0; pass < 2; ++pass)
+      for (std::size_t i = 0; i < rays.size(); ++i) {
+        // The two threads walk the rays in opposite directions.
+        std::size_t q = k == 0 ? i : rays.size() - 1 - i;
+        auto h = it.closest(rays[q], st);
+        if (pass == 1) got[k].push_back(h);
+      }
+    evictions[k] = cache.stats().evictions;
+    peak[k] = cache.peak_bytes();
+  };
+  std::thread a(work, 0), b(work, 1);
+  a.join();
+  b.join();
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_EQ(got[k].size(), rays.size());
+    EXPECT_GT(evictions[k], 0u);
+    EXPECT_LE(peak[k], 2048u);
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+      std::size_t q = k == 0 ? i : rays.size() - 1 - i;
+      ASSERT_EQ(got[k][i].has_value(), want[q].has_value()) << k << " " << q;
+      if (want[q]) {
+        EXPECT_EQ(got[k][i]->t, want[q]->t);
+        EXPECT_EQ(got[k][i]->u, want[q]->u);
+        EXPECT_EQ(got[k][i]->v, want[q]->v);
+      }
+    }
+  }
 }
 
 TEST(CacheConcurrency, TwoThreadsWithPrivateCachesUnderEviction) {
