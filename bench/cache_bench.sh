@@ -7,14 +7,14 @@
 #   bench/cache_bench.sh [--size N] [--threads T] [--reps R] [--quick]
 # Defaults: wave and nail at 256 x 256, ufo (the costly shader) at 128 x 128
 # (--size N: all at N), 1 render thread (the paper's single processor: the
-# whole budget in one pool), 2 repetitions (the fastest is kept). Also: the
+# whole budget in one pool), 5 repetitions (the fastest is kept). Also: the
 # default configuration with 2 threads (the budget split in two pools), and
 # wave at 512 x 512 without a cache against unlimited (2 threads).
 # Writes docs/results/cache.md and docs/results/cache.csv.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
-size="" threads=1 reps=2 quick=0
+size="" threads=1 reps=5 quick=0
 while [ $# -gt 0 ]; do
   case $1 in
     --size) size=$2; shift 2 ;;
@@ -90,6 +90,8 @@ done
   run big wave 512 2 hilbert clock unlimited
   reps=1 run big wave 512 2 hilbert clock 0
 }
+# Hand-written notes at the end of the page (from the marker line on) are kept.
+notes=$(sed -n '/^<!-- notes/,$p' docs/results/cache.md 2>/dev/null || true)
 python3 - "$csv" "$*" > docs/results/cache.md <<'PY'
 import csv, sys, datetime
 rows = list(csv.DictReader(open(sys.argv[1])))
@@ -149,4 +151,5 @@ if big:
     print(f"- wave 512 x 512: unlimited is {s:.1f}x faster than no cache ({float(n['time_s']):.2f} s against {float(u['time_s']):.2f} s; "
           f"{int(n['range_evals']) / int(u['range_evals']):.1f}x fewer evaluations); target 3x: **{'met' if s >= 3 else 'MISSED'}**")
 PY
+[ -n "$notes" ] && printf '\n%s\n' "$notes" >> docs/results/cache.md
 echo "wrote docs/results/cache.md"
