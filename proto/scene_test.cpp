@@ -75,6 +75,8 @@ TEST(Scene, ValidationErrorsNameTheirPath) {
   expect_error([](J& j) { j["render"]["tile"] = 2; }, "render.tile: must be >= 4");
   expect_error([](J& j) { j["render"]["bounds"] = "taylor"; }, "render.bounds: must be one of");
   expect_error([](J& j) { j["render"]["cache_bytes"] = -5; }, "render.cache_bytes: must be");
+  expect_error([](J& j) { j["render"]["cache_policy"] = "lru"; }, "render.cache_policy");
+  expect_error([](J& j) { j["render"]["ray_order"] = "zigzag"; }, "render.ray_order");
   expect_error([](J& j) { j["render"]["tolerance_px"] = 0; }, "render.tolerance_px: must be > 0");
   expect_error([](J& j) { j["render"]["colour"] = 1; }, "render.colour: unknown field");
   expect_error(
@@ -111,6 +113,21 @@ TEST(Scene, ValidationErrorsNameTheirPath) {
       "objects[0].surface.params.Kd: must be a number, a string or an array of 3");
   expect_error([](J& j) { j.erase("objects"); }, "objects: is required");
   expect_error([](J& j) { j["outputs"] = {"rgba", "alpha"}; }, "outputs[1]: must be one of");
+}
+
+TEST(Scene, CachePolicyAndRayOrderParse) {
+  nlohmann::json j = nlohmann::json::parse(kMinimal);
+  std::vector<Error> errs;
+  auto d = parse_scene(j.dump(), "", errs);
+  ASSERT_TRUE(d);
+  EXPECT_EQ(d->render.cache_policy, "clock");
+  EXPECT_EQ(d->render.ray_order, "hilbert");
+  j["render"] = {{"cache_policy", "paper"}, {"ray_order", "morton"}, {"cache_bytes", "unlimited"}};
+  auto s = parse_scene(j.dump(), "", errs);
+  ASSERT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
+  EXPECT_EQ(s->render.cache_policy, "paper");
+  EXPECT_EQ(s->render.ray_order, "morton");
+  EXPECT_EQ(s->render.cache_bytes, -1);
 }
 
 TEST(Scene, MalformedJsonIsAnError) {
