@@ -667,16 +667,20 @@ void Coordinator::deregister_worker(const std::string& worker_id) {
   Txn t(db);
   if (!impl_->worker_known(worker_id))
     throw ApiError(404, "unknown_worker", "no worker '" + worker_id + "'");
-  std::vector<std::pair<std::string, int>> held;
+  struct Held {
+    std::string lease, job;
+    int tile;
+  };
+  std::vector<Held> held;
   {
     Stmt q(db, "SELECT id, job, tile FROM leases WHERE worker=? AND state='live'");
     q.bind(1, worker_id);
-    while (q.step()) {
-      impl_->set_lease_state(q.text(0), "released");
-      held.emplace_back(q.text(1), q.i32(2));
-    }
+    while (q.step()) held.push_back({q.text(0), q.text(1), q.i32(2)});
   }
-  for (auto& [job, tile] : held) impl_->requeue(job, tile);
+  for (const Held& h : held) {
+    impl_->set_lease_state(h.lease, "released");
+    impl_->requeue(h.job, h.tile);
+  }
   Stmt(db, "UPDATE workers SET state='gone', last_seen_ms=? WHERE id=?")
       .bind(1, impl_->now())
       .bind(2, worker_id)

@@ -687,3 +687,24 @@ TEST(Coordinator, FailuresRetryBlocklistAndFailTheJob) {
   EXPECT_NE(st["error"].get<std::string>().find("out of memory"), std::string::npos);
   EXPECT_EQ(f.lease(b, &l), 204);
 }
+
+TEST(Coordinator, DeregisterRequeuesTheWorkersLeases) {
+  Farm f;
+  const std::string id = f.submit(wave_scene(64, 32, 32))["id"];
+  const std::string w = f.register_worker();
+  wire::Lease l1, l2;
+  ASSERT_EQ(f.lease(w, &l1), 200);
+  ASSERT_EQ(f.lease(w, &l2), 200);
+  EXPECT_EQ(f.status(id)["tiles_running"], 2);
+  wire::LeaseRelease empty;
+  wire::TileResultReply unused;
+  ASSERT_EQ(f.call("/v1/workers/" + w + "/deregister", empty, &unused), 200);
+  json st = f.status(id);
+  EXPECT_EQ(st["tiles_running"], 0);
+  EXPECT_EQ(st["tiles_queued"], 2);
+  wire::Lease l;
+  EXPECT_EQ(f.lease(w, &l), 404);
+  EXPECT_EQ(f.call("/v1/workers/" + w + "/deregister", empty, &unused), 404);
+  const std::string w2 = f.register_worker();
+  EXPECT_EQ(f.lease(w2, &l), 200);
+}
