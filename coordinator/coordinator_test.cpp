@@ -708,3 +708,23 @@ TEST(Coordinator, DeregisterRequeuesTheWorkersLeases) {
   const std::string w2 = f.register_worker();
   EXPECT_EQ(f.lease(w2, &l), 200);
 }
+
+TEST(Coordinator, UnknownLeasesAndSpecs) {
+  Farm f;
+  const std::string w = f.register_worker();
+  wire::HeartbeatReply hb;
+  ASSERT_EQ(f.heartbeat(w, "lnothing", &hb), 200);
+  EXPECT_TRUE(hb.cancel());
+  wire::Lease fake;
+  fake.set_lease_id("lnothing");
+  wire::TileResultReply reply;
+  std::string body;
+  EXPECT_EQ(f.post_result(w, fake, wire::TileResult(), &reply, &body), 404);
+  EXPECT_EQ(json::parse(body)["error"]["code"], "unknown_lease");
+  auto r = f.worker().Get("/v1/workers/specs/" + std::string(64, 'a'));
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 404);
+  EXPECT_EQ(error_of(r)["code"], "not_found");
+  wire::Lease l;
+  EXPECT_EQ(f.lease(w, &l), 204);  // no jobs
+}
