@@ -56,7 +56,10 @@ std::optional<std::string> inline_scene_file(const std::string& path,
   }
   std::ostringstream ss;
   ss << in.rdbuf();
-  return inline_scene(ss.str(), std::filesystem::path(path).parent_path().string(), errors, limits);
+  // A bare file name lives in the current folder; an empty base_dir would
+  // mean "no paths allowed" (a farm job).
+  std::string dir = std::filesystem::path(path).parent_path().string();
+  return inline_scene(ss.str(), dir.empty() ? "." : dir, errors, limits);
 }
 
 namespace {

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+
 #include <nlohmann/json.hpp>
 
 namespace relief::job {
@@ -97,6 +100,26 @@ TEST(Wire, TileResultRoundTrip) {
   ASSERT_TRUE(back.ParseFromString(bytes));
   EXPECT_EQ(back.checksum(), checksum(back.pixels()));
   EXPECT_EQ(wire::PROTOCOL_VERSION, 1);
+}
+}  // namespace
+}  // namespace relief::job
+
+namespace relief::job {
+namespace {
+TEST(InlineScene, ABareFileNameResolvesInTheCurrentFolder) {
+  std::string dir = ::testing::TempDir() + "relief_bare";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir + "/d.sl") << "displacement d() { P += 0.1 * N; }";
+  std::ofstream(dir + "/s.json") << R"({"camera": {"width": 8, "height": 8},
+    "shaders": {"d": {"path": "d.sl"}},
+    "objects": [{"shape": {"type": "sphere"}, "displacement": {"shader": "d"}}]})";
+  auto cwd = std::filesystem::current_path();
+  std::filesystem::current_path(dir);
+  std::vector<scene::Error> errors;
+  auto out = inline_scene_file("s.json", errors);
+  std::filesystem::current_path(cwd);
+  ASSERT_TRUE(out) << (errors.empty() ? "" : errors[0].to_string());
+  EXPECT_NE(out->find("displacement d()"), std::string::npos);
 }
 }  // namespace
 }  // namespace relief::job

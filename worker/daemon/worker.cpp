@@ -474,6 +474,10 @@ struct Worker::Impl {
     ts->set_rays(stats.rays);
     ts->set_range_evals(stats.range_evals);
     ts->set_boxes_tested(stats.boxes_tested);
+    ts->set_cache_hits(stats.cache_hits);
+    ts->set_cache_misses(stats.cache_misses);
+    ts->set_cache_evictions(stats.cache_evictions);
+    ts->set_cache_peak_bytes(stats.cache_peak_bytes);
     std::string body = res.SerializeAsString();
 
     // The coordinator may be restarting: retry for about two lease timeouts
