@@ -291,13 +291,48 @@ def paper(runner, cfg, out):
                    f"{ratio:.2f}x |")
     out.append("")
     out.append("### Fig. 7: closest hit against all hits\n")
-    out.append("Not measured yet: the intersector has no all-hits mode to count against "
-               "(front-to-back with pruning is the only closest-hit traversal).\n")
+    out.append("The same ufo view without the box cache (`--cache 0`, so every box is evaluated): "
+               "front to back with pruning beyond the closest hit, against visiting every cell "
+               "that may hold a hit (`--all-hits`). The paper's Fig. 7 shows the boxes one ray "
+               "generates in each mode.\n")
+    out.append("| domain | mode | boxes, one ray | boxes, image | time s |")
+    out.append("|---|---|---|---|---|")
+    for dom in ("reduced-affine", "interval"):
+        for mode, extra in (("closest hit", []), ("all hits", ["--all-hits"])):
+            base = ["--bounds", dom, "--cache", "0"] + extra
+            _, one, s1, _ = median_time(runner, scene, base + ["--crop", f"{cx},{cy},{cx + 1},{cy + 1}"],
+                                        f"fig7-{dom}-{mode}-ray", 1)
+            _, img, s2, t = median_time(runner, scene, base, f"fig7-{dom}-{mode}", 1)
+            if s1 != "ok" or s2 != "ok":
+                out.append(f"| {dom} | {mode} | {s1} | {s2} | |")
+                continue
+            out.append(f"| {dom} | {mode} | {one['boxes_tested']} | {img['boxes_tested']} | {t:.2f} |")
+    out.append("")
     out.append("### Table 2: time against cache size\n")
-    cache = os.path.join(RESULTS, "cache.md")
+    cache = os.path.join(RESULTS, "cache.csv")
     if os.path.exists(cache):
-        out.append("From `docs/results/cache.md` (produced by its own benchmark, "
-                   "`bench/cache_bench.sh`); see there for the full table.\n")
+        out.append("From `docs/results/cache.csv`, produced by `bench/cache_bench.sh` (its own "
+                   "run; `docs/results/cache.md` has every policy and ray order). Here: the "
+                   "default policy and order (clock, hilbert), ratios to the unlimited cache of "
+                   "the same run.\n")
+        rows = list(csv.DictReader(open(cache)))
+        unl = {(r["set"], r["scene"], r["size"], r["threads"], r["order"]): r for r in rows
+               if r["cache_bytes"] == "unlimited"}
+        out.append("| scene | size | threads | cache bytes | time x unlimited | "
+                   "evaluations x unlimited | hit rate |")
+        out.append("|---|---|---|---|---|---|---|")
+        for r in rows:
+            if r["order"] != "hilbert" or r["policy"] not in ("clock", "-"):
+                continue
+            u = unl.get((r["set"], r["scene"], r["size"], r["threads"], r["order"]))
+            if not u:
+                continue
+            hits, misses = int(r["hits"]), int(r["misses"])
+            out.append(f"| {r['scene']} | {r['size']} | {r['threads']} | {r['cache_bytes']} | "
+                       f"{float(r['time_s']) / float(u['time_s']):.2f} | "
+                       f"{int(r['range_evals']) / int(u['range_evals']):.2f} | "
+                       f"{hits / max(hits + misses, 1):.3f} |")
+        out.append("")
     else:
         out.append("Not available: `docs/results/cache.md` does not exist yet.\n")
     return res

@@ -58,6 +58,8 @@ int main(int argc, char** argv) {
   rend->add_option("--threads", ro.threads, "render threads (default: all cores)");
   rend->add_option("--spp", ro.spp, "samples per pixel");
   rend->add_option("--crop", ro.crop, "X0,Y0,X1,Y1 (X1, Y1 exclusive)");
+  rend->add_flag("--all-hits", ro.all_hits,
+                 "study mode: no pruning beyond the closest hit (same image, more work)");
   rend->add_flag("-q,--quiet", ro.quiet, "print nothing on success");
 
   // The farm: submit, status, fetch, cancel (cli/farm_cmd.h).

@@ -92,6 +92,7 @@ int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& 
     ro.crop = c;
   }
   ro.threads = o.threads;
+  ro.all_hits = o.all_hits;
   // A progress bar on a terminal: tiles, rays/s and the time left.
   auto t0 = std::chrono::steady_clock::now();
   std::mutex mu;

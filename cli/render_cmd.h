@@ -15,6 +15,7 @@ struct RenderToolOptions {
   std::optional<std::string> cache, cache_policy, ray_order;
   int threads = 0;
   bool quiet = false;
+  bool all_hits = false;
 };
 
 int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& err);

@@ -324,7 +324,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       if (take) {
         best = h;
         best_limit = limit;
-        r.tmax = limit;
+        if (!s_.all_hits) r.tmax = limit;
       }
       if (any && best) return best;
       continue;

@@ -54,6 +54,11 @@ struct DisplacedSurface {
   double tolerance_px = 0.5;
   int max_depth = 40;
   BoundsDomain domain = BoundsDomain::kReducedAffine;
+  /// A study mode (the paper's Fig. 7): visit every cell that may hold a hit
+  /// instead of pruning beyond the closest one. The work grows; the hit can
+  /// differ slightly where Newton converges, from a cell closest-hit order
+  /// would have pruned, to a point just before the pruned limit.
+  bool all_hits = false;
 };
 
 /// An axis-aligned box, rounded outward, with the range flags of its cell.

@@ -306,6 +306,7 @@ Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
     d.surface.shader = &d.displacement;
     d.surface.tolerance_px = opt.tolerance_px.value_or(s.render.tolerance_px);
     d.surface.domain = dom;
+    d.surface.all_hits = opt.all_hits;
   }
   spp = opt.spp.value_or(cam.spp);
   f = norm(sub(cam.look_at, cam.eye));

@@ -29,6 +29,8 @@ struct RenderOptions {
   std::optional<double> tolerance_px;
   std::optional<int> spp;
   int threads = 0;  ///< 0: all cores
+  /// Study mode: no pruning beyond the closest hit (DisplacedSurface::all_hits).
+  bool all_hits = false;
   /// Region X0,Y0,X1,Y1 (X1, Y1 exclusive); empty: the whole image.
   std::optional<std::array<int, 4>> crop;
   /// Called from the render threads as tiles finish (tiles done, total,
