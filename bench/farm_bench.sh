@@ -86,10 +86,12 @@ for tile in $tiles; do
     done
     cpu0=$(metric "$url" relief_coordinator_cpu_seconds_total)
     t0=$(now)
-    id=$("$build/bin/relief" submit "$scene" --coordinator "$url" --wait -q \
-      -o "$d/wave.exr" | head -1)
+    id=$("$build/bin/relief" submit "$scene" --coordinator "$url" --wait -q | head -1)
     t1=$(now)
     cpu1=$(metric "$url" relief_coordinator_cpu_seconds_total)
+    # The final image, separately: assembly and EXR compression are per job.
+    "$build/bin/relief" fetch "$id" --coordinator "$url" -o "$d/wave.exr" >/dev/null
+    cpu2=$(metric "$url" relief_coordinator_cpu_seconds_total)
     st=$(curl -fsS "$url/v1/jobs/$id")
     ntiles=$(echo "$st" | jget tiles_total)
     spec_bytes=$(echo "$st" | jget spec_bytes)
@@ -98,8 +100,9 @@ for tile in $tiles; do
     tps=$("$py" -c "print(f'{$ntiles / ($t1 - $t0):.2f}')")
     mpx=$("$py" -c "print(f'{$size * $size / 1e6 / ($t1 - $t0):.3f}')")
     cpt=$("$py" -c "print(f'{($cpu1 - $cpu0) / $ntiles * 1e3:.3f}')")
+    asm=$("$py" -c "print(f'{($cpu2 - $cpu1) * 1e3:.0f}')")
     echo "tile $tile, $nw worker(s): $ntiles tiles in $w s ($tps tiles/s, $mpx Mpx/s), coordinator $cpt ms CPU/tile" >&2
-    rows+=("| $tile | $nw | $ntiles | $w | $tps | $mpx | $cpt |")
+    rows+=("| $tile | $nw | $ntiles | $w | $tps | $mpx | $cpt | $asm |")
     cleanup
     pids=()
   done
@@ -131,8 +134,13 @@ load1=$(cut -d' ' -f1-3 /proc/loadavg)
   echo "at the start: $load0; at the end: $load1. With two cores, a load above 2 means the"
   echo "workers competed for CPU with other processes, which caps the 2-worker speed-up."
   echo
-  echo "| tile | workers | tiles | wall s | tiles/s | Mpx/s | coordinator CPU ms/tile |"
-  echo "|---:|---:|---:|---:|---:|---:|---:|"
+  echo "Coordinator CPU per tile covers the job from submission (validation and shader"
+  echo "compilation included) to done: leases, heartbeats, result checks and SQLite commits, and"
+  echo "the status polls of \`relief submit --wait\`. The final EXR (assembly, zip compression"
+  echo "of 9 float channels) is a per-job cost, measured apart."
+  echo
+  echo "| tile | workers | tiles | wall s | tiles/s | Mpx/s | coordinator CPU ms/tile | EXR assembly CPU ms/job |"
+  echo "|---:|---:|---:|---:|---:|---:|---:|---:|"
   for r in "${rows[@]}"; do echo "$r"; done
   echo
   echo "Speed-up of 2 workers over 1:"
