@@ -49,17 +49,9 @@ std::optional<std::string> inline_scene(const std::string& json_text, const std:
 std::optional<std::string> inline_scene_file(const std::string& path,
                                              std::vector<scene::Error>& errors,
                                              const scene::Limits& limits) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    errors.push_back({"", "cannot read '" + path + "'"});
-    return std::nullopt;
-  }
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  // A bare file name lives in the current folder; an empty base_dir would
-  // mean "no paths allowed" (a farm job).
-  std::string dir = std::filesystem::path(path).parent_path().string();
-  return inline_scene(ss.str(), dir.empty() ? "." : dir, errors, limits);
+  std::string text, dir;
+  if (!scene::read_scene_file(path, text, dir, errors)) return std::nullopt;
+  return inline_scene(text, dir, errors, limits);
 }
 
 namespace {

@@ -405,17 +405,26 @@ std::optional<Scene> parse_scene(const std::string& text, const std::string& bas
   return s;
 }
 
-std::optional<Scene> load_scene(const std::string& path, std::vector<Error>& errors,
-                                const Limits& limits) {
+bool read_scene_file(const std::string& path, std::string& text, std::string& base_dir,
+                     std::vector<Error>& errors) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     errors.push_back({"", "cannot read '" + path + "'"});
-    return std::nullopt;
+    return false;
   }
   std::ostringstream ss;
   ss << in.rdbuf();
-  std::string dir = std::filesystem::path(path).parent_path().string();
-  return parse_scene(ss.str(), dir.empty() ? "." : dir, errors, limits);
+  text = ss.str();
+  base_dir = std::filesystem::path(path).parent_path().string();
+  if (base_dir.empty()) base_dir = ".";
+  return true;
+}
+
+std::optional<Scene> load_scene(const std::string& path, std::vector<Error>& errors,
+                                const Limits& limits) {
+  std::string text, dir;
+  if (!read_scene_file(path, text, dir, errors)) return std::nullopt;
+  return parse_scene(text, dir, errors, limits);
 }
 
 }  // namespace relief::scene

@@ -112,4 +112,10 @@ std::optional<Scene> parse_scene(const std::string& json_text, const std::string
 std::optional<Scene> load_scene(const std::string& path, std::vector<Error>& errors,
                                 const Limits& limits = {});
 
+/// A scene file's text and the folder its shader paths resolve against
+/// ("." for a bare file name: an empty folder means "no paths", as for a
+/// farm job). False, with an error, when the file cannot be read.
+bool read_scene_file(const std::string& path, std::string& text, std::string& base_dir,
+                     std::vector<Error>& errors);
+
 }  // namespace relief::scene
