@@ -269,7 +269,7 @@ def paper(runner, cfg, out):
     w = cfg["size"]
     cx = cy = w // 2
     out.append("### Fig. 8: boxes by range domain (ufo)\n")
-    out.append(f"ufo at {w}x{w}, primary rays only, tolerance 0.5 px. `one ray` is the centre "
+    out.append(f"ufo at {w}x{w}, primary rays only, tolerance 0.5 px, no box cache. `one ray` is the centre "
                f"pixel ({cx}, {cy}) rendered alone (`--crop`); `image` the whole frame. The paper "
                "found interval arithmetic needed about an order of magnitude more boxes than "
                "affine arithmetic.\n")
@@ -277,10 +277,13 @@ def paper(runner, cfg, out):
     out.append("|---|---|---|---|---|---|")
     res = {}
     for dom in ("interval", "affine", "reduced-affine"):
-        _, one, s1, _ = median_time(runner, scene, ["--bounds", dom, "--crop",
+        # No box cache: every box is evaluated, so time per box is the cost
+        # of one range evaluation and its slab test.
+        _, one, s1, _ = median_time(runner, scene, ["--bounds", dom, "--cache", "0", "--crop",
                                                     f"{cx},{cy},{cx + 1},{cy + 1}"],
                                     f"fig8-{dom}-ray", 1)
-        _, img, s2, t = median_time(runner, scene, ["--bounds", dom], f"fig8-{dom}", cfg["reps"])
+        _, img, s2, t = median_time(runner, scene, ["--bounds", dom, "--cache", "0"],
+                                    f"fig8-{dom}", cfg["reps"])
         if s1 != "ok" or s2 != "ok":
             out.append(f"| {dom} | {s1} | {s2} | | | |")
             continue
@@ -442,13 +445,13 @@ def main():
     ap.add_argument("--keep", help="keep the renders in this folder")
     a = ap.parse_args()
     if a.quick:
-        # Affine16 is 5-20x slower than the reduced form: one tolerance of
-        # it, and a reduced-affine reference, keep this under 10 minutes.
-        cfg = dict(scenes=["wave", "nail", "ufo", "multi", "spikes"], size=96, reps=1,
-                   ref_bounds="reduced-affine", ref_tol=0.05,
-                   domains={"reduced-affine": [4, 1, 0.25], "affine": [1],
-                            "interval": [4, 1, 0.25]},
-                   tess=[64, 256, 1024], stress_tess=256,
+        # Affine16 is 3-10x slower than the reduced form: fewer tolerances
+        # of it keep this under 10 minutes.
+        tols = [4, 2, 1, 0.5, 0.25, 0.1]
+        cfg = dict(scenes=["wave", "nail", "ufo", "multi", "spikes"], size=128, reps=1,
+                   ref_bounds="affine", ref_tol=0.05,
+                   domains={"reduced-affine": tols, "affine": [2, 0.5], "interval": tols},
+                   tess=[64, 128, 256, 512, 1024], stress_tess=256,
                    stress_ref_tol=0.1, dce_iters=5000, timeout=120)
     else:
         tols = [4, 2, 1, 0.5, 0.25, 0.1]

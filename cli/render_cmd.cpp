@@ -135,9 +135,11 @@ int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& 
                           {"policy", s->render.cache_policy},
                           {"ray_order", s->render.ray_order}}},
                         {"geometry_bytes", st.geometry_bytes},
-                        {"unresolved_cells", st.unresolved_cells}};
+                        {"unresolved_cells", st.unresolved_cells},
+                        {"warnings", st.warnings}};
     std::ofstream(o.stats) << j.dump(2) << "\n";
   }
+  for (const std::string& w : st.warnings) err << "warning: " << w << "\n";
   if (st.unresolved_cells > 0) {
     // Said even with -q: the image has holes where the shader's value is
     // undefined (NaN, overflow, normalize of zero).

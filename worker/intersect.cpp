@@ -117,6 +117,7 @@ Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const shading:
     b.lo[k] = r.lo;
     b.hi[k] = r.hi;
     b.discontinuous |= r.discontinuous();
+    b.maybe_nan |= r.maybe_nan();
     if constexpr (std::is_same_v<T, ReducedAffine>) {
       wu += std::fabs(p.xu);
       wv += std::fabs(p.xv);

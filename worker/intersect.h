@@ -65,6 +65,7 @@ struct DisplacedSurface {
 struct Box {
   std::array<double, 3> lo{}, hi{};
   bool discontinuous = false;
+  bool maybe_nan = false;  ///< the shader may be NaN somewhere in the cell
   bool unbounded() const;
   double size() const;  ///< largest extent
 };

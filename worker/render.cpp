@@ -169,6 +169,7 @@ bool ThreadState::occluded(unsigned i, double tmax) {
 void cell_union(Intersector& is, double u0, double u1, double v0, double v1, int depth, Box& acc,
                 bool& unbounded) {
   Box b = is.bound(u0, u1, v0, v1);
+  acc.maybe_nan |= b.maybe_nan;
   if (b.unbounded()) {
     if (depth >= 6) {
       unbounded = true;
@@ -187,12 +188,13 @@ void cell_union(Intersector& is, double u0, double u1, double v0, double v1, int
   }
 }
 
-std::array<double, 6> world_box(Intersector& is, const ObjectData& d) {
+std::array<double, 6> world_box(Intersector& is, const ObjectData& d, bool& maybe_nan) {
   Box b;
   b.lo = {fp::kInf, fp::kInf, fp::kInf};
   b.hi = {-fp::kInf, -fp::kInf, -fp::kInf};
   bool unbounded = false;
   cell_union(is, 0, 1, 0, 1, 0, b, unbounded);
+  maybe_nan = b.maybe_nan;
   if (unbounded) return {-fp::kInf, -fp::kInf, -fp::kInf, fp::kInf, fp::kInf, fp::kInf};
   std::array<double, 6> w{fp::kInf, fp::kInf, fp::kInf, -fp::kInf, -fp::kInf, -fp::kInf};
   for (int c = 0; c < 8; ++c) {
@@ -232,6 +234,7 @@ struct Renderer::Impl {
   double half = 0, px = 0;
   std::uint64_t setup_evals = 0;
   bool counted_setup = false;
+  std::vector<std::string> warnings;  ///< found while preparing; reported once
   // The cache budget covers the process: each of `threads` render threads
   // gets limit / threads. A thread state made past that many (a farm worker
   // whose renders land on other threads) gets none, so the sum stays within.
@@ -319,8 +322,16 @@ Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
   std::vector<std::array<double, 6>> boxes;
   {
     auto ts = make_state(false);
-    for (std::size_t i = 0; i < objs.size(); ++i)
-      boxes.push_back(world_box(*ts->isect[i], objs[i]));
+    for (std::size_t i = 0; i < objs.size(); ++i) {
+      bool nan = false;
+      boxes.push_back(world_box(*ts->isect[i], objs[i], nan));
+      if (nan && !objs[i].undisplaced) {
+        warnings.push_back("objects[" + std::to_string(i) +
+                           "]: the displacement may be NaN (e.g. sqrt or log of a negative "
+                           "number); the direct method bounds its defined part, so where it is "
+                           "NaN the surface shows undisplaced, and tessellation leaves a hole");
+      }
+    }
     setup_evals = objs.size();
   }
   std::vector<const Mesh*> meshes(objs.size(), nullptr);
@@ -377,6 +388,7 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
   auto& tls = im.tls;
   if (!im.counted_setup) {
     stats.range_evals += im.setup_evals;
+    stats.warnings.insert(stats.warnings.end(), im.warnings.begin(), im.warnings.end());
     im.counted_setup = true;
   }
   stats.geometry_bytes = bvh->bvh_bytes();

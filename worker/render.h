@@ -64,6 +64,9 @@ struct RenderStats {
   /// Cells whose bound stayed unbounded or NaN however far they were split
   /// (a shader that overflows or divides by zero): left out, never hits.
   std::uint64_t unresolved_cells = 0;
+  /// Things the user should know about the scene (e.g. a displacement that
+  /// may be NaN), found while preparing it.
+  std::vector<std::string> warnings;
 };
 
 struct Cancelled : std::runtime_error {

@@ -90,6 +90,30 @@ TEST(StressCases, CoverTheListedCases) {
   }
 }
 
+TEST(StressCases, UndefinedValuesAreReportedNotHidden) {
+  // NaN in the displacement: a warning, and finite pixels (checked above).
+  {
+    RenderStats st;
+    render(load("nan"), RenderOptions{}, st);
+    ASSERT_EQ(st.warnings.size(), 1u);
+    EXPECT_NE(st.warnings[0].find("NaN"), std::string::npos);
+    EXPECT_EQ(st.unresolved_cells, 0u);
+  }
+  // An overflow to +inf: cells that stay unbounded are counted, never hits.
+  {
+    RenderStats st;
+    render(load("exp-overflow-raw"), RenderOptions{}, st);
+    EXPECT_GT(st.unresolved_cells, 0u);
+  }
+  // A well-defined shader says nothing.
+  {
+    RenderStats st;
+    render(load("step"), RenderOptions{}, st);
+    EXPECT_TRUE(st.warnings.empty());
+    EXPECT_EQ(st.unresolved_cells, 0u);
+  }
+}
+
 TEST(StressCases, EverySpikeOneTenThousandthWideIsHit) {
   // Seen from straight above, each spike's apex lies at a known pixel; the
   // direct method must show it standing above the ground there.
