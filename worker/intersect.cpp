@@ -20,6 +20,12 @@ double Box::size() const {
   return s;
 }
 
+double Box::thickness() const {
+  double s = fp::kInf;
+  for (int k = 0; k < 3; ++k) s = std::min(s, hi[k] - lo[k]);
+  return s;
+}
+
 bool slab(const Ray& r, const Box& b, double& t0, double& t1) {
   double lo = r.tmin, hi = r.tmax;
   for (int k = 0; k < 3; ++k) {
@@ -299,8 +305,13 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     double footprint = r.footprint0 + r.footprint1 * std::max(c.t0, 0.0);
     bool small = size <= s_.tolerance_px * footprint;
     // Discontinuity rule: a flagged box that stopped shrinking (by 10% over
-    // two binary splits, one split of each parameter) is a wall.
-    bool wall = c.box.discontinuous && c.parent_flagged && size > 0.9 * c.grand_size;
+    // two binary splits, one split of each parameter) is a wall, once its
+    // thinnest extent is within the tolerance. The jump keeps the largest
+    // extent fixed; the others shrink as the cell does, and until they are
+    // small the box's entry can lie far in front of the wall (with interval
+    // bounds the nail's shaft came out as the square prism of coarse boxes).
+    bool wall = c.box.discontinuous && c.parent_flagged && size > 0.9 * c.grand_size &&
+                c.box.thickness() <= s_.tolerance_px * footprint;
     if (small || wall || c.depth >= s_.max_depth) {
       Hit h;
       h.t = std::max(c.t0, r.tmin);

@@ -67,7 +67,8 @@ struct Box {
   bool discontinuous = false;
   bool maybe_nan = false;  ///< the shader may be NaN somewhere in the cell
   bool unbounded() const;
-  double size() const;  ///< largest extent
+  double size() const;       ///< largest extent
+  double thickness() const;  ///< smallest extent
 };
 
 /// Conservative slab test: the parameter interval where the ray may be in

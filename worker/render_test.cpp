@@ -222,6 +222,39 @@ TEST(Render, DirectHitsEverySpikeAndTessellationMissesSome) {
   std::printf("[spikes] direct %d/100, tessellation 256: %d/100\n", direct, tess);
 }
 
+TEST(Render, NailWallIsWhereTheShaftIsInEveryRangeDomain) {
+  // The wall rule must not fire on coarse cells: with interval bounds it once
+  // drew the shaft as the square prism of their boxes, many footprints in
+  // front of the round shaft. Every domain must put the wall where the
+  // reduced-affine render puts it, within a footprint on average.
+  std::vector<scene::Error> errs;
+  auto s = scene::load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/nail.json", errs);
+  ASSERT_TRUE(s);
+  s->camera.width = s->camera.height = 96;
+  s->render.shadows = false;
+  RenderStats st;
+  Image ref = render(*s, RenderOptions{}, st);
+  double fp = 2 * std::tan(s->camera.fov_deg * M_PI / 360) / 96;
+  for (const char* dom : {"interval", "affine"}) {
+    RenderOptions o;
+    o.bounds = dom;
+    Image img = render(*s, o, st);
+    double sum = 0;
+    int both = 0;
+    for (int y = 0; y < 96; ++y)
+      for (int x = 0; x < 96; ++x) {
+        const float* a = img.at(x, y);
+        const float* b = ref.at(x, y);
+        if (a[3] > 0 && b[3] > 0) {
+          sum += std::fabs(double(a[4]) - b[4]) / (fp * b[4]);
+          ++both;
+        }
+      }
+    ASSERT_GT(both, 1000) << dom;
+    EXPECT_LT(sum / both, 0.5) << dom << ": mean depth difference in footprints";
+  }
+}
+
 TEST(Render, NailShaftIsAClosedWall) {
   // The nail's shaft is a jump of the displacement (a discontinuous if on the
   // radius): it must render as a solid wall, with no holes along its height.
