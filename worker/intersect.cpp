@@ -172,6 +172,30 @@ std::array<double, 3> Intersector::point(double u, double v) {
   return {ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v};
 }
 
+bool Intersector::jump_seen(double u0, double u1, double v0, double v1, double box_size,
+                            double tolerance) {
+  // 5 x 5 points of the surface, corners included.
+  constexpr int kN = 5;
+  std::array<double, 3> lo{fp::kInf, fp::kInf, fp::kInf}, hi{-fp::kInf, -fp::kInf, -fp::kInf};
+  for (int j = 0; j < kN; ++j)
+    for (int i = 0; i < kN; ++i) {
+      std::array<double, 3> p;
+      try {
+        p = point(u0 + (u1 - u0) * i / (kN - 1), v0 + (v1 - v0) * j / (kN - 1));
+      } catch (const tape::EvalError&) {
+        return true;  // cannot tell: keep the wall
+      }
+      for (int k = 0; k < 3; ++k) {
+        if (!std::isfinite(p[k])) return true;
+        lo[k] = std::min(lo[k], p[k]);
+        hi[k] = std::max(hi[k], p[k]);
+      }
+    }
+  double spread = 0.0;
+  for (int k = 0; k < 3; ++k) spread = std::max(spread, hi[k] - lo[k]);
+  return box_size <= 4.0 * spread + 2.0 * tolerance;
+}
+
 /// Newton on F(u, v, t) = P(u, v) - (o + t d) from the cell's centre; the hit
 /// is kept only if it converges inside the (slightly grown) cell.
 bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h) {
@@ -312,7 +336,19 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     // bounds the nail's shaft came out as the square prism of coarse boxes).
     bool wall = c.box.discontinuous && c.parent_flagged && size > 0.9 * c.grand_size &&
                 c.box.thickness() <= s_.tolerance_px * footprint;
-    if (small || wall || c.depth >= s_.max_depth) {
+    // A flag can be spurious: mod() jumps at every period, yet a function of
+    // it may be continuous (the spike field's radius), and its bound then
+    // stays far wider than the surface however small the cell. A wall is
+    // kept only when points of the surface sampled in the cell spread over
+    // a good part of the box (a true jump puts samples on both sides);
+    // otherwise the cell's hit must come from Newton, or there is none.
+    bool spurious = false;
+    if (!small && c.box.discontinuous && (wall || c.depth >= s_.max_depth) &&
+        !jump_seen(c.u0, c.u1, c.v0, c.v1, size, s_.tolerance_px * footprint)) {
+      spurious = true;
+      wall = false;
+    }
+    if (small || wall || spurious || c.depth >= s_.max_depth) {
       Hit h;
       h.t = std::max(c.t0, r.tmin);
       h.u = 0.5 * (c.u0 + c.u1);
@@ -320,6 +356,10 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       h.wall = wall && !small;
       h.error = std::sqrt(3.0) * size;  // until Newton refines it
       if (!h.wall) refine(r, c.u0, c.u1, c.v0, c.v1, h);
+      if (spurious && !h.refined) {
+        ++stats.spurious_walls;
+        continue;
+      }
       // A refined hit is exact; an unrefined one is the box's entry, and the
       // surface it stands for lies somewhere up to the box's exit. A refined
       // hit before that exit replaces it; pruning keeps every cell that could

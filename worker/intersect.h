@@ -44,6 +44,8 @@ struct IntersectStats {
   std::uint64_t boxes_tested = 0;
   /// Cells left out because their box stayed unbounded (see traverse).
   std::uint64_t unresolved = 0;
+  /// Flagged cells whose samples showed no jump and Newton no hit: dropped.
+  std::uint64_t spurious_walls = 0;
   std::uint64_t cache_hits = 0;    ///< cell boxes read from the box cache
   std::uint64_t cache_misses = 0;  ///< cell boxes evaluated (every one, with no cache)
 };
@@ -95,6 +97,9 @@ class Intersector {
   bool occluded(const Ray& ray, IntersectStats& stats);
   /// The displaced point at (u, v) (Dual hit tape).
   std::array<double, 3> point(double u, double v);
+  /// Whether points of the surface sampled in the cell spread over enough
+  /// of its box (of size `box_size`) to show a true jump.
+  bool jump_seen(double u0, double u1, double v0, double v1, double box_size, double tolerance);
   /// The cell's cache node: its bound rounded outward to float, with the
   /// discontinuity flag and the split direction (one range evaluation).
   CacheNode node(double u0, double u1, double v0, double v1);

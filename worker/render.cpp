@@ -326,10 +326,28 @@ Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
       bool nan = false;
       boxes.push_back(world_box(*ts->isect[i], objs[i], nan));
       if (nan && !objs[i].undisplaced) {
-        warnings.push_back("objects[" + std::to_string(i) +
-                           "]: the displacement may be NaN (e.g. sqrt or log of a negative "
-                           "number); the direct method bounds its defined part, so where it is "
-                           "NaN the surface shows undisplaced, and tessellation leaves a hole");
+        // The bound says "may be NaN", which loose bounds say too (sqrt of a
+        // square whose range dips below 0): warn only when points sampled
+        // on a 17 x 17 grid show it.
+        std::string where;
+        for (int j = 0; j <= 16 && where.empty(); ++j)
+          for (int k = 0; k <= 16 && where.empty(); ++k) {
+            std::array<double, 3> p{};
+            try {
+              p = ts->isect[i]->point(k / 16.0, j / 16.0);
+            } catch (const tape::EvalError&) {
+              continue;
+            }
+            if (std::isnan(p[0]) || std::isnan(p[1]) || std::isnan(p[2]))
+              where = "u=" + std::to_string(k / 16.0) + ", v=" + std::to_string(j / 16.0);
+          }
+        if (!where.empty()) {
+          warnings.push_back("objects[" + std::to_string(i) + "]: the displacement is NaN at " +
+                             where +
+                             " (e.g. sqrt or log of a negative number); the direct method bounds "
+                             "its defined part, so where it is NaN the surface shows undisplaced, "
+                             "and tessellation leaves a hole");
+        }
       }
     }
     setup_evals = objs.size();

@@ -115,32 +115,49 @@ TEST(StressCases, UndefinedValuesAreReportedNotHidden) {
 }
 
 TEST(StressCases, EverySpikeOneTenThousandthWideIsHit) {
-  // Seen from straight above, each spike's apex lies at a known pixel; the
-  // direct method must show it standing above the ground there.
+  // Seen from far above (nearly parallel rays) at 210 x 210, pixel
+  // (21 i + 10, 21 (9 - j) + 10)'s ray passes within 2.5e-5 of spike (i, j)'s
+  // axis, inside its cone (1e-4 at the base) for most of its height: the
+  // direct method must find every one of those hits. Tessellation, whose
+  // 256 x 256 grid cannot hold a cone that narrow, misses most.
   scene::Scene s = load("spikes-1e-4");
-  s.camera.eye = {0.5, 0.5, 10};
+  s.camera.eye = {0.5, 0.5, 1e4};
   s.camera.look_at = {0.5, 0.5, 0};
   s.camera.up = {0, 1, 0};
-  s.camera.fov_deg = 2 * std::atan(0.05) * 180 / M_PI;  // the patch fills the image
-  s.camera.width = s.camera.height = 200;
+  s.camera.fov_deg = 2 * std::atan(0.5 / 1e4) * 180 / M_PI;  // the patch fills the image
+  s.camera.width = s.camera.height = 210;
   s.render.shadows = false;
+  auto seen = [&](const char* geometry) {
+    scene::Scene t = s;
+    t.render.geometry = geometry;
+    t.render.tessellation = 256;
+    Renderer r(t, RenderOptions{});
+    int n = 0;
+    for (int j = 0; j < 10; ++j)
+      for (int i = 0; i < 10; ++i) {
+        int x = 21 * i + 10, y = 21 * (9 - j) + 10;
+        RenderStats st;
+        Image img = r.render(std::array<int, 4>{x, y, x + 1, y + 1}, st);
+        // The ground is at depth 1e4; the spike's tip at 1e4 - 0.5.
+        n += img.at(0, 0)[3] > 0 && img.at(0, 0)[4] < 1e4f - 0.1f;
+      }
+    return n;
+  };
+  EXPECT_EQ(seen("direct"), 100);
+  // And nothing is invented: half-way between spikes every ray meets the
+  // ground (a spurious wall once stood there, over the lattice lines).
   Renderer r(s, RenderOptions{});
-  int seen = 0;
-  for (int j = 0; j < 10; ++j)
-    for (int i = 0; i < 10; ++i) {
-      // Apex at (s, t) = ((i + 0.5) / 10, (j + 0.5) / 10); up is +y, so t
-      // grows upwards in the image.
-      int cx = static_cast<int>((i + 0.5) / 10 * 200),
-          cy = static_cast<int>((1 - (j + 0.5) / 10) * 200);
-      RenderStats st;
-      Image img = r.render(std::array<int, 4>{cx - 2, cy - 2, cx + 2, cy + 2}, st);
-      float nearest = INFINITY;
-      for (int y = 0; y < img.height; ++y)
-        for (int x = 0; x < img.width; ++x) nearest = std::min(nearest, img.at(x, y)[4]);
-      // The ground is at depth 10; the apex at 9.5.
-      seen += nearest < 9.9f;
+  RenderStats st;
+  Image img = r.render(std::array<int, 4>{0, 0, 210, 210}, st);
+  int ground = 0, total = 0;
+  for (int k = 0; k < 10; ++k)
+    for (int m = 0; m < 10; ++m) {
+      const float* p = img.at(21 * k, 21 * m);  // on the lattice lines
+      ground += p[3] > 0 && std::fabs(p[4] - 1e4f) < 0.01f;
+      ++total;
     }
-  EXPECT_EQ(seen, 100);
+  EXPECT_EQ(ground, total);
+  EXPECT_LT(seen("tessellate"), 50);
 }
 
 }  // namespace
