@@ -210,18 +210,12 @@ std::optional<BvhHit> EmbreeScene::intersect(const std::array<double, 3>& o,
       mesh_hit = false;
     }
   }
-  if (ctx.hit && !mesh_hit) {
-    BvhHit h;
-    h.object = ctx.best_id;
-    h.t = ctx.best_t;
-    return h;
-  }
-  // Embree keeps the closest hit's geometry: a triangle, or a user geometry
-  // whose double-precision t the context holds.
+  // Embree keeps the closest hit's geometry: a triangle (unless an object
+  // outside the BVH came closer), or a user geometry whose double-precision
+  // t the context holds.
   BvhHit h;
-  unsigned id = rh.hit.geomID;
-  if (id != RTC_INVALID_GEOMETRY_ID && id < impl_->geos.size() && impl_->geos[id].mesh) {
-    h.object = id;
+  if (mesh_hit) {
+    h.object = rh.hit.geomID;
     h.t = rh.ray.tfar;
     h.mesh = true;
     h.prim = rh.hit.primID;
