@@ -2,6 +2,7 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -59,8 +60,11 @@ void intersect_fn(const RTCIntersectFunctionNArguments* args) {
   Context* ctx = reinterpret_cast<Context*>(args->context);
   const Geo* g = static_cast<const Geo*>(args->geometryUserPtr);
   RTCRayHit* rh = reinterpret_cast<RTCRayHit*>(args->rayhit);
-  auto t = ctx->query->intersect(g->id, ctx->best_t);
-  if (t && *t < ctx->best_t) {
+  // The closest hit so far may be a triangle, which Embree recorded in tfar
+  // without touching the context: a user geometry must come closer than both.
+  double limit = std::min(ctx->best_t, static_cast<double>(rh->ray.tfar));
+  auto t = ctx->query->intersect(g->id, limit);
+  if (t && *t < limit) {
     ctx->best_t = *t;
     ctx->best_id = g->id;
     ctx->hit = true;

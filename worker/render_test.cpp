@@ -182,6 +182,42 @@ TEST(Render, EveryObjectIsFoundThroughTheSceneBvh) {
   EXPECT_GT(st.geometry_bytes, 0u);    // Embree's BVH, by its memory monitor
 }
 
+TEST(Render, TrianglesAndAnalyticObjectsKeepTheClosestHit) {
+  // Tessellated, the displaced sphere is triangles while the undisplaced
+  // wall behind it stays analytic (a user geometry): the closest hit must
+  // win whichever of the two Embree visits first. (The wall used to cover
+  // the sphere when the triangle was found first.)
+  std::vector<scene::Error> errs;
+  auto s = scene::parse_scene(R"({
+    "camera": {"eye": [0, -6, 1], "look_at": [0, 0, 0], "up": [0, 0, 1], "fov_deg": 40,
+               "width": 48, "height": 40},
+    "render": {"tile": 8, "shadows": false},
+    "shaders": {"d": {"source": "displacement d() { P += 0.02 * snoise(P * 3) * normalize(N); }"}},
+    "objects": [
+      {"shape": {"type": "patch", "P": [[-4, 3, -4], [4, 3, -4], [-4, 3, 4], [4, 3, 4]]}},
+      {"shape": {"type": "sphere", "radius": 1}, "displacement": {"shader": "d"}}]})",
+                              "", errs);
+  ASSERT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
+  RenderStats st;
+  Image direct = render(*s, RenderOptions{}, st);
+  s->render.geometry = "tessellate";
+  s->render.tessellation = 128;
+  Image tess = render(*s, RenderOptions{}, st);
+  // The sphere is 5 to 7 units away, the wall 9: check the pixels
+  // inside the sphere's silhouette (they and their 4 neighbours on it).
+  auto on_sphere = [&](int x, int y) { return direct.at(x, y)[4] < 6.5f; };
+  int inside = 0;
+  for (int y = 1; y < 39; ++y)
+    for (int x = 1; x < 47; ++x) {
+      if (!on_sphere(x, y) || !on_sphere(x - 1, y) || !on_sphere(x + 1, y) ||
+          !on_sphere(x, y - 1) || !on_sphere(x, y + 1))
+        continue;
+      ++inside;
+      EXPECT_NEAR(tess.at(x, y)[4], direct.at(x, y)[4], 0.05) << x << "," << y;
+    }
+  EXPECT_GT(inside, 100);
+}
+
 /// Spikes of scenes/spikes.json (base radius 0.002 on a 10 x 10 lattice),
 /// seen from straight above at 512 x 512: how many show at least one pixel
 /// well above the ground, in a 6 x 6 crop around each apex.
