@@ -69,6 +69,7 @@ struct Intersector::Impl {
   tape::Evaluator<Interval> iv;
   tape::Evaluator<Dual> dual;
   geo::GlobalInputs bound_in, hit_in;    ///< resolved once: binding is per cell
+  const std::vector<tape::Reg>* hit_P;   ///< the hit tape's P output, resolved once
   std::vector<Cell> stack;               ///< traversal scratch, reused by every ray
   BoxCache* cache = nullptr;             ///< the thread's pool (not owned)
   std::uint32_t root = BoxCache::kNone;  ///< this object's root node in it
@@ -78,7 +79,8 @@ struct Intersector::Impl {
         iv(sh.bound),
         dual(sh.hit),
         bound_in(sh.bound),
-        hit_in(sh.hit) {}
+        hit_in(sh.hit),
+        hit_P(sh.hit.find_output("P")) {}
 };
 
 Intersector::Intersector(const DisplacedSurface& s) : impl_(new Impl(*s.shader)), s_(s) {}
@@ -168,8 +170,107 @@ std::array<double, 3> Intersector::point(double u, double v) {
   auto sp = geo::evaluate(s_.shape, du, dv);
   geo::bind_globals(ev, impl_->hit_in, sp, du, dv, 0.0, 0.0, {0, 0, 0});
   ev.run();
-  const auto& P = *s_.shader->hit.find_output("P");
+  const auto& P = *impl_->hit_P;
   return {ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v};
+}
+
+std::optional<std::array<double, 3>> Intersector::wall_normal(double u0, double u1, double v0,
+                                                              double v1) {
+  // 9 x 9 points of the surface over the cell, split in two by 2-means (the
+  // two sides of the jump). The wall joins the sides: it contains the jump J
+  // between their centres and the world tangent T of the curve in parameter
+  // space that separates them (fitted through the midpoints of the sample
+  // pairs that straddle it). Its normal is T x J.
+  constexpr int kN = 9;
+  std::array<std::array<double, 3>, kN * kN> p;
+  auto uv = [&](int i, int j) {
+    return std::array<double, 2>{u0 + (u1 - u0) * i / (kN - 1), v0 + (v1 - v0) * j / (kN - 1)};
+  };
+  try {
+    for (int j = 0; j < kN; ++j)
+      for (int i = 0; i < kN; ++i) {
+        auto q = uv(i, j);
+        p[j * kN + i] = point(q[0], q[1]);
+        for (double x : p[j * kN + i])
+          if (!std::isfinite(x)) return std::nullopt;
+      }
+  } catch (const tape::EvalError&) {
+    return std::nullopt;
+  }
+  auto dist2 = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
+    double s = 0;
+    for (int k = 0; k < 3; ++k) s += (a[k] - b[k]) * (a[k] - b[k]);
+    return s;
+  };
+  // Seeds: the extremes along the axis of largest spread.
+  int axis = 0;
+  double best = -1;
+  std::array<int, 3> lo_i{}, hi_i{};
+  for (int k = 0; k < 3; ++k) {
+    for (int n = 0; n < kN * kN; ++n) {
+      if (p[n][k] < p[lo_i[k]][k]) lo_i[k] = n;
+      if (p[n][k] > p[hi_i[k]][k]) hi_i[k] = n;
+    }
+    double e = p[hi_i[k]][k] - p[lo_i[k]][k];
+    if (e > best) best = e, axis = k;
+  }
+  std::array<double, 3> ca = p[lo_i[axis]], cb = p[hi_i[axis]];
+  std::array<bool, kN * kN> side{};
+  for (int it = 0; it < 8; ++it) {
+    std::array<double, 3> sa{}, sb{};
+    int na = 0, nb = 0;
+    for (int n = 0; n < kN * kN; ++n) {
+      side[n] = dist2(p[n], cb) < dist2(p[n], ca);
+      for (int k = 0; k < 3; ++k) (side[n] ? sb : sa)[k] += p[n][k];
+      (side[n] ? nb : na)++;
+    }
+    if (na == 0 || nb == 0) return std::nullopt;
+    for (int k = 0; k < 3; ++k) ca[k] = sa[k] / na, cb[k] = sb[k] / nb;
+  }
+  std::array<double, 3> J{cb[0] - ca[0], cb[1] - ca[1], cb[2] - ca[2]};
+  // The base surface's tangents at the centre map parameter directions to
+  // world ones; the fit works in their lengths' units.
+  auto sp = geo::evaluate(s_.shape, 0.5 * (u0 + u1), 0.5 * (v0 + v1));
+  double lu = std::sqrt(sp.dPdu.x * sp.dPdu.x + sp.dPdu.y * sp.dPdu.y + sp.dPdu.z * sp.dPdu.z);
+  double lv = std::sqrt(sp.dPdv.x * sp.dPdv.x + sp.dPdv.y * sp.dPdv.y + sp.dPdv.z * sp.dPdv.z);
+  if (!(lu > 0) || !(lv > 0)) return std::nullopt;
+  // Midpoints of the straddling pairs, then their principal direction.
+  std::vector<std::array<double, 2>> m;
+  for (int j = 0; j < kN; ++j)
+    for (int i = 0; i < kN; ++i) {
+      int n = j * kN + i;
+      auto a = uv(i, j);
+      if (i + 1 < kN && side[n] != side[n + 1]) {
+        auto b = uv(i + 1, j);
+        m.push_back({0.5 * (a[0] + b[0]) * lu, 0.5 * (a[1] + b[1]) * lv});
+      }
+      if (j + 1 < kN && side[n] != side[n + kN]) {
+        auto b = uv(i, j + 1);
+        m.push_back({0.5 * (a[0] + b[0]) * lu, 0.5 * (a[1] + b[1]) * lv});
+      }
+    }
+  if (m.size() < 2) return std::nullopt;
+  double mx = 0, my = 0;
+  for (auto& q : m) mx += q[0], my += q[1];
+  mx /= m.size(), my /= m.size();
+  double sxx = 0, syy = 0, sxy = 0;
+  for (auto& q : m) {
+    sxx += (q[0] - mx) * (q[0] - mx);
+    syy += (q[1] - my) * (q[1] - my);
+    sxy += (q[0] - mx) * (q[1] - my);
+  }
+  // Principal eigenvector of [[sxx, sxy], [sxy, syy]].
+  double theta = 0.5 * std::atan2(2 * sxy, sxx - syy);
+  double a = std::cos(theta) / lu, b = std::sin(theta) / lv;
+  std::array<double, 3> T{a * sp.dPdu.x + b * sp.dPdv.x, a * sp.dPdu.y + b * sp.dPdv.y,
+                          a * sp.dPdu.z + b * sp.dPdv.z};
+  std::array<double, 3> n{T[1] * J[2] - T[2] * J[1], T[2] * J[0] - T[0] * J[2],
+                          T[0] * J[1] - T[1] * J[0]};
+  double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+  double tl = std::sqrt(T[0] * T[0] + T[1] * T[1] + T[2] * T[2]);
+  double jl = std::sqrt(J[0] * J[0] + J[1] * J[1] + J[2] * J[2]);
+  if (!(len > 1e-9 * tl * jl) || !std::isfinite(len)) return std::nullopt;
+  return std::array<double, 3>{n[0] / len, n[1] / len, n[2] / len};
 }
 
 bool Intersector::jump_seen(double u0, double u1, double v0, double v1, double box_size,
@@ -354,6 +455,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       h.u = 0.5 * (c.u0 + c.u1);
       h.v = 0.5 * (c.v0 + c.v1);
       h.wall = wall && !small;
+      if (h.wall) h.cell = {c.u0, c.u1, c.v0, c.v1};
       h.error = std::sqrt(3.0) * size;  // until Newton refines it
       if (!h.wall) refine(r, c.u0, c.u1, c.v0, c.v1, h);
       if (spurious && !h.refined) {

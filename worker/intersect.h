@@ -29,8 +29,9 @@ struct Ray {
 struct Hit {
   double t = 0.0;
   double u = 0.0, v = 0.0;
-  bool refined = false;  ///< Newton converged inside the leaf cell
-  bool wall = false;     ///< reported by the discontinuity rule
+  bool refined = false;          ///< Newton converged inside the leaf cell
+  bool wall = false;             ///< reported by the discontinuity rule
+  std::array<double, 4> cell{};  ///< a wall's cell: u0, u1, v0, v1
   /// Bound on the distance from the reported point to the true surface
   /// (object space): the Newton residual when refined, the leaf box's
   /// diagonal otherwise.
@@ -100,6 +101,10 @@ class Intersector {
   /// Whether points of the surface sampled in the cell spread over enough
   /// of its box (of size `box_size`) to show a true jump.
   bool jump_seen(double u0, double u1, double v0, double v1, double box_size, double tolerance);
+  /// The normal (object space, either orientation) of the wall a jump makes
+  /// across the cell, from surface samples on its two sides; none when the
+  /// samples show no clear jump.
+  std::optional<std::array<double, 3>> wall_normal(double u0, double u1, double v0, double v1);
   /// The cell's cache node: its bound rounded outward to float, with the
   /// discontinuity flag and the split direction (one range evaluation).
   CacheNode node(double u0, double u1, double v0, double v1);

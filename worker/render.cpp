@@ -485,6 +485,13 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
       } else if (d.undisplaced) {
         auto sp0 = geo::evaluate(d.surface.shape, found->hit.u, found->hit.v);
         No = {sp0.N.x, sp0.N.y, sp0.N.z};
+      } else if (auto wn = found->hit.wall ? ts.isect[found->object]->wall_normal(
+                                                 found->hit.cell[0], found->hit.cell[1],
+                                                 found->hit.cell[2], found->hit.cell[3])
+                                           : std::nullopt) {
+        // A wall (the discontinuity rule): the normal of the wall itself,
+        // not of the surface on either side of the jump.
+        No = *wn;
       } else {
         tape::Evaluator<Dual>& nev = *ts.normal[found->object];
         Dual du = Dual::variable(found->hit.u, 0), dv = Dual::variable(found->hit.v, 1);

@@ -316,6 +316,44 @@ TEST(Render, NailShaftIsAClosedWall) {
   }
 }
 
+TEST(Render, NailWallShadesWithTheWallsNormal) {
+  // A wall hit takes the normal of the wall, horizontal and radial on the
+  // nail's shaft, not the normal of the surface on either side of the jump
+  // (the head's vertical one, or the tip's cone): at a fine tolerance the
+  // shaft once came out flat, lit like the head.
+  std::vector<scene::Error> errs;
+  auto s = scene::load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/nail.json", errs);
+  ASSERT_TRUE(s);
+  s->camera.width = s->camera.height = 128;
+  s->render.shadows = false;
+  for (double tol : {0.1, 0.5}) {
+    for (const char* dom : {"reduced-affine", "interval"}) {
+      RenderOptions o;
+      o.bounds = dom;
+      o.tolerance_px = tol;
+      o.crop = std::array<int, 4>{0, 40, 128, 55};  // the shaft's middle
+      RenderStats st;
+      Image img = render(*s, o, st);
+      int hits = 0;
+      for (int y = 0; y < img.height; ++y) {
+        double amin = 1e9, amax = -1e9;
+        for (int x = 0; x < img.width; ++x) {
+          const float* p = img.at(x, y);
+          if (p[3] == 0) continue;
+          ++hits;
+          EXPECT_LT(std::fabs(p[7]), 0.05) << dom << " " << tol << " at " << x << "," << 40 + y;
+          double a = std::atan2(p[6], p[5]);
+          amin = std::min(amin, a);
+          amax = std::max(amax, a);
+        }
+        // Round: the normal turns across the shaft, by well over 60 degrees.
+        EXPECT_GT(amax - amin, M_PI / 3) << dom << " " << tol << " row " << 40 + y;
+      }
+      EXPECT_GT(hits, 40);
+    }
+  }
+}
+
 /// h(u, v) of the height-field scene below, written again here on purpose:
 /// the reference must not share code with the renderer.
 double field(double x, double y) { return 0.12 * std::sin(9 * x) * std::cos(7 * y) + 0.04; }
