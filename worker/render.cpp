@@ -53,10 +53,39 @@ V3 xform_normal(const M4& inv, V3 n) {
 }
 M4 inverse(const M4& m) { return shading::inverse4(m); }
 
+/// The surface tape's inputs and outputs, resolved once per object: shading
+/// a sample writes registers, it does not look names up.
+struct ShadeSlots {
+  using R3 = std::array<tape::Reg, 3>;
+  R3 P{}, N{}, Ng{}, I{}, E{}, Cs{}, Os{}, ambient{};
+  tape::Reg u = tape::kNoReg, v = tape::kNoReg, s = tape::kNoReg, t = tape::kNoReg;
+  std::vector<R3> L, Cl;  ///< per light the shader sees (ambient ones aside)
+  const std::vector<tape::Reg>* Ci = nullptr;
+  const std::vector<tape::Reg>* Oi = nullptr;
+  ShadeSlots() = default;
+  ShadeSlots(const tape::Tape& tp, int lights) {
+    auto r3 = [&](const std::string& n) {
+      R3 r;
+      for (int c = 0; c < 3; ++c) r[c] = tp.find_input(shading::component_name(n, c));
+      return r;
+    };
+    P = r3("P"), N = r3("N"), Ng = r3("Ng"), I = r3("I"), E = r3("E");
+    Cs = r3("Cs"), Os = r3("Os"), ambient = r3("ambient");
+    u = tp.find_input("u"), v = tp.find_input("v"), s = tp.find_input("s"), t = tp.find_input("t");
+    for (int i = 0; i < lights; ++i) {
+      L.push_back(r3("L" + std::to_string(i)));
+      Cl.push_back(r3("Cl" + std::to_string(i)));
+    }
+    Ci = tp.find_output("Ci");
+    Oi = tp.find_output("Oi");
+  }
+};
+
 struct ObjectData {
   DisplacedSurface surface;
   shading::CompiledShader displacement;
   std::optional<shading::CompiledShader> shader;  ///< surface shader
+  ShadeSlots slots;                               ///< its shade tape's registers
   M4 to_world, to_object;
   double max_scale = 1;
   bool undisplaced = false;  ///< no displacement shader: exact analytic intersection
@@ -304,6 +333,7 @@ Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
                            "surface defaultsurface() { normal Nf = faceforward(normalize(N), I); "
                            "Oi = Os; Ci = Os * Cs * (ambient() + diffuse(Nf)); }",
                            lights, d.to_object);
+    d.slots = ShadeSlots(d.shader->shade, lights);
     d.surface.shape = shape_of(o.shape);
     d.undisplaced = o.displacement.shader.empty();
     d.surface.shader = &d.displacement;
@@ -505,21 +535,25 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
       if (dot(N, dir) > 0) N = mul(N, -1);  // face the viewer for shading and shadows
       // Surface shading in double: lights as inputs.
       tape::Evaluator<double>& sev = *ts.shade[found->object];
-      auto set3 = [&](const std::string& n, V3 v) {
-        for (int c = 0; c < 3; ++c) sev.set_input(shading::component_name(n, c), v[c]);
+      const ShadeSlots& sl = d.slots;
+      auto set1 = [&](tape::Reg r, double value) {
+        if (r != tape::kNoReg) sev.reg(r) = value;
       };
-      set3("P", P);
-      set3("N", N);
-      set3("Ng", N);
-      set3("I", sub(P, cam.eye));
-      set3("E", cam.eye);
-      set3("Cs", {1, 1, 1});
-      set3("Os", {1, 1, 1});
-      set3("ambient", ambient);
-      sev.set_input("u", found->hit.u);
-      sev.set_input("v", found->hit.v);
-      sev.set_input("s", found->hit.u);
-      sev.set_input("t", found->hit.v);
+      auto set3 = [&](const ShadeSlots::R3& r, V3 v) {
+        for (int c = 0; c < 3; ++c) set1(r[c], v[c]);
+      };
+      set3(sl.P, P);
+      set3(sl.N, N);
+      set3(sl.Ng, N);
+      set3(sl.I, sub(P, cam.eye));
+      set3(sl.E, cam.eye);
+      set3(sl.Cs, {1, 1, 1});
+      set3(sl.Os, {1, 1, 1});
+      set3(sl.ambient, ambient);
+      set1(sl.u, found->hit.u);
+      set1(sl.v, found->hit.v);
+      set1(sl.s, found->hit.u);
+      set1(sl.t, found->hit.v);
       int li = 0;
       for (const scene::Light& l : s.lights) {
         if (l.type == "ambient") continue;
@@ -540,13 +574,13 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
           ++ts.rays;
           if (trace(ts, o, L, px * found->hit.t, 0.0, true, tmax)) cl = {0, 0, 0};
         }
-        set3("L" + std::to_string(li), L);
-        set3("Cl" + std::to_string(li), cl);
+        set3(sl.L[li], L);
+        set3(sl.Cl[li], cl);
         ++li;
       }
       sev.run();
-      const auto& ci = *d.shader->shade.find_output("Ci");
-      const auto& oi = *d.shader->shade.find_output("Oi");
+      const auto& ci = *sl.Ci;
+      const auto& oi = *sl.Oi;
       for (int c = 0; c < 3; ++c) acc[c] += sev.reg(ci[c]);
       acc[3] += (sev.reg(oi[0]) + sev.reg(oi[1]) + sev.reg(oi[2])) / 3.0;
       if (k == 0) {
