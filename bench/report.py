@@ -115,7 +115,18 @@ def error_vs_time(runner, cfg, out):
                 methods.append((f"direct-{dom}", tol, ["--bounds", dom, "--tolerance", str(tol)]))
         for n in cfg["tess"]:
             methods.append(("tessellate", n, ["--geometry", "tessellate", "--tessellation", str(n)]))
+        finest = None  # the finest tessellation that ran: (N, peak RSS, metrics)
         for method, param, args in methods:
+            if method == "tessellate" and finest:
+                # "Where memory allows": the mesh grows as N^2; a run whose
+                # predicted peak passes the limit is skipped, not swapped.
+                need = finest[1] * (param / finest[0]) ** 2
+                if need > cfg["mem_limit"]:
+                    rows.append({"scene": name, "size": cfg["size"], "method": method,
+                                 "param": param,
+                                 "status": f"skipped: needs about {need / 2**30:.0f} GiB"})
+                    print(f"[error-vs-time] {name} {method} {param}: skipped (memory)", flush=True)
+                    continue
             exr, stats, status, t = median_time(runner, scene, args, f"{name}-{method}", cfg["reps"])
             row = {"scene": name, "size": cfg["size"], "method": method, "param": param,
                    "status": status}
@@ -124,12 +135,14 @@ def error_vs_time(runner, cfg, out):
                 row.update({"time_s": t, "peak_rss_bytes": stats["peak_rss_bytes"],
                             "geometry_bytes": stats["geometry_bytes"],
                             "range_evals": stats["range_evals"], **m})
-                if method == "tessellate" and param == max(cfg["tess"]):
-                    cross.append((name, param, m))
+                if method == "tessellate":
+                    finest = (param, stats["peak_rss_bytes"], m)
             rows.append(row)
             print(f"[error-vs-time] {name} {method} {param}: {status} "
                   f"{row.get('time_s', 0):.2f} s depth mean {row.get('depth_mean_px', float('nan')):.3f} px",
                   flush=True)
+        if finest:
+            cross.append((name, finest[0], finest[2]))
     keys = ["scene", "size", "method", "param", "status", "time_s", "peak_rss_bytes",
             "geometry_bytes", "range_evals", "depth_mean_px", "depth_p99_px", "depth_max_px",
             "normal_mean_deg", "normal_max_deg", "rmse", "psnr_db", "hit_miss_differ",
@@ -147,7 +160,9 @@ def error_vs_time(runner, cfg, out):
                f"{cfg['ref_tol']} px with Newton refinement. Depth error is |Z - Z_ref| in pixel "
                "footprints over pixels both hit; `hit/miss` is the share of pixels whose coverage "
                "differs from the reference (missed or invented silhouettes); normal error in "
-               "degrees; colour by OpenImageIO's compare. Raw: `docs/results/error-vs-time.csv`.\n")
+               "degrees; colour by OpenImageIO's compare. A tessellation whose peak memory, "
+               f"extrapolated as N^2 from the previous N, would pass {cfg['mem_limit'] / 2**30:.0f} "
+               "GiB is skipped (`--mem-limit-gib`). Raw: `docs/results/error-vs-time.csv`.\n")
     out.append("Cross-check of the reference against the finest tessellation:\n")
     out.append("| scene | N | depth mean px | p99 | hit/miss | normal mean deg | PSNR dB |")
     out.append("|---|---|---|---|---|---|---|")
@@ -443,6 +458,9 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--keep", help="keep the renders in this folder")
+    ap.add_argument("--size", type=int, help="image width and height (quick: 128, full: 256)")
+    ap.add_argument("--mem-limit-gib", type=float, default=8.0,
+                    help="skip a tessellation whose predicted peak memory passes this")
     a = ap.parse_args()
     if a.quick:
         # Affine16 is 3-10x slower than the reduced form: fewer tolerances
@@ -455,18 +473,21 @@ def main():
                    stress_ref_tol=0.1, dce_iters=5000, timeout=120)
     else:
         tols = [4, 2, 1, 0.5, 0.25, 0.1]
-        cfg = dict(scenes=["wave", "nail", "ufo", "multi", "spikes"], size=512, reps=3,
+        cfg = dict(scenes=["wave", "nail", "ufo", "multi", "spikes"], size=256, reps=3,
                    ref_bounds="affine", ref_tol=0.02,
                    domains={"reduced-affine": tols, "affine": tols, "interval": tols},
                    tess=[64, 128, 256, 512, 1024, 2048, 4096], stress_tess=1024,
                    stress_ref_tol=0.05, dce_iters=50000, timeout=600)
+    if a.size:
+        cfg["size"] = a.size
+    cfg["mem_limit"] = a.mem_limit_gib * 2**30
     work = a.keep or tempfile.mkdtemp(prefix="relief-report-")
     os.makedirs(work, exist_ok=True)
     os.makedirs(RESULTS, exist_ok=True)
     runner = Runner(work, cfg["timeout"])
     t0 = datetime.datetime.now()
     out = ["# Error against run time, stability, and the paper's experiments\n",
-           f"Produced by `bench/report.sh{' --quick' if a.quick else ''}` on "
+           f"Produced by `bench/report.sh{''.join(' ' + x for x in sys.argv[1:])}` on "
            f"{datetime.date.today()}: a 2-core shared machine, RelWithDebInfo build. Timings "
            "are comparable only within this run (the machine is noisy); ratios measured side "
            "by side are what count.\n"]
