@@ -84,13 +84,15 @@ float round_up(double x) {
 }
 }  // namespace
 
-CacheNode cache_node(const double lo[3], const double hi[3], bool discontinuous, bool split_u) {
+CacheNode cache_node(const double lo[3], const double hi[3], bool discontinuous, bool split_u,
+                     bool maybe_nan) {
   CacheNode n;
   for (int k = 0; k < 3; ++k) {
     n.lo[k] = round_down(lo[k]);
     n.hi[k] = round_up(hi[k]);
   }
-  n.word = (discontinuous ? CacheNode::kDiscontinuous : 0u) | (split_u ? CacheNode::kSplitU : 0u);
+  n.word = (discontinuous ? CacheNode::kDiscontinuous : 0u) | (split_u ? CacheNode::kSplitU : 0u) |
+           (maybe_nan ? CacheNode::kMaybeNaN : 0u);
   return n;
 }
 

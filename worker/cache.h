@@ -44,21 +44,25 @@ struct CacheNode {
   float lo[3], hi[3];
   /// bit 31: the box's discontinuity flag; bit 30: the cell splits in u;
   /// bit 29: referenced since the last sweep (meaningful in a block's first
-  /// node: the block's bit); bits 0..28: child block index + 1 (0: none).
+  /// node: the block's bit); bit 28: the shader may be NaN in the cell;
+  /// bits 0..27: child block index + 1 (0: none).
   std::uint32_t word;
 
   static constexpr std::uint32_t kDiscontinuous = 1u << 31;
   static constexpr std::uint32_t kSplitU = 1u << 30;
   static constexpr std::uint32_t kReferenced = 1u << 29;
-  static constexpr std::uint32_t kChildMask = (1u << 29) - 1;
+  static constexpr std::uint32_t kMaybeNaN = 1u << 28;
+  static constexpr std::uint32_t kChildMask = (1u << 28) - 1;
   bool discontinuous() const { return word & kDiscontinuous; }
   bool split_u() const { return word & kSplitU; }
+  bool maybe_nan() const { return word & kMaybeNaN; }
 };
 static_assert(sizeof(CacheNode) == 28, "a cache node is 28 bytes");
 
 /// A cell's node from its double bound: each end rounded outward to float
 /// (NaN widens to the whole line), with the flags; no children.
-CacheNode cache_node(const double lo[3], const double hi[3], bool discontinuous, bool split_u);
+CacheNode cache_node(const double lo[3], const double hi[3], bool discontinuous, bool split_u,
+                     bool maybe_nan = false);
 
 struct CacheStats {
   std::uint64_t hits = 0;       ///< cell boxes read from the cache

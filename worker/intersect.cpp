@@ -94,7 +94,7 @@ void Intersector::set_cache(BoxCache* cache) {
 CacheNode Intersector::node(double u0, double u1, double v0, double v1) {
   std::array<double, 2> w{};
   Box b = bound(u0, u1, v0, v1, &w);
-  return cache_node(b.lo.data(), b.hi.data(), b.discontinuous, w[0] >= w[1]);
+  return cache_node(b.lo.data(), b.hi.data(), b.discontinuous, w[0] >= w[1], b.maybe_nan);
 }
 
 namespace {
@@ -273,6 +273,15 @@ std::optional<std::array<double, 3>> Intersector::wall_normal(double u0, double 
   return std::array<double, 3>{n[0] / len, n[1] / len, n[2] / len};
 }
 
+bool Intersector::nan_at(double u, double v) {
+  try {
+    auto p = point(u, v);
+    return std::isnan(p[0]) || std::isnan(p[1]) || std::isnan(p[2]);
+  } catch (const tape::EvalError&) {
+    return false;  // a budget overrun says nothing of NaN: keep the hit
+  }
+}
+
 bool Intersector::jump_seen(double u0, double u1, double v0, double v1, double box_size,
                             double tolerance) {
   // 5 x 5 points of the surface, corners included.
@@ -390,6 +399,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       c.box.hi[k] = n.hi[k];
     }
     c.box.discontinuous = n.discontinuous();
+    c.box.maybe_nan = n.maybe_nan();
     c.split_u = n.split_u();
     ++stats.boxes_tested;
     return slab(r, c.box, c.t0, c.t1);
@@ -460,6 +470,15 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       if (!h.wall) refine(r, c.u0, c.u1, c.v0, c.v1, h);
       if (spurious && !h.refined) {
         ++stats.spurious_walls;
+        continue;
+      }
+      // Where the shader is NaN there is no surface: a leaf that may be NaN,
+      // where Newton failed and the surface at its centre is NaN, is a hole,
+      // as the tessellation's dropped triangles are (the bound of sqrt of a
+      // negative range holds only its defined part, and the box's entry
+      // would show that part as a flat, undisplaced surface).
+      if (!h.refined && c.box.maybe_nan && !h.wall && nan_at(h.u, h.v)) {
+        ++stats.nan_cells;
         continue;
       }
       // A refined hit is exact; an unrefined one is the box's entry, and the

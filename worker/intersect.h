@@ -47,6 +47,8 @@ struct IntersectStats {
   std::uint64_t unresolved = 0;
   /// Flagged cells whose samples showed no jump and Newton no hit: dropped.
   std::uint64_t spurious_walls = 0;
+  /// Leaves dropped because the shader is NaN there (holes, see traverse).
+  std::uint64_t nan_cells = 0;
   std::uint64_t cache_hits = 0;    ///< cell boxes read from the box cache
   std::uint64_t cache_misses = 0;  ///< cell boxes evaluated (every one, with no cache)
 };
@@ -98,6 +100,8 @@ class Intersector {
   bool occluded(const Ray& ray, IntersectStats& stats);
   /// The displaced point at (u, v) (Dual hit tape).
   std::array<double, 3> point(double u, double v);
+  /// Whether the displaced point at (u, v) is NaN.
+  bool nan_at(double u, double v);
   /// Whether points of the surface sampled in the cell spread over enough
   /// of its box (of size `box_size`) to show a true jump.
   bool jump_seen(double u0, double u1, double v0, double v1, double box_size, double tolerance);

@@ -374,9 +374,8 @@ Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
         if (!where.empty()) {
           warnings.push_back("objects[" + std::to_string(i) + "]: the displacement is NaN at " +
                              where +
-                             " (e.g. sqrt or log of a negative number); the direct method bounds "
-                             "its defined part, so where it is NaN the surface shows undisplaced, "
-                             "and tessellation leaves a hole");
+                             " (e.g. sqrt or log of a negative number); where it is NaN the "
+                             "surface has a hole, with either geometry");
         }
       }
     }

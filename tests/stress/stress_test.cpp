@@ -91,13 +91,28 @@ TEST(StressCases, CoverTheListedCases) {
 }
 
 TEST(StressCases, UndefinedValuesAreReportedNotHidden) {
-  // NaN in the displacement: a warning, and finite pixels (checked above).
+  // NaN in the displacement: a warning, finite pixels (checked above), and a
+  // hole where it is NaN (s < 0.5), with either geometry: the direct method
+  // once showed that half flat, where tessellation drops its triangles.
   {
     RenderStats st;
-    render(load("nan"), RenderOptions{}, st);
+    scene::Scene s = load("nan");
+    s.render.shadows = false;
+    Image direct = render(s, RenderOptions{}, st);
     ASSERT_EQ(st.warnings.size(), 1u);
     EXPECT_NE(st.warnings[0].find("NaN"), std::string::npos);
     EXPECT_EQ(st.unresolved_cells, 0u);
+    s.render.geometry = "tessellate";
+    Image tess = render(s, RenderOptions{}, st);
+    int hits = 0, differ = 0;
+    for (int y = 0; y < direct.height; ++y)
+      for (int x = 0; x < direct.width; ++x) {
+        bool a = direct.at(x, y)[3] > 0, b = tess.at(x, y)[3] > 0;
+        hits += a;
+        differ += a != b;
+      }
+    EXPECT_GT(hits, 500);  // the defined half is there
+    EXPECT_LT(differ, direct.width * direct.height / 100) << "coverage differs";
   }
   // An overflow to +inf: cells that stay unbounded are counted, never hits.
   {
