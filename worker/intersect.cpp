@@ -67,9 +67,12 @@ struct Intersector::Impl {
   tape::Evaluator<ReducedAffine> ra;
   tape::Evaluator<Affine> af;
   tape::Evaluator<Interval> iv;
+  /// The bounding tape (P only) in Dual: Newton and the surface samples
+  /// need P and its parameter derivatives, never N (the shading normal is
+  /// the renderer's, from the hit tape).
   tape::Evaluator<Dual> dual;
   geo::GlobalInputs bound_in, hit_in;    ///< resolved once: binding is per cell
-  const std::vector<tape::Reg>* hit_P;   ///< the hit tape's P output, resolved once
+  const std::vector<tape::Reg>* hit_P;   ///< P's registers in `dual`, resolved once
   std::vector<Cell> stack;               ///< traversal scratch, reused by every ray
   BoxCache* cache = nullptr;             ///< the thread's pool (not owned)
   std::uint32_t root = BoxCache::kNone;  ///< this object's root node in it
@@ -77,10 +80,10 @@ struct Intersector::Impl {
       : ra(sh.bound),
         af(sh.bound),
         iv(sh.bound),
-        dual(sh.hit),
+        dual(sh.bound),
         bound_in(sh.bound),
-        hit_in(sh.hit),
-        hit_P(sh.hit.find_output("P")) {}
+        hit_in(sh.bound),
+        hit_P(sh.bound.find_output("P")) {}
 };
 
 Intersector::Intersector(const DisplacedSurface& s) : impl_(new Impl(*s.shader)), s_(s) {}
@@ -310,7 +313,7 @@ bool Intersector::jump_seen(double u0, double u1, double v0, double v1, double b
 /// is kept only if it converges inside the (slightly grown) cell.
 bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h) {
   tape::Evaluator<Dual>& ev = impl_->dual;
-  const auto& P = *s_.shader->hit.find_output("P");
+  const auto& P = *impl_->hit_P;
   double u = 0.5 * (u0 + u1), v = 0.5 * (v0 + v1), t = h.t;
   bool converged = false;
   double last_residual = 0.0, last_scale = 0.0;
