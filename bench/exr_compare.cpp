@@ -2,6 +2,11 @@
 // in pixel footprints (mean, 99th percentile, max) over pixels both hit, the
 // normal error in degrees, colour RMSE and PSNR over R G B, the fraction of
 // pixels whose hit/miss differs, and a count of non-finite R G B A values.
+// The depth maximum is also given over interior pixels: those whose 3 x 3
+// neighbourhood is hit in both images, with the reference's 1/Z smooth there
+// (second differences within 2% of it). At a silhouette a ray that passes within
+// the tolerance of an edge may hit it in one image and the surface far behind
+// in the other: its depth error says nothing of the method's accuracy.
 //   build/bin/exr_compare TEST.exr REF.exr FOOTPRINT_PER_UNIT_DEPTH [--json]
 // Without --json it prints one CSV row: depth mean, depth max, hit/miss.
 #include <OpenImageIO/imagebuf.h>
@@ -60,7 +65,28 @@ int main(int argc, char** argv) {
   }
   double fp = std::atof(argv[3]);
   std::vector<double> depth;
-  double sum = 0, mx = 0, nsum = 0, nmax = 0, se = 0;
+  double sum = 0, mx = 0, mx_interior = 0, nsum = 0, nmax = 0, se = 0;
+  std::size_t interior = 0;
+  auto hit = [](const Img& m, int x, int y) {
+    return m.at(static_cast<std::size_t>(y) * m.w + x, m.a) > 0;
+  };
+  auto inv_z = [&](int x, int y) {
+    return 1.0 / ref.at(static_cast<std::size_t>(y) * ref.w + x, ref.z);
+  };
+  auto is_interior = [&](int x, int y) {
+    if (x < 1 || y < 1 || x + 1 >= ref.w || y + 1 >= ref.h) return false;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx)
+        if (!hit(t, x + dx, y + dy) || !hit(ref, x + dx, y + dy)) return false;
+    // 1/Z is affine in the image over a plane: its second differences through
+    // the pixel stay small on a smooth surface and jump at an occluding edge.
+    double c = inv_z(x, y);
+    for (auto [dx, dy] : {std::pair{1, 0}, {0, 1}, {1, 1}, {1, -1}}) {
+      double d2 = inv_z(x - dx, y - dy) + inv_z(x + dx, y + dy) - 2 * c;
+      if (!(std::fabs(d2) <= 0.02 * c)) return false;
+    }
+    return true;
+  };
   long differ = 0, nonfinite = 0, normals = 0;
   std::size_t n = static_cast<std::size_t>(t.w) * t.h;
   for (std::size_t i = 0; i < n; ++i) {
@@ -86,6 +112,10 @@ int main(int argc, char** argv) {
     depth.push_back(e);
     sum += e;
     mx = std::max(mx, e);
+    if (is_interior(static_cast<int>(i % t.w), static_cast<int>(i / t.w))) {
+      ++interior;
+      mx_interior = std::max(mx_interior, e);
+    }
     if (t.nx >= 0 && ref.nx >= 0) {
       double a[3] = {t.at(i, t.nx), t.at(i, t.ny), t.at(i, t.nz)};
       double b[3] = {ref.at(i, ref.nx), ref.at(i, ref.ny), ref.at(i, ref.nz)};
@@ -128,7 +158,9 @@ int main(int argc, char** argv) {
   std::printf(
       "{\"depth_mean_px\":%.6g,\"depth_p99_px\":%.6g,\"depth_max_px\":%.6g,"
       "\"normal_mean_deg\":%.6g,\"normal_max_deg\":%.6g,\"rmse\":%.6g,\"psnr_db\":%.4g,"
-      "\"hit_miss_differ\":%.6g,\"nonfinite_rgba\":%ld,\"pixels_both_hit\":%zu}\n",
-      mean, p99, mx, normals ? nsum / normals : 0.0, nmax, rmse, psnr, hm, nonfinite, depth.size());
+      "\"hit_miss_differ\":%.6g,\"nonfinite_rgba\":%ld,\"pixels_both_hit\":%zu,"
+      "\"depth_max_interior_px\":%.6g,\"pixels_interior\":%zu}\n",
+      mean, p99, mx, normals ? nsum / normals : 0.0, nmax, rmse, psnr, hm, nonfinite, depth.size(),
+      mx_interior, interior);
   return 0;
 }

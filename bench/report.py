@@ -145,6 +145,7 @@ def error_vs_time(runner, cfg, out):
             cross.append((name, finest[0], finest[2]))
     keys = ["scene", "size", "method", "param", "status", "time_s", "peak_rss_bytes",
             "geometry_bytes", "range_evals", "depth_mean_px", "depth_p99_px", "depth_max_px",
+            "depth_max_interior_px",
             "normal_mean_deg", "normal_max_deg", "rmse", "psnr_db", "hit_miss_differ",
             "nonfinite_rgba"]
     with open(os.path.join(RESULTS, "error-vs-time.csv"), "w", newline="") as f:
@@ -158,7 +159,11 @@ def error_vs_time(runner, cfg, out):
                f"time the median of {cfg['reps']} (`time_s` of `--stats`: compilation, BVH build, "
                f"any tessellation, the render). Reference: direct {cfg['ref_bounds']} at "
                f"{cfg['ref_tol']} px with Newton refinement. Depth error is |Z - Z_ref| in pixel "
-               "footprints over pixels both hit; `hit/miss` is the share of pixels whose coverage "
+               "footprints over pixels both hit. `max interior` leaves out silhouette pixels "
+               "(a miss in the 3 x 3 neighbourhood of either image, or the reference's 1/Z not "
+               "smooth there): at a silhouette a ray within the tolerance of an edge may hit it in "
+               "one image and the surface far behind in the other, so `max` there measures the "
+               "edge's position, not the depth. `hit/miss` is the share of pixels whose coverage "
                "differs from the reference (missed or invented silhouettes); normal error in "
                "degrees; colour by OpenImageIO's compare. A tessellation whose peak memory, "
                f"extrapolated as N^2 from the previous N, would pass {cfg['mem_limit'] / 2**30:.0f} "
@@ -178,17 +183,18 @@ def error_vs_time(runner, cfg, out):
         if name in plots:
             out.append(f"![{name}: depth error against time]({plots[name]})\n")
         out.append("| method | tol px / N | time s | peak RSS MiB | geometry KiB | range evals | "
-                   "depth mean px | p99 | max | normal deg | PSNR dB | hit/miss |")
-        out.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+                   "depth mean px | p99 | max | max interior | normal deg | PSNR dB | hit/miss |")
+        out.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in sub:
             if r["status"] != "ok":
-                out.append(f"| {r['method']} | {r['param']} | {r['status']} | | | | | | | | | |")
+                out.append(f"| {r['method']} | {r['param']} | {r['status']} | | | | | | | | | | |")
                 continue
             out.append(
                 f"| {r['method']} | {r['param']} | {r['time_s']:.2f} | "
                 f"{r['peak_rss_bytes'] / 2**20:.0f} | {r['geometry_bytes'] / 1024:.1f} | "
                 f"{r['range_evals']} | {r['depth_mean_px']:.3f} | {r['depth_p99_px']:.3f} | "
-                f"{r['depth_max_px']:.2f} | {r['normal_mean_deg']:.2f} | {r['psnr_db']:.1f} | "
+                f"{r['depth_max_px']:.2f} | {r['depth_max_interior_px']:.2f} | "
+                f"{r['normal_mean_deg']:.2f} | {r['psnr_db']:.1f} | "
                 f"{r['hit_miss_differ']:.4f} |")
         out.append("")
     return rows
@@ -422,9 +428,10 @@ def savings(runner, cfg, out):
         out.append("")
     # Shipping only the referenced shaders.
     out.append("### Shipping only the referenced shaders\n")
-    out.append("What a farm job carries: the scene with the shaders its objects use inline "
-               "(`relief::job::inline_scene`), against inlining every shader the scene file "
-               "declares. Computed from the scene files.\n")
+    out.append("What a farm job carries: the scene with only the shaders its objects use "
+               "inline (what `relief::job::inline_scene` ships), against shipping the whole stock "
+               "library (`shaders/lib`) with it. Computed from the scene and shader files: JSON "
+               "bytes.\n")
     out.append("| scene | declared shaders | used | bytes, all inline | bytes, used only |")
     out.append("|---|---|---|---|---|")
     for name in cfg["scenes"]:
