@@ -1,14 +1,18 @@
 // What dead-code elimination per pass saves: for each stock displacement
-// shader, the tape lengths of the full tape (every output) and of the
-// bounding tape (P only), and the time of one reduced-affine box evaluation
-// on each, measured side by side. Prints CSV:
-//   shader,full_len,bound_len,full_ns,bound_ns
+// shader, the tape lengths of the full tape (every output), of the hit tape
+// (P and N) and of the bounding tape (P only); the time of one reduced-affine
+// box evaluation on the full and the bounding tape; and the time of one Newton
+// step's Dual evaluation on the hit tape and on the bounding tape (which the
+// intersector runs: Newton needs P and its derivatives, not N), all measured
+// side by side. Prints CSV:
+//   shader,full_len,bound_len,full_ns,bound_ns,hit_len,hit_dual_ns,bound_dual_ns
 //   build/bin/dce_bench [ITERATIONS]
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <type_traits>
 
 #include "shaders/compile/compile.h"
 #include "shaders/lang/stock_library.h"
@@ -19,8 +23,9 @@
 namespace relief {
 namespace {
 
-double ns_per_box(const tape::Tape& tape, int iterations) {
-  tape::Evaluator<ReducedAffine> ev(tape);
+template <class T>
+double ns_per_eval(const tape::Tape& tape, int iterations) {
+  tape::Evaluator<T> ev(tape);
   geo::ShapeParams patch;
   geo::GlobalInputs in(tape);
   double best = 1e300;
@@ -28,8 +33,14 @@ double ns_per_box(const tape::Tape& tape, int iterations) {
     auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < iterations; ++i) {
       double u0 = (i % 97) / 100.0, v0 = (i % 89) / 100.0;
-      ReducedAffine u = parameter<ReducedAffine>(u0, u0 + 0.01, 0);
-      ReducedAffine v = parameter<ReducedAffine>(v0, v0 + 0.01, 1);
+      T u, v;
+      if constexpr (std::is_same_v<T, Dual>) {
+        u = Dual::variable(u0 + 0.005, 0);
+        v = Dual::variable(v0 + 0.005, 1);
+      } else {
+        u = parameter<T>(u0, u0 + 0.01, 0);
+        v = parameter<T>(v0, v0 + 0.01, 1);
+      }
       auto sp = geo::evaluate(patch, u, v);
       geo::bind_globals(ev, in, sp, u, v, 0.01, 0.01, {0, 0, 0});
       ev.run();
@@ -47,7 +58,7 @@ double ns_per_box(const tape::Tape& tape, int iterations) {
 int main(int argc, char** argv) {
   using namespace relief;
   int iterations = argc > 1 ? std::atoi(argv[1]) : 20000;
-  std::printf("shader,full_len,bound_len,full_ns,bound_ns\n");
+  std::printf("shader,full_len,bound_len,full_ns,bound_ns,hit_len,hit_dual_ns,bound_dual_ns\n");
   for (const char* name : {"wave", "dented", "nail", "ufo", "threads"}) {
     std::ifstream in(std::string(RELIEF_SOURCE_DIR) + "/shaders/lib/" + name + ".sl");
     std::stringstream ss;
@@ -59,8 +70,12 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s", d.to_string().c_str());
       return 1;
     }
-    double full = ns_per_box(sh->full, iterations), bound = ns_per_box(sh->bound, iterations);
-    std::printf("%s,%zu,%zu,%.1f,%.1f\n", name, sh->full.length(), sh->bound.length(), full, bound);
+    double full = ns_per_eval<ReducedAffine>(sh->full, iterations);
+    double bound = ns_per_eval<ReducedAffine>(sh->bound, iterations);
+    double hit_dual = ns_per_eval<Dual>(sh->hit, iterations);
+    double bound_dual = ns_per_eval<Dual>(sh->bound, iterations);
+    std::printf("%s,%zu,%zu,%.1f,%.1f,%zu,%.1f,%.1f\n", name, sh->full.length(), sh->bound.length(),
+                full, bound, sh->hit.length(), hit_dual, bound_dual);
   }
   return 0;
 }

@@ -371,15 +371,21 @@ def savings(runner, cfg, out):
     rows = list(csv.DictReader(p.stdout.splitlines()))
     out.append("### Dead-code elimination per pass\n")
     out.append("The bounding pass needs P only; its tape is the full tape with everything else "
-               "(N, calculatenormal, its derivative chain) removed. Time of one reduced-affine box "
-               f"evaluation on each tape, best of 5 runs of {cfg['dce_iters']} boxes "
-               "(`build/bin/dce_bench`).\n")
-    out.append("| shader | full tape | bound tape | full ns/box | bound ns/box | saved |")
-    out.append("|---|---|---|---|---|---|")
+               "(N, calculatenormal, its derivative chain) removed. Newton, and the surface "
+               "samples of the wall and NaN tests, need P and its parameter derivatives only: "
+               "they run the same bounding tape in Dual numbers, not the hit tape (P and N), "
+               "which only the shading normal needs. Time of one reduced-affine box evaluation "
+               "and of one Newton step's Dual evaluation on each tape, best of 5 runs of "
+               f"{cfg['dce_iters']} (`build/bin/dce_bench`).\n")
+    out.append("| shader | full tape | bound tape | full ns/box | bound ns/box | saved | "
+               "hit tape | hit ns/Newton step | bound ns/Newton step | saved |")
+    out.append("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         full, bound = float(r["full_ns"]), float(r["bound_ns"])
+        hd, bd = float(r["hit_dual_ns"]), float(r["bound_dual_ns"])
         out.append(f"| {r['shader']} | {r['full_len']} | {r['bound_len']} | {full:.0f} | "
-                   f"{bound:.0f} | {100 * (1 - bound / full):.0f}% |")
+                   f"{bound:.0f} | {100 * (1 - bound / full):.0f}% | {r['hit_len']} | {hd:.0f} | "
+                   f"{bd:.0f} | {100 * (1 - bd / hd):.0f}% |")
     out.append("")
     # Analytic intersection of undisplaced objects.
     scene = load_scene(os.path.join(ROOT, "scenes", "multi.json"))
