@@ -420,17 +420,26 @@ def savings(runner, cfg, out):
     on["render"]["shadows"] = True
     off = json.loads(json.dumps(scene))
     off["render"]["shadows"] = False
+    # The same scene with a surface shader that reads no light.
+    dark = json.loads(json.dumps(on))
+    dark["shaders"]["__constant"] = {"source": "surface constant() { Oi = Os; Ci = Os * Cs; }"}
+    for o in dark["objects"]:
+        o["surface"] = {"shader": "__constant"}
     _, a, s1, ta = median_time(runner, on, [], "shadows-on", cfg["reps"])
     _, b, s2, tb = median_time(runner, off, [], "shadows-off", cfg["reps"])
+    _, c, s3, tc = median_time(runner, dark, [], "shadows-unread", cfg["reps"])
     out.append("### Shadow rays\n")
-    if s1 == "ok" and s2 == "ok":
+    if s1 == "ok" and s2 == "ok" and s3 == "ok":
         out.append(f"wave at {cfg['size']}x{cfg['size']}: a scene with `shadows: false` traces no "
                    "shadow ray; an ambient light never does; a light behind the surface "
-                   "(N.L <= 0) casts none.\n")
-        out.append("| shadows | time s | rays | range evals |")
-        out.append("|---|---|---|---|")
-        out.append(f"| on | {ta:.2f} | {a['rays']} | {a['range_evals']} |")
-        out.append(f"| off | {tb:.2f} | {b['rays']} | {b['range_evals']} |")
+                   "(N.L <= 0) casts none; nor does a light whose `Cl` the surface shader never "
+                   "reads (the last row: wave with a constant surface shader, shadows on).\n")
+        out.append("| shadows | time s | rays | boxes tested | range evals |")
+        out.append("|---|---|---|---|---|")
+        out.append(f"| on | {ta:.2f} | {a['rays']} | {a['boxes_tested']} | {a['range_evals']} |")
+        out.append(f"| off | {tb:.2f} | {b['rays']} | {b['boxes_tested']} | {b['range_evals']} |")
+        out.append(f"| on, light unread | {tc:.2f} | {c['rays']} | {c['boxes_tested']} | "
+                   f"{c['range_evals']} |")
         out.append("")
     # Shipping only the referenced shaders.
     out.append("### Shipping only the referenced shaders\n")

@@ -60,6 +60,9 @@ struct ShadeSlots {
   R3 P{}, N{}, Ng{}, I{}, E{}, Cs{}, Os{}, ambient{};
   tape::Reg u = tape::kNoReg, v = tape::kNoReg, s = tape::kNoReg, t = tape::kNoReg;
   std::vector<R3> L, Cl;  ///< per light the shader sees (ambient ones aside)
+  /// Per light: whether the shader reads its Cl at all (else no shadow ray:
+  /// nothing would see its answer).
+  std::vector<bool> reads_cl;
   const std::vector<tape::Reg>* Ci = nullptr;
   const std::vector<tape::Reg>* Oi = nullptr;
   ShadeSlots() = default;
@@ -75,6 +78,8 @@ struct ShadeSlots {
     for (int i = 0; i < lights; ++i) {
       L.push_back(r3("L" + std::to_string(i)));
       Cl.push_back(r3("Cl" + std::to_string(i)));
+      reads_cl.push_back(Cl.back()[0] != tape::kNoReg || Cl.back()[1] != tape::kNoReg ||
+                         Cl.back()[2] != tape::kNoReg);
     }
     Ci = tp.find_output("Ci");
     Oi = tp.find_output("Oi");
@@ -559,7 +564,7 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
         V3 L = l.type == "point" ? sub(l.from, P) : sub(l.from, l.to);
         V3 cl = mul(l.color, l.intensity);
         if (l.type == "point") cl = mul(cl, 1.0 / std::max(dot(L, L), 1e-300));
-        if (s.render.shadows && dot(L, N) > 0) {
+        if (s.render.shadows && sl.reads_cl[li] && dot(L, N) > 0) {
           // Offset along the normal, from the bounds' errors: the hit point is
           // within hit.error of the surface, and the shadow ray's own leaves
           // are boxes up to tolerance_px footprints wide (their diagonal),

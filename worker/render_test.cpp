@@ -149,6 +149,39 @@ TEST(Render, UndisplacedSphereDepthIsAnalytic) {
   check_sphere_depth(*s, 1.0);
 }
 
+TEST(Render, NoShadowRayForALightTheSurfaceShaderDoesNotRead) {
+  // A constant surface shader reads no light: its shadow rays would answer
+  // nobody, so none is traced, and the image equals the one without shadows.
+  auto scene_with = [](const char* surface, bool shadows) {
+    std::vector<scene::Error> errs;
+    auto s = scene::parse_scene(std::string(R"({
+      "camera": {"eye": [0, -3, 2], "look_at": [0, 0, 0], "up": [0, 0, 1], "fov_deg": 40,
+                 "width": 32, "height": 32},
+      "render": {"tile": 8, "shadows": )") +
+                                    (shadows ? "true" : "false") + R"(},
+      "shaders": {"d": {"source": "displacement d() { P += 0.05 * snoise(P * 4) * normalize(N); }"},
+                  "s": {"source": ")" +
+                                    surface + R"("}},
+      "lights": [{"type": "distant", "from": [1, -1, 2], "to": [0, 0, 0]}],
+      "objects": [{"shape": {"type": "sphere", "radius": 1}, "displacement": {"shader": "d"},
+                   "surface": {"shader": "s"}}]})",
+                                "", errs);
+    EXPECT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
+    return *s;
+  };
+  const char* constant = "surface c() { Oi = Os; Ci = Os * Cs * 0.5; }";
+  const char* diffuse =
+      "surface m() { normal Nf = faceforward(normalize(N), I); Oi = Os; Ci = Os * diffuse(Nf); }";
+  RenderStats on, off, lit;
+  Image a = render(scene_with(constant, true), RenderOptions{}, on);
+  Image b = render(scene_with(constant, false), RenderOptions{}, off);
+  render(scene_with(diffuse, true), RenderOptions{}, lit);
+  EXPECT_EQ(on.rays, off.rays);  // camera rays only
+  EXPECT_EQ(off.rays, 32u * 32u);
+  EXPECT_GT(lit.rays, on.rays + 100);  // the diffuse shader's lit pixels trace one each
+  EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)), 0);
+}
+
 TEST(Render, DirectIntersectionOfAFlatDisplacementStaysWithinTolerance) {
   // The same sphere through the range machinery: Newton refines most pixels,
   // and the rest (near the pole, where the parameterization is singular)
