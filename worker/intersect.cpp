@@ -179,12 +179,12 @@ std::array<double, 3> Intersector::point(double u, double v) {
 
 std::optional<std::array<double, 3>> Intersector::wall_normal(double u0, double u1, double v0,
                                                               double v1) {
-  // 9 x 9 points of the surface over the cell, split in two by 2-means (the
+  // 5 x 5 points of the surface over the cell, split in two by 2-means (the
   // two sides of the jump). The wall joins the sides: it contains the jump J
   // between their centres and the world tangent T of the curve in parameter
   // space that separates them (fitted through the midpoints of the sample
   // pairs that straddle it). Its normal is T x J.
-  constexpr int kN = 9;
+  constexpr int kN = 5;
   std::array<std::array<double, 3>, kN * kN> p;
   auto uv = [&](int i, int j) {
     return std::array<double, 2>{u0 + (u1 - u0) * i / (kN - 1), v0 + (v1 - v0) * j / (kN - 1)};
