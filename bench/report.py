@@ -248,10 +248,11 @@ def stress(runner, cfg, out):
                f"{cfg['stress_ref_tol']} px. A render is stopped after {runner.timeout} s "
                "(a hang). `non-finite` counts NaN/Inf values in R G B A; `unresolved` the cells "
                "whose bound stayed unbounded or NaN (left out, with a warning); `hit/miss` the "
-               "share of pixels whose coverage differs from the reference (missed features).\n")
+               "share of pixels whose coverage differs from the reference (missed features); "
+               "`max interior` the depth maximum away from silhouettes (section 1).\n")
     out.append("| case | method | status | time s | non-finite | unresolved | depth mean px | "
-               "max | hit/miss |")
-    out.append("|---|---|---|---|---|---|---|---|---|")
+               "max | max interior | hit/miss |")
+    out.append("|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for name in names:
         scene = load_scene(os.path.join(d, name + ".json"))
@@ -271,10 +272,11 @@ def stress(runner, cfg, out):
                 row["unresolved"] = stats.get("unresolved_cells", 0)
                 out.append(f"| {name} | {method} | ok | {t:.2f} | {m['nonfinite_rgba']} | "
                            f"{row['unresolved']} | {m['depth_mean_px']:.3f} | "
-                           f"{m['depth_max_px']:.2f} | {m['hit_miss_differ']:.4f} |")
+                           f"{m['depth_max_px']:.2f} | {m['depth_max_interior_px']:.2f} | "
+                           f"{m['hit_miss_differ']:.4f} |")
             else:
                 why = status if status != "ok" else "reference: " + rstatus
-                out.append(f"| {name} | {method} | {why} | | | | | | |")
+                out.append(f"| {name} | {method} | {why} | | | | | | | |")
             rows.append(row)
             print(f"[stress] {name} {method}: {status}", flush=True)
     out.append("")
