@@ -71,8 +71,8 @@ struct Intersector::Impl {
   /// need P and its parameter derivatives, never N (the shading normal is
   /// the renderer's, from the hit tape).
   tape::Evaluator<Dual> dual;
-  geo::GlobalInputs bound_in, hit_in;    ///< resolved once: binding is per cell
-  const std::vector<tape::Reg>* hit_P;   ///< P's registers in `dual`, resolved once
+  geo::GlobalInputs bound_in, dual_in;   ///< resolved once: binding is per cell
+  const std::vector<tape::Reg>* dual_P;  ///< P's registers in `dual`, resolved once
   std::vector<Cell> stack;               ///< traversal scratch, reused by every ray
   BoxCache* cache = nullptr;             ///< the thread's pool (not owned)
   std::uint32_t root = BoxCache::kNone;  ///< this object's root node in it
@@ -82,8 +82,8 @@ struct Intersector::Impl {
         iv(sh.bound),
         dual(sh.bound),
         bound_in(sh.bound),
-        hit_in(sh.bound),
-        hit_P(sh.bound.find_output("P")) {}
+        dual_in(sh.bound),
+        dual_P(sh.bound.find_output("P")) {}
 };
 
 Intersector::Intersector(const DisplacedSurface& s) : impl_(new Impl(*s.shader)), s_(s) {}
@@ -171,9 +171,9 @@ std::array<double, 3> Intersector::point(double u, double v) {
   tape::Evaluator<Dual>& ev = impl_->dual;
   Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
   auto sp = geo::evaluate(s_.shape, du, dv);
-  geo::bind_globals(ev, impl_->hit_in, sp, du, dv, 0.0, 0.0, {0, 0, 0});
+  geo::bind_globals(ev, impl_->dual_in, sp, du, dv, 0.0, 0.0, {0, 0, 0});
   ev.run();
-  const auto& P = *impl_->hit_P;
+  const auto& P = *impl_->dual_P;
   return {ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v};
 }
 
@@ -238,29 +238,27 @@ std::optional<std::array<double, 3>> Intersector::wall_normal(double u0, double 
   double lv = std::sqrt(sp.dPdv.x * sp.dPdv.x + sp.dPdv.y * sp.dPdv.y + sp.dPdv.z * sp.dPdv.z);
   if (!(lu > 0) || !(lv > 0)) return std::nullopt;
   // Midpoints of the straddling pairs, then their principal direction.
-  std::vector<std::array<double, 2>> m;
+  std::array<std::array<double, 2>, 2 * kN*(kN - 1)> m;
+  int nm = 0;
+  auto straddle = [&](int i0, int j0, int i1, int j1) {
+    if (side[j0 * kN + i0] == side[j1 * kN + i1]) return;
+    auto a = uv(i0, j0), b = uv(i1, j1);
+    m[nm++] = {0.5 * (a[0] + b[0]) * lu, 0.5 * (a[1] + b[1]) * lv};
+  };
   for (int j = 0; j < kN; ++j)
     for (int i = 0; i < kN; ++i) {
-      int n = j * kN + i;
-      auto a = uv(i, j);
-      if (i + 1 < kN && side[n] != side[n + 1]) {
-        auto b = uv(i + 1, j);
-        m.push_back({0.5 * (a[0] + b[0]) * lu, 0.5 * (a[1] + b[1]) * lv});
-      }
-      if (j + 1 < kN && side[n] != side[n + kN]) {
-        auto b = uv(i, j + 1);
-        m.push_back({0.5 * (a[0] + b[0]) * lu, 0.5 * (a[1] + b[1]) * lv});
-      }
+      if (i + 1 < kN) straddle(i, j, i + 1, j);
+      if (j + 1 < kN) straddle(i, j, i, j + 1);
     }
-  if (m.size() < 2) return std::nullopt;
+  if (nm < 2) return std::nullopt;
   double mx = 0, my = 0;
-  for (auto& q : m) mx += q[0], my += q[1];
-  mx /= m.size(), my /= m.size();
+  for (int k = 0; k < nm; ++k) mx += m[k][0], my += m[k][1];
+  mx /= nm, my /= nm;
   double sxx = 0, syy = 0, sxy = 0;
-  for (auto& q : m) {
-    sxx += (q[0] - mx) * (q[0] - mx);
-    syy += (q[1] - my) * (q[1] - my);
-    sxy += (q[0] - mx) * (q[1] - my);
+  for (int k = 0; k < nm; ++k) {
+    sxx += (m[k][0] - mx) * (m[k][0] - mx);
+    syy += (m[k][1] - my) * (m[k][1] - my);
+    sxy += (m[k][0] - mx) * (m[k][1] - my);
   }
   // Principal eigenvector of [[sxx, sxy], [sxy, syy]].
   double theta = 0.5 * std::atan2(2 * sxy, sxx - syy);
@@ -313,14 +311,14 @@ bool Intersector::jump_seen(double u0, double u1, double v0, double v1, double b
 /// is kept only if it converges inside the (slightly grown) cell.
 bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h) {
   tape::Evaluator<Dual>& ev = impl_->dual;
-  const auto& P = *impl_->hit_P;
+  const auto& P = *impl_->dual_P;
   double u = 0.5 * (u0 + u1), v = 0.5 * (v0 + v1), t = h.t;
   bool converged = false;
   double last_residual = 0.0, last_scale = 0.0;
   for (int it = 0; it < 12; ++it) {
     Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
     auto sp = geo::evaluate(s_.shape, du, dv);
-    geo::bind_globals(ev, impl_->hit_in, sp, du, dv, u1 - u0, v1 - v0, {0, 0, 0});
+    geo::bind_globals(ev, impl_->dual_in, sp, du, dv, u1 - u0, v1 - v0, {0, 0, 0});
     try {
       ev.run();
     } catch (const tape::EvalError&) {
