@@ -4,7 +4,8 @@
 //
 // A node is 28 bytes: the cell's box as 6 floats rounded outward from the
 // double range bound, and one 32-bit word that holds the index of its block
-// of children and three flags. Our traversal splits one parameter per level
+// of children and four flags (discontinuous, split in u, referenced, may be
+// NaN). Our traversal splits one parameter per level
 // (the one whose affine coefficients widen the box most, DESIGN section 1),
 // so a block holds the 2 children of a split, not the paper's 4; two levels
 // of this tree are one level of the paper's quadtree. Blocks are 56 bytes and

@@ -31,7 +31,7 @@ TEST(Cache, NodeIsTwentyEightBytesAndRoundsOutward) {
       lo[k] = uni(rng);
       hi[k] = lo[k] + std::fabs(uni(rng)) * 1e-6;
     }
-    CacheNode n = cache_node(lo, hi, i & 1, i & 2);
+    CacheNode n = cache_node(lo, hi, i & 1, i & 2, i & 4);
     for (int k = 0; k < 3; ++k) {
       ASSERT_LE(static_cast<double>(n.lo[k]), lo[k]);
       ASSERT_GE(static_cast<double>(n.hi[k]), hi[k]);
@@ -41,6 +41,7 @@ TEST(Cache, NodeIsTwentyEightBytesAndRoundsOutward) {
     }
     EXPECT_EQ(n.discontinuous(), bool(i & 1));
     EXPECT_EQ(n.split_u(), bool(i & 2));
+    EXPECT_EQ(n.maybe_nan(), bool(i & 4));
     EXPECT_EQ(n.word & CacheNode::kChildMask, 0u);
   }
   double lo[3] = {std::nan(""), 1e300, -1e300}, hi[3] = {std::nan(""), 1e300, -1e300};
@@ -250,6 +251,36 @@ void expect_same(const Image& a, const Image& b, const std::string& what) {
   ASSERT_EQ(a.pixels.size(), b.pixels.size());
   EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)), 0)
       << what;
+}
+
+TEST(Cache, NanHoleIsTheSameForEveryCacheSize) {
+  // The may-be-NaN flag travels in the node word: a node attached, read back
+  // or kept through evictions must keep it, or the NaN half of the surface
+  // (a hole) would come back flat with the cache on.
+  std::vector<scene::Error> errs;
+  auto s = scene::load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/stress/nan.json", errs);
+  ASSERT_TRUE(s);
+  s->render.shadows = false;
+  s->render.cache_bytes = 0;
+  s->camera.spp = 16;  // a pixel's samples share leaves: read back from the cache
+  RenderOptions o;
+  o.threads = 2;
+  RenderStats st0;
+  Image ref = render(*s, o, st0);
+  int hits = 0, w = ref.width, h = ref.height;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) hits += ref.at(x, y)[3] > 0;
+  ASSERT_GT(hits, 500);
+  ASSERT_LT(hits, w * h / 4);  // the hole: without it the patch covers about a third
+  for (const char* policy : {"paper", "clock"})
+    for (long long limit : {512ll, 4096ll, 204800ll, -1ll}) {
+      s->render.cache_bytes = limit;
+      s->render.cache_policy = policy;
+      RenderStats st;
+      Image img = render(*s, o, st);
+      EXPECT_GT(st.cache_hits, 0u);
+      expect_same(ref, img, std::string(policy) + " " + std::to_string(limit));
+    }
 }
 
 TEST(Cache, RenderIsBitIdenticalForEverySizePolicyAndOrder) {

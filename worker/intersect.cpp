@@ -167,11 +167,11 @@ Box Intersector::bound(double u0, double u1, double v0, double v1, std::array<do
   }
 }
 
-std::array<double, 3> Intersector::point(double u, double v) {
+std::array<double, 3> Intersector::point(double u, double v, double du_width, double dv_width) {
   tape::Evaluator<Dual>& ev = impl_->dual;
   Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
   auto sp = geo::evaluate(s_.shape, du, dv);
-  geo::bind_globals(ev, impl_->dual_in, sp, du, dv, 0.0, 0.0, {0, 0, 0});
+  geo::bind_globals(ev, impl_->dual_in, sp, du, dv, du_width, dv_width, {0, 0, 0});
   ev.run();
   const auto& P = *impl_->dual_P;
   return {ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v};
@@ -193,7 +193,7 @@ std::optional<std::array<double, 3>> Intersector::wall_normal(double u0, double 
     for (int j = 0; j < kN; ++j)
       for (int i = 0; i < kN; ++i) {
         auto q = uv(i, j);
-        p[j * kN + i] = point(q[0], q[1]);
+        p[j * kN + i] = point(q[0], q[1], u1 - u0, v1 - v0);
         for (double x : p[j * kN + i])
           if (!std::isfinite(x)) return std::nullopt;
       }
@@ -274,9 +274,10 @@ std::optional<std::array<double, 3>> Intersector::wall_normal(double u0, double 
   return std::array<double, 3>{n[0] / len, n[1] / len, n[2] / len};
 }
 
-bool Intersector::nan_at(double u, double v) {
+bool Intersector::nan_at(double u0, double u1, double v0, double v1) {
   try {
-    auto p = point(u, v);
+    // At the centre, with the cell's widths as du and dv, as Newton binds them.
+    auto p = point(0.5 * (u0 + u1), 0.5 * (v0 + v1), u1 - u0, v1 - v0);
     return std::isnan(p[0]) || std::isnan(p[1]) || std::isnan(p[2]);
   } catch (const tape::EvalError&) {
     return false;  // a budget overrun says nothing of NaN: keep the hit
@@ -292,7 +293,7 @@ bool Intersector::jump_seen(double u0, double u1, double v0, double v1, double b
     for (int i = 0; i < kN; ++i) {
       std::array<double, 3> p;
       try {
-        p = point(u0 + (u1 - u0) * i / (kN - 1), v0 + (v1 - v0) * j / (kN - 1));
+        p = point(u0 + (u1 - u0) * i / (kN - 1), v0 + (v1 - v0) * j / (kN - 1), u1 - u0, v1 - v0);
       } catch (const tape::EvalError&) {
         return true;  // cannot tell: keep the wall
       }
@@ -478,7 +479,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       // as the tessellation's dropped triangles are (the bound of sqrt of a
       // negative range holds only its defined part, and the box's entry
       // would show that part as a flat, undisplaced surface).
-      if (!h.refined && c.box.maybe_nan && !h.wall && nan_at(h.u, h.v)) {
+      if (!h.refined && c.box.maybe_nan && !h.wall && nan_at(c.u0, c.u1, c.v0, c.v1)) {
         ++stats.nan_cells;
         continue;
       }

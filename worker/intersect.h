@@ -98,10 +98,11 @@ class Intersector {
   std::optional<Hit> closest(const Ray& ray, IntersectStats& stats);
   /// Any hit in (tmin, tmax): for shadow rays.
   bool occluded(const Ray& ray, IntersectStats& stats);
-  /// The displaced point at (u, v) (Dual hit tape).
-  std::array<double, 3> point(double u, double v);
-  /// Whether the displaced point at (u, v) is NaN.
-  bool nan_at(double u, double v);
+  /// The displaced point at (u, v): the bounding tape in Dual, with du and
+  /// dv (the shader's filter widths) bound to the given widths.
+  std::array<double, 3> point(double u, double v, double du_width = 0.0, double dv_width = 0.0);
+  /// Whether the displaced point at the cell's centre is NaN.
+  bool nan_at(double u0, double u1, double v0, double v1);
   /// Whether points of the surface sampled in the cell spread over enough
   /// of its box (of size `box_size`) to show a true jump.
   bool jump_seen(double u0, double u1, double v0, double v1, double box_size, double tolerance);

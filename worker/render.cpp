@@ -57,7 +57,9 @@ M4 inverse(const M4& m) { return shading::inverse4(m); }
 /// a sample writes registers, it does not look names up.
 struct ShadeSlots {
   using R3 = std::array<tape::Reg, 3>;
-  R3 P{}, N{}, Ng{}, I{}, E{}, Cs{}, Os{}, ambient{};
+  static constexpr R3 kNone{tape::kNoReg, tape::kNoReg, tape::kNoReg};
+  R3 P = kNone, N = kNone, Ng = kNone, I = kNone, E = kNone, Cs = kNone, Os = kNone,
+     ambient = kNone;
   tape::Reg u = tape::kNoReg, v = tape::kNoReg, s = tape::kNoReg, t = tape::kNoReg;
   std::vector<R3> L, Cl;  ///< per light the shader sees (ambient ones aside)
   /// Per light: whether the shader reads its Cl at all (else no shadow ray:
@@ -369,7 +371,7 @@ Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
           for (int k = 0; k <= 16 && where.empty(); ++k) {
             std::array<double, 3> p{};
             try {
-              p = ts->isect[i]->point(k / 16.0, j / 16.0);
+              p = ts->isect[i]->point(k / 16.0, j / 16.0, 1 / 16.0, 1 / 16.0);
             } catch (const tape::EvalError&) {
               continue;
             }
