@@ -217,9 +217,12 @@ TEST(Render, EveryObjectIsFoundThroughTheSceneBvh) {
 
 TEST(Render, TrianglesAndAnalyticObjectsKeepTheClosestHit) {
   // Tessellated, the displaced sphere is triangles while the undisplaced
-  // wall behind it stays analytic (a user geometry): the closest hit must
-  // win whichever of the two Embree visits first. (The wall used to cover
-  // the sphere when the triangle was found first.)
+  // patch behind it stays analytic (a user geometry): the closest hit must
+  // win whichever of the two Embree visits first. (The patch used to cover
+  // the sphere when the triangle was found first.) The patch is bent so that
+  // its box starts in front of the sphere while its surface lies behind it:
+  // Embree cannot cull its box by the triangle's distance, and must call it.
+  // A second analytic object (the flat wall) puts the patch in a BVH node.
   std::vector<scene::Error> errs;
   auto s = scene::parse_scene(R"({
     "camera": {"eye": [0, -6, 1], "look_at": [0, 0, 0], "up": [0, 0, 1], "fov_deg": 40,
@@ -227,7 +230,8 @@ TEST(Render, TrianglesAndAnalyticObjectsKeepTheClosestHit) {
     "render": {"tile": 8, "shadows": false},
     "shaders": {"d": {"source": "displacement d() { P += 0.02 * snoise(P * 3) * normalize(N); }"}},
     "objects": [
-      {"shape": {"type": "patch", "P": [[-4, 3, -4], [4, 3, -4], [-4, 3, 4], [4, 3, 4]]}},
+      {"shape": {"type": "patch", "P": [[-6, 3, -6], [6, 3, -6], [-6, 3, 6], [6, -3, 6]]}},
+      {"shape": {"type": "patch", "P": [[-9, 8, -9], [9, 8, -9], [-9, 8, 9], [9, 8, 9]]}},
       {"shape": {"type": "sphere", "radius": 1}, "displacement": {"shader": "d"}}]})",
                               "", errs);
   ASSERT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
@@ -236,7 +240,7 @@ TEST(Render, TrianglesAndAnalyticObjectsKeepTheClosestHit) {
   s->render.geometry = "tessellate";
   s->render.tessellation = 128;
   Image tess = render(*s, RenderOptions{}, st);
-  // The sphere is 5 to 7 units away, the wall 9: check the pixels
+  // The sphere is 5 to 7 units away, the patch 7 or more: check the pixels
   // inside the sphere's silhouette (they and their 4 neighbours on it).
   auto on_sphere = [&](int x, int y) { return direct.at(x, y)[4] < 6.5f; };
   int inside = 0;
