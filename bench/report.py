@@ -90,6 +90,7 @@ def median_time(runner, scene, args, tag, reps):
     for _ in range(reps):
         exr, stats, status = runner.render(scene, args, tag)
         if status != "ok":
+            print(f"[render] {tag} {' '.join(args)}: {status}", file=sys.stderr, flush=True)
             return None, None, status, None
         times.append(stats["time_s"])
     return exr, stats, status, statistics.median(times)
@@ -415,6 +416,8 @@ def savings(runner, cfg, out):
             out.append(f"| through range boxes | {tb:.2f} | {b['range_evals']} |")
             out.append(f"\nSaved: {100 * (1 - ta / tb):.0f}% of the time, "
                        f"{b['range_evals'] - a['range_evals']} range evaluations.\n")
+        else:
+            out.append(f"Not measured: analytic {s1}, through range boxes {s2}.\n")
     # Shadow rays.
     scene = load_scene(os.path.join(ROOT, "scenes", "wave.json"))
     scene["camera"]["width"] = scene["camera"]["height"] = cfg["size"]
@@ -443,6 +446,8 @@ def savings(runner, cfg, out):
         out.append(f"| on, light unread | {tc:.2f} | {c['rays']} | {c['boxes_tested']} | "
                    f"{c['range_evals']} |")
         out.append("")
+    else:
+        out.append(f"Not measured: on {s1}, off {s2}, light unread {s3}.\n")
     # Shipping only the referenced shaders.
     out.append("### Shipping only the referenced shaders\n")
     out.append("What a farm job carries: the scene with only the shaders its objects use "
