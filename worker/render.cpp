@@ -510,13 +510,31 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
       V3 No;
       bool world_normal = false;
       if (d.tessellated) {
-        // The mesh's shading normal: the vertices' exact normals, interpolated.
+        // The mesh's shading normal: the vertices' exact normals, interpolated,
+        // unless one of them is more than 60 degrees from the triangle's own
+        // normal (a crease: a triangle spanning a jump, whose vertices carry
+        // the normals of the two sides); there the face normal is taken, as a
+        // mesh's crease angle does.
         const unsigned* tri = &d.mesh.indices[3 * found->hit.prim];
         double w0 = 1.0 - found->hit.b1 - found->hit.b2;
         for (int c = 0; c < 3; ++c) {
           No[c] = w0 * d.normals[3 * tri[0] + c] + found->hit.b1 * d.normals[3 * tri[1] + c] +
                   found->hit.b2 * d.normals[3 * tri[2] + c];
         }
+        auto vtx = [&](int corner) {
+          const float* q = &d.mesh.xyz[3 * tri[corner]];
+          return V3{q[0], q[1], q[2]};
+        };
+        V3 face = cross(sub(vtx(1), vtx(0)), sub(vtx(2), vtx(0)));
+        double fl = std::sqrt(dot(face, face));
+        bool crease = false;
+        for (int corner = 0; corner < 3 && fl > 0; ++corner) {
+          const float* q = &d.normals[3 * tri[corner]];
+          V3 n{q[0], q[1], q[2]};
+          double nl = std::sqrt(dot(n, n));
+          crease |= nl > 0 && std::fabs(dot(face, n)) < 0.5 * fl * nl;
+        }
+        if (crease) No = face;
         world_normal = true;
       } else if (d.undisplaced) {
         auto sp0 = geo::evaluate(d.surface.shape, found->hit.u, found->hit.v);

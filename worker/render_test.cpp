@@ -391,6 +391,33 @@ TEST(Render, NailWallShadesWithTheWallsNormal) {
   }
 }
 
+TEST(Render, TessellatedWallTakesItsTrianglesNormal) {
+  // The tessellation baseline: a triangle spanning the nail's jump has
+  // vertices with the normals of the two sides (vertical, and the tip's
+  // cone); interpolated, they lit the shaft like the head. Past a 60-degree
+  // crease the triangle's own normal is taken, horizontal on the shaft.
+  std::vector<scene::Error> errs;
+  auto s = scene::load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/nail.json", errs);
+  ASSERT_TRUE(s);
+  s->camera.width = s->camera.height = 128;
+  s->render.shadows = false;
+  s->render.geometry = "tessellate";
+  s->render.tessellation = 512;
+  RenderOptions o;
+  o.crop = std::array<int, 4>{0, 40, 128, 55};  // the shaft's middle
+  RenderStats st;
+  Image img = render(*s, o, st);
+  int hits = 0;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      const float* p = img.at(x, y);
+      if (p[3] == 0) continue;
+      ++hits;
+      EXPECT_LT(std::fabs(p[7]), 0.05) << x << "," << 40 + y;
+    }
+  EXPECT_GT(hits, 40);
+}
+
 /// h(u, v) of the height-field scene below, written again here on purpose:
 /// the reference must not share code with the renderer.
 double field(double x, double y) { return 0.12 * std::sin(9 * x) * std::cos(7 * y) + 0.04; }
