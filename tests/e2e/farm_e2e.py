@@ -291,8 +291,10 @@ def case_one_vs_two_workers():
 
 
 def slow_scene(c):
-    # Big enough that a kill lands mid-job with a wide margin: 36 tiles.
-    return make_scene(os.path.join(c.dir, "scene.json"), 96, 16, spp=4)
+    # Big enough that a kill or a cancel lands mid-job with a wide margin: 64
+    # tiles of about 30 ms each, 2 s in all on 2 cores. (At 36 tiles of 5 ms
+    # the whole job once finished between "2 tiles done" and the cancel.)
+    return make_scene(os.path.join(c.dir, "scene.json"), 128, 16, spp=64)
 
 
 def case_kill_worker():
