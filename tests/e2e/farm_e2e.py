@@ -188,6 +188,16 @@ class Cluster:
                 p.kill()
                 p.wait()
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, value, tb):
+        # A failing case shows the processes' logs; every process is killed.
+        if kind is not None:
+            self.dump_logs()
+        self.stop()
+        return False
+
     def dump_logs(self):
         for log in self.logs:
             try:
@@ -246,8 +256,7 @@ def fetch(c, jid, out):
 # ------------------------------------------------------------------ cases
 
 def farm_render(name, workers):
-    c = Cluster(name)
-    try:
+    with Cluster(name) as c:
         c.start_coordinator()
         for _ in range(workers):
             c.start_worker()
@@ -271,11 +280,6 @@ def farm_render(name, workers):
         one = c.relief("status", jid, "--coordinator", c.url).stdout
         check("state:     done" in one, "status JOB:\n" + one)
         return c, jid
-    except BaseException:
-        c.dump_logs()
-        raise
-    finally:
-        c.stop()
 
 
 def case_basic():
@@ -298,8 +302,7 @@ def slow_scene(c):
 
 
 def case_kill_worker():
-    c = Cluster("kill_worker")
-    try:
+    with Cluster("kill_worker") as c:
         c.start_coordinator()
         scene = slow_scene(c)
         ref = reference(scene, os.path.join(c.dir, "ref.exr"))
@@ -315,16 +318,10 @@ def case_kill_worker():
         j = c.wait_state(jid)
         check(j["state"] == "done", "job ended %s: %s" % (j["state"], j.get("error")))
         assert_identical(fetch(c, jid, os.path.join(c.dir, "farm.exr")), ref)
-    except BaseException:
-        c.dump_logs()
-        raise
-    finally:
-        c.stop()
 
 
 def case_kill_coordinator():
-    c = Cluster("kill_coordinator")
-    try:
+    with Cluster("kill_coordinator") as c:
         c.start_coordinator()
         scene = slow_scene(c)
         ref = reference(scene, os.path.join(c.dir, "ref.exr"))
@@ -357,16 +354,10 @@ def case_kill_coordinator():
         assert_identical(fetch(c, jid, os.path.join(c.dir, "farm.exr")), ref)
         for w in c.workers:
             check(w.poll() is None, "a worker died while the coordinator was away")
-    except BaseException:
-        c.dump_logs()
-        raise
-    finally:
-        c.stop()
 
 
 def case_corrupt_tile():
-    c = Cluster("corrupt_tile")
-    try:
+    with Cluster("corrupt_tile") as c:
         c.start_coordinator()
         c.start_worker(env={"RELIEF_WORKER_CORRUPT_TILES": "1"})
         c.wait_workers(1)
@@ -381,11 +372,6 @@ def case_corrupt_tile():
         log = open(c.logs[-1]).read()
         check("rejected the tile" in log, "the worker did not log the 422")
         assert_identical(fetch(c, jid, os.path.join(c.dir, "farm.exr")), ref)
-    except BaseException:
-        c.dump_logs()
-        raise
-    finally:
-        c.stop()
 
 
 def error_of(body):
@@ -396,9 +382,8 @@ def error_of(body):
 
 
 def case_bad_requests():
-    c = Cluster("bad_requests", client_token="client-secret", worker_token="worker-secret",
-                coord_args=["--max-body-bytes", "65536"])
-    try:
+    with Cluster("bad_requests", client_token="client-secret", worker_token="worker-secret",
+                 coord_args=["--max-body-bytes", "65536"]) as c:
         c.start_coordinator()
         good = make_scene(os.path.join(c.dir, "good.json"), 32, 16)
 
@@ -463,16 +448,10 @@ def case_bad_requests():
         c.start_worker()
         jid = c.submit(good)
         check(c.wait_state(jid)["state"] == "done", "the good job did not finish")
-    except BaseException:
-        c.dump_logs()
-        raise
-    finally:
-        c.stop()
 
 
 def case_cancel():
-    c = Cluster("cancel")
-    try:
+    with Cluster("cancel") as c:
         c.start_coordinator()
         scene = slow_scene(c)
         # `relief submit --wait` on the job that gets cancelled: it must end
@@ -517,11 +496,6 @@ def case_cancel():
         # Cancelling twice is an error, not a crash.
         r = c.relief("cancel", jid, "--coordinator", c.url, check_rc=False)
         check(r.returncode != 0, "second cancel succeeded")
-    except BaseException:
-        c.dump_logs()
-        raise
-    finally:
-        c.stop()
 
 
 def leases_in_log(path):
@@ -547,8 +521,7 @@ def case_drain():
     """SIGTERM finishes the tile and deregisters (exit 0); a second SIGTERM
     cancels the render and releases the lease (exit 0). Either way the
     worker holds no lease once it is gone, with no lease expiry needed."""
-    c = Cluster("drain")
-    try:
+    with Cluster("drain") as c:
         c.start_coordinator()
         # The render-cancel path of the hurry is covered by the worker's unit
         # test (WorkerDaemon.HurryCancelsTheRenderAndReleasesTheLease); here
@@ -589,11 +562,6 @@ def case_drain():
         j = c.wait_state(jid)
         check(j["state"] == "done", "job ended %s" % j["state"])
         assert_identical(fetch(c, jid, os.path.join(c.dir, "farm.exr")), ref)
-    except BaseException:
-        c.dump_logs()
-        raise
-    finally:
-        c.stop()
 
 
 def main():
