@@ -2,7 +2,7 @@
 # The error-against-time report: docs/results/error-vs-time.md, its CSV and
 # plots, regenerated in one run (bench/report.py holds the study).
 #   bench/report.sh [--quick] [--size N] [--mem-limit-gib G]
-#     full: 256x256, median of 3, every setting (about an hour on 2 cores)
+#     full: 256x256, median of 3, every setting (about 35 minutes on 2 cores)
 #     --quick: 128x128, fewer settings (< 10 min)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
