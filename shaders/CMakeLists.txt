@@ -35,6 +35,7 @@ add_library(relief_shaders
   range/interval.cpp
   range/linear_approx.cpp
   range/noise_core.cpp
+  range/transform.cpp
   tape/tape.cpp
   tape/eval.cpp
   compile/compile.cpp
@@ -81,7 +82,7 @@ if(RELIEF_FUZZ)
   target_link_libraries(lang_fuzz PRIVATE relief::warnings)
   # The whole compiler and evaluator, with a soundness oracle.
   add_executable(compile_fuzz compile/compile_fuzz.cpp range/interval.cpp range/linear_approx.cpp
-                 range/noise_core.cpp tape/tape.cpp tape/eval.cpp compile/compile.cpp
+                 range/noise_core.cpp range/transform.cpp tape/tape.cpp tape/eval.cpp compile/compile.cpp
                  ${RELIEF_LANG_SOURCES} ${RELIEF_STOCK_CPP})
   target_include_directories(compile_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
   target_compile_options(compile_fuzz PRIVATE ${RELIEF_FUZZ_FLAGS})

@@ -18,15 +18,14 @@
 #include "shaders/lang/globals.h"
 #include "shaders/lang/source.h"
 #include "shaders/lang/types.h"
+#include "shaders/range/transform.h"
 #include "shaders/tape/tape.h"
 
 namespace relief::shading {
 
-/// A 4x4 row-major matrix acting on column vectors (p' = M p).
-using Matrix4 = std::array<double, 16>;
-Matrix4 identity4();
-/// The inverse (Gauss-Jordan with partial pivoting); identity if singular.
-Matrix4 inverse4(const Matrix4& m);
+using relief::identity4;
+using relief::inverse4;
+using relief::Matrix4;
 
 /// A parameter value given by the scene (overrides the shader's default).
 struct ParamValue {
