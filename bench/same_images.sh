@@ -4,7 +4,8 @@
 # domain) with one build, and either keeps the images and statistics as a
 # reference or compares them with one kept before. A change that claims "no
 # behaviour change" must give bit-identical EXRs (exr_identical) and the same
-# counters in --stats (rays, range evaluations, boxes, cache hits and misses;
+# counters in --stats (rays, range evaluations, boxes, cache hits and misses,
+# at one thread, where the per-thread caches make them deterministic;
 # times and memory are left out).
 #   bench/same_images.sh save DIR [--bin BIN] [--size N]
 #   bench/same_images.sh compare DIR [--bin BIN] [--size N]
@@ -59,7 +60,7 @@ for sh in s.get("shaders", {}).values():
 json.dump(s, open(out, "w"))
 EOF
   local exr="$work/$name.exr" stats="$work/$name.stats.json"
-  if ! "$bin/relief" render "$json" -o "$exr" --stats "$stats" --threads 2 -q "$@" \
+  if ! "$bin/relief" render "$json" -o "$exr" --stats "$stats" --threads 1 -q "$@" \
       2> "$work/$name.err"; then
     echo "FAIL $name: render failed: $(head -c 300 "$work/$name.err")"
     fail=1
