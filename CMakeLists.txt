@@ -68,6 +68,8 @@ if(RELIEF_BUILD_BENCH)
   find_package(benchmark REQUIRED)
 endif()
 
+add_subdirectory(image)
+add_subdirectory(http)
 add_subdirectory(proto)
 add_subdirectory(shaders)
 add_subdirectory(worker)

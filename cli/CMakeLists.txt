@@ -3,7 +3,7 @@ add_library(relief_cli shader_cmd.cpp render_cmd.cpp farm_cmd.cpp)
 add_library(relief::cli ALIAS relief_cli)
 target_include_directories(relief_cli PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(relief_cli PUBLIC relief::shaders relief::render
-                      PRIVATE relief::http_client nlohmann_json::nlohmann_json relief::warnings)
+                      PRIVATE relief::http nlohmann_json::nlohmann_json relief::warnings)
 
 add_executable(relief main.cpp)
 target_link_libraries(relief PRIVATE relief::cli CLI11::CLI11 relief::warnings)

@@ -12,8 +12,8 @@
 #include <sstream>
 #include <thread>
 
+#include "http/client.h"
 #include "proto/job.h"
-#include "worker/daemon/http_client.h"
 
 namespace relief::cli {
 namespace {

@@ -10,6 +10,7 @@
 #include <ostream>
 #include <sstream>
 
+#include "image/image.h"
 #include "proto/scene.h"
 #include "worker/render.h"
 
@@ -109,11 +110,11 @@ int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& 
     };
   }
   render::RenderStats st;
-  render::Image img;
+  image::Image img;
   try {
     img = render::render(*s, ro, st);
-    render::write_exr(img, o.out);
-    if (!o.png.empty()) render::write_png(img, o.png);
+    image::write_exr(img, o.out);
+    if (!o.png.empty()) image::write_png(img, o.png);
   } catch (const std::exception& e) {
     err << e.what() << "\n";
     return 1;

@@ -2,7 +2,8 @@
 file(GLOB_RECURSE sources
   ${ROOT}/shaders/*.h ${ROOT}/shaders/*.cpp ${ROOT}/bench/*.cpp ${ROOT}/worker/*.cpp
   ${ROOT}/worker/*.h ${ROOT}/coordinator/*.cpp ${ROOT}/coordinator/*.h ${ROOT}/cli/*.cpp
-  ${ROOT}/cli/*.h ${ROOT}/proto/*.cpp ${ROOT}/proto/*.h ${ROOT}/tests/*.cpp)
+  ${ROOT}/cli/*.h ${ROOT}/proto/*.cpp ${ROOT}/proto/*.h ${ROOT}/tests/*.cpp ${ROOT}/image/*.cpp
+  ${ROOT}/image/*.h ${ROOT}/http/*.cpp ${ROOT}/http/*.h)
 # shaders/lib holds shading-language sources, not C++.
 list(FILTER sources EXCLUDE REGEX "/shaders/lib/")
 execute_process(COMMAND ${CLANG_FORMAT} --dry-run --Werror ${sources}

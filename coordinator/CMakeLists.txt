@@ -1,5 +1,7 @@
 # relief_coordinator: HTTP API, scheduler, SQLite store, tile assembly
-# (docs/http-api.md); relief-coordinator is a thin main.cpp over it.
+# (docs/http-api.md); relief-coordinator is a thin main.cpp over it. It links
+# the image target and the scene's shader check, never the renderer (the test
+# renders reference tiles with it).
 find_package(SQLite3 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(PkgConfig REQUIRED)
@@ -10,7 +12,7 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(relief_coordinator db.cpp coordinator.cpp server.cpp)
 add_library(relief::coordinator ALIAS relief_coordinator)
 target_include_directories(relief_coordinator PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(relief_coordinator PUBLIC relief::proto relief::render
+target_link_libraries(relief_coordinator PUBLIC relief::proto relief::image
                       PRIVATE SQLite::SQLite3 PkgConfig::HTTPLIB spdlog::spdlog
                               nlohmann_json::nlohmann_json Threads::Threads relief::warnings)
 
@@ -20,7 +22,7 @@ target_link_libraries(relief-coordinator PRIVATE relief::coordinator CLI11::CLI1
 
 if(RELIEF_BUILD_TESTS)
   relief_add_test(coordinator_test SOURCES coordinator_test.cpp crash_test.cpp
-    LIBS relief::coordinator PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO
+    LIBS relief::coordinator relief::render PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO
     LABELS coordinator TIMEOUT 120)
   target_compile_definitions(coordinator_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              RELIEF_COORDINATOR_BIN="$<TARGET_FILE:relief-coordinator>")

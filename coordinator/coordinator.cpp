@@ -16,6 +16,7 @@
 
 #include "coordinator/db.h"
 #include "proto/job.h"
+#include "proto/scene_shaders.h"
 
 namespace relief::coordinator {
 
@@ -483,9 +484,9 @@ wire::JobStatus Coordinator::submit(const std::string& body) {
   if (!canonical) throw scene_error(errors);
   auto sc = scene::parse_scene(*canonical, "", errors, opt_.limits);
   if (!sc) throw scene_error(errors);
-  std::vector<render::ShaderError> serr = render::check_shaders(*sc);
+  std::vector<scene::ShaderError> serr = scene::check_shaders(*sc);
   if (!serr.empty()) {
-    const render::ShaderError& e = serr.front();
+    const scene::ShaderError& e = serr.front();
     ApiError err(400, "shader_syntax", e.path + ": " + e.text);
     err.line = e.line;
     err.column = e.column;
@@ -608,8 +609,8 @@ Assembled Coordinator::assemble(const std::string& id) {
     r.bind(1, id);
     while (r.step()) pieces.push_back({r.i32(0), r.i32(1), r.i32(2), r.i32(3), r.blob(4)});
   }
-  render::Image& img = out.image;
-  constexpr int C = render::Image::kChannels;
+  image::Image& img = out.image;
+  constexpr int C = image::Image::kChannels;
   img.pixels.assign(static_cast<std::size_t>(img.width) * img.height * C, 0.0f);
   // Pixels no tile has covered yet: nothing hit (Z = +inf, A = 0), as the
   // renderer writes a miss.
@@ -845,7 +846,7 @@ wire::TileResultReply Coordinator::result(const std::string& lease_id, const wir
   if (r.width() != w || r.height() != h) {
     bad = "tile is " + std::to_string(w) + "x" + std::to_string(h) + ", result is " +
           std::to_string(r.width()) + "x" + std::to_string(r.height());
-  } else if (r.channels() != render::Image::kChannels) {
+  } else if (r.channels() != image::Image::kChannels) {
     bad = "channels must be 9, got " + std::to_string(r.channels());
   } else if (r.pixels().size() != static_cast<std::size_t>(w) * h * 9 * sizeof(float)) {
     bad = "pixels hold " + std::to_string(r.pixels().size()) + " bytes, expected " +

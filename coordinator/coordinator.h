@@ -15,9 +15,9 @@
 #include <string>
 #include <vector>
 
+#include "image/image.h"
 #include "proto/relief.pb.h"
 #include "proto/scene.h"
-#include "worker/render.h"
 
 namespace relief::coordinator {
 
@@ -57,7 +57,7 @@ struct TileInfo {
 
 /// A job's image assembled from its accepted tiles.
 struct Assembled {
-  render::Image image;
+  image::Image image;
   bool complete = false;
 };
 

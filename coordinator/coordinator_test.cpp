@@ -161,7 +161,7 @@ wire::TileResult synthetic_tile(const wire::TileTask& t) {
   return r;
 }
 
-render::Image read_exr_bytes(const std::string& bytes, const fs::path& dir) {
+image::Image read_exr_bytes(const std::string& bytes, const fs::path& dir) {
   fs::path p = dir / "read.exr";
   {
     std::ofstream out(p, std::ios::binary);
@@ -169,7 +169,7 @@ render::Image read_exr_bytes(const std::string& bytes, const fs::path& dir) {
   }
   auto in = OIIO::ImageInput::open(p.string());
   EXPECT_TRUE(in);
-  render::Image img;
+  image::Image img;
   if (!in) return img;
   const OIIO::ImageSpec& spec = in->spec();
   img.width = spec.width;
@@ -233,7 +233,7 @@ TEST(Coordinator, FarmRenderOfRealTilesIsBitIdenticalToTheDirectRender) {
     EXPECT_EQ(t.job_id(), id);
     EXPECT_EQ(l.attempt(), 1);
     render::RenderStats stats;
-    render::Image img = renderer.render(std::array<int, 4>{t.x0(), t.y0(), t.x1(), t.y1()}, stats);
+    image::Image img = renderer.render(std::array<int, 4>{t.x0(), t.y0(), t.x1(), t.y1()}, stats);
     wire::TileResult r;
     r.set_width(img.width);
     r.set_height(img.height);
@@ -263,10 +263,10 @@ TEST(Coordinator, FarmRenderOfRealTilesIsBitIdenticalToTheDirectRender) {
   ASSERT_EQ(exr->status, 200);
   EXPECT_EQ(exr->get_header_value("X-Relief-Complete"), "true");
   render::RenderStats stats;
-  render::Image full = renderer.render(std::nullopt, stats);
+  image::Image full = renderer.render(std::nullopt, stats);
   // The pixels are bit-identical; the files differ only by the DateTime
   // attribute OpenImageIO stamps at write time.
-  render::Image back = read_exr_bytes(exr->body, f.dir);
+  image::Image back = read_exr_bytes(exr->body, f.dir);
   ASSERT_EQ(back.pixels.size(), full.pixels.size());
   EXPECT_EQ(std::memcmp(back.pixels.data(), full.pixels.data(), full.pixels.size() * sizeof(float)),
             0);
@@ -291,7 +291,7 @@ TEST(Coordinator, PartialImageHasTheAcceptedTilesAndMissesElsewhere) {
   auto exr = f.client().Get("/v1/jobs/" + id + "/image.exr");
   ASSERT_TRUE(exr && exr->status == 200);
   EXPECT_EQ(exr->get_header_value("X-Relief-Complete"), "false");
-  render::Image img = read_exr_bytes(exr->body, f.dir);
+  image::Image img = read_exr_bytes(exr->body, f.dir);
   ASSERT_EQ(img.width, 64);
   ASSERT_EQ(img.height, 48);
   const wire::TileTask& t = l.task();
@@ -587,7 +587,7 @@ TEST(Coordinator, StateSurvivesAReopenOnTheSameDataDir) {
   auto exr = f.client().Get("/v1/jobs/" + id + "/image.exr");
   ASSERT_TRUE(exr && exr->status == 200);
   EXPECT_EQ(exr->get_header_value("X-Relief-Complete"), "true");
-  render::Image img = read_exr_bytes(exr->body, f.dir);
+  image::Image img = read_exr_bytes(exr->body, f.dir);
   EXPECT_EQ(img.at(63, 47)[0], static_cast<float>(63 * 1000 + 47));
 }
 

@@ -220,9 +220,9 @@ Server::Server(Coordinator& c, ServerOptions opt)
       }
     } remove{tmp};
     if (ext == "exr") {
-      render::write_exr(a.image, tmp);
+      image::write_exr(a.image, tmp);
     } else {
-      render::write_png(a.image, tmp);
+      image::write_png(a.image, tmp);
     }
     std::ifstream in(tmp, std::ios::binary);
     std::ostringstream ss;

@@ -5,13 +5,13 @@
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
-#include <OpenImageIO/imageio.h>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <memory>
 #include <stdexcept>
 
+#include "proto/scene_shaders.h"
 #include "shaders/compile/compile.h"
 #include "shaders/lang/stock_library.h"
 #include "shaders/tape/eval.h"
@@ -102,32 +102,7 @@ struct ObjectData {
   bool tessellated = false;
 };
 
-struct ShaderCompileError : std::runtime_error {
-  explicit ShaderCompileError(const lang::Diagnostics& d)
-      : std::runtime_error(d.to_string()), diagnostics(d) {}
-  lang::Diagnostics diagnostics;
-};
-
-shading::CompiledShader compile_ref(const scene::Scene& s, const scene::ShaderRef& ref,
-                                    const char* fallback, int lights, const M4& to_object) {
-  shading::CompileOptions co;
-  co.lights = lights;
-  for (const auto& [k, v] : ref.params) co.params[k] = shading::ParamValue{v.v, v.text};
-  shading::Matrix4 m;
-  std::copy(to_object.begin(), to_object.end(), m.begin());
-  co.to_space["object"] = m;
-  co.to_space["shader"] = m;
-  std::string file = "builtin.sl", source = fallback;
-  if (!ref.shader.empty()) {
-    const scene::ShaderSource& src = s.shaders.at(ref.shader);
-    file = src.file;
-    source = src.source;
-  }
-  lang::Diagnostics d;
-  auto sh = shading::compile_shader(file, source, lang::stock_library(), d, co);
-  if (!sh) throw ShaderCompileError(d);
-  return *sh;
-}
+using scene::compile_ref;  // proto/scene_shaders.h: the coordinator compiles the same way
 
 geo::ShapeParams shape_of(const scene::Shape& sh) {
   geo::ShapeParams p;
@@ -682,37 +657,6 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
   return img;
 }
 
-std::vector<ShaderError> check_shaders(const scene::Scene& s) {
-  std::vector<ShaderError> out;
-  int lights = 0;
-  for (const scene::Light& l : s.lights) lights += l.type != "ambient";
-  for (std::size_t i = 0; i < s.objects.size(); ++i) {
-    const scene::Object& o = s.objects[i];
-    M4 to_object = inverse(o.transform.matrix());
-    for (int slot = 0; slot < 2; ++slot) {
-      const scene::ShaderRef& ref = slot == 0 ? o.displacement : o.surface;
-      if (ref.shader.empty()) continue;
-      try {
-        compile_ref(s, ref, "", slot == 0 ? 0 : lights, to_object);
-      } catch (const ShaderCompileError& e) {
-        ShaderError err;
-        err.path = "objects[" + std::to_string(i) + "]." + (slot == 0 ? "displacement" : "surface");
-        err.text = e.what();
-        if (const lang::Diagnostic* d = e.diagnostics.first_error()) {
-          err.file = d->file;
-          err.message = d->message;
-          err.line = static_cast<int>(d->line);
-          err.column = static_cast<int>(d->column);
-        } else {
-          err.message = e.what();
-        }
-        out.push_back(std::move(err));
-      }
-    }
-  }
-  return out;
-}
-
 Renderer::Renderer(const scene::Scene& s, const RenderOptions& opt)
     : impl_(std::make_unique<Impl>(s, opt)) {}
 Renderer::~Renderer() = default;
@@ -731,45 +675,6 @@ Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats
   Image img = r.render(opt.crop, stats, opt.progress);
   stats.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return img;
-}
-
-void write_exr(const Image& img, const std::string& path) {
-  auto out = OIIO::ImageOutput::create(path);
-  if (!out) throw std::runtime_error("cannot create " + path + ": " + OIIO::geterror());
-  OIIO::ImageSpec spec(img.width, img.height, Image::kChannels, OIIO::TypeDesc::FLOAT);
-  spec.channelnames = {"R", "G", "B", "A", "Z", "N.X", "N.Y", "N.Z", "cost"};
-  spec.alpha_channel = 3;
-  spec.z_channel = 4;
-  spec.attribute("compression", "zip");
-  if (!out->open(path, spec))
-    throw std::runtime_error("cannot write " + path + ": " + out->geterror());
-  if (!out->write_image(OIIO::TypeDesc::FLOAT, img.pixels.data())) {
-    throw std::runtime_error("cannot write " + path + ": " + out->geterror());
-  }
-  out->close();
-}
-
-void write_png(const Image& img, const std::string& path) {
-  std::vector<unsigned char> px(static_cast<std::size_t>(img.width) * img.height * 4);
-  auto srgb = [](double c) {
-    c = std::clamp(c, 0.0, 1.0);
-    c = c <= 0.0031308 ? 12.92 * c : 1.055 * std::pow(c, 1 / 2.4) - 0.055;
-    return static_cast<unsigned char>(std::lround(c * 255));
-  };
-  for (int y = 0; y < img.height; ++y)
-    for (int x = 0; x < img.width; ++x) {
-      const float* p = img.at(x, y);
-      unsigned char* q = &px[(static_cast<std::size_t>(y) * img.width + x) * 4];
-      for (int c = 0; c < 3; ++c) q[c] = srgb(p[c]);
-      q[3] = static_cast<unsigned char>(std::lround(std::clamp(double(p[3]), 0.0, 1.0) * 255));
-    }
-  auto out = OIIO::ImageOutput::create(path);
-  if (!out) throw std::runtime_error("cannot create " + path + ": " + OIIO::geterror());
-  OIIO::ImageSpec spec(img.width, img.height, 4, OIIO::TypeDesc::UINT8);
-  if (!out->open(path, spec) || !out->write_image(OIIO::TypeDesc::UINT8, px.data())) {
-    throw std::runtime_error("cannot write " + path + ": " + out->geterror());
-  }
-  out->close();
 }
 
 }  // namespace relief::render

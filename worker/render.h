@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "image/image.h"
 #include "proto/scene.h"
 
 namespace relief::render {
@@ -38,16 +39,9 @@ struct RenderOptions {
   std::function<void(int, int, std::uint64_t)> progress;
 };
 
-/// Channels R G B A Z N.X N.Y N.Z cost, row-major, top row first.
-struct Image {
-  int width = 0, height = 0;
-  static constexpr int kChannels = 9;
-  std::vector<float> pixels;  ///< width * height * kChannels
-  float* at(int x, int y) { return &pixels[(static_cast<std::size_t>(y) * width + x) * kChannels]; }
-  const float* at(int x, int y) const {
-    return &pixels[(static_cast<std::size_t>(y) * width + x) * kChannels];
-  }
-};
+/// What render() returns: the image target's nine-channel image
+/// (image/image.h, with the EXR and PNG writers).
+using image::Image;
 
 struct RenderStats {
   double time_s = 0;
@@ -97,24 +91,8 @@ class Renderer {
   std::unique_ptr<Impl> impl_;
 };
 
-/// One shader error found by check_shaders: the object and slot it belongs
-/// to, and the compiler's diagnostic (file, line, column, rendered text).
-struct ShaderError {
-  std::string path;  ///< e.g. "objects[1].displacement"
-  std::string file, message, text;
-  int line = 0, column = 0;
-};
-/// Compiles every shader the scene's objects use, as render would (with
-/// their parameters), without building any geometry. Empty: all compile.
-std::vector<ShaderError> check_shaders(const scene::Scene& s);
-
 /// Renders once (a Renderer for one call); throws std::runtime_error with a readable message when a
 /// shader does not compile or an option is invalid.
 Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats);
-
-/// EXR through OpenImageIO with the contract channel names.
-void write_exr(const Image& img, const std::string& path);
-/// A tone-mapped sRGB preview (PNG).
-void write_png(const Image& img, const std::string& path);
 
 }  // namespace relief::render

@@ -511,7 +511,7 @@ TEST(Render, ExrHasTheContractChannels) {
   RenderStats st;
   Image img = render(s, RenderOptions{}, st);
   std::string path = ::testing::TempDir() + "/relief_render_test.exr";
-  write_exr(img, path);
+  image::write_exr(img, path);
   auto in = OIIO::ImageInput::open(path);
   ASSERT_TRUE(in);
   const OIIO::ImageSpec& spec = in->spec();
@@ -523,20 +523,5 @@ TEST(Render, ExrHasTheContractChannels) {
   EXPECT_GT(st.rays, 0u);
 }
 
-}  // namespace
-}  // namespace relief::render
-
-namespace relief::render {
-namespace {
-TEST(Render, CheckShadersReportsLineAndColumn) {
-  scene::Scene s = small_scene("displacement d() {\\n  P += 0.1 * nosuch(P);\\n}");
-  auto errs = check_shaders(s);
-  ASSERT_EQ(errs.size(), 1u);
-  EXPECT_EQ(errs[0].path, "objects[0].displacement");
-  EXPECT_EQ(errs[0].line, 2);
-  EXPECT_GT(errs[0].column, 1);
-  EXPECT_NE(errs[0].text.find("^"), std::string::npos);
-  EXPECT_TRUE(check_shaders(small_scene("displacement d() { P += 0.1 * N; }")).empty());
-}
 }  // namespace
 }  // namespace relief::render

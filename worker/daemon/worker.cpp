@@ -11,6 +11,7 @@
 #include <random>
 #include <thread>
 
+#include "image/image.h"
 #include "proto/job.h"
 #include "proto/relief.pb.h"
 #include "proto/scene.h"
@@ -421,7 +422,7 @@ struct Worker::Impl {
     };
 
     render::RenderStats stats;
-    render::Image img;
+    image::Image img;
     std::array<int, 4> crop{task.x0(), task.y0(), task.x1(), task.y1()};
     try {
       img = job->renderer->render(
@@ -452,13 +453,13 @@ struct Worker::Impl {
     after_tile();
   }
 
-  void upload(const wire::Lease& lease, const render::Image& img,
+  void upload(const wire::Lease& lease, const image::Image& img,
               const render::RenderStats& stats) {
     wire::TileResult res;
     res.set_worker_id(id());
     res.set_width(img.width);
     res.set_height(img.height);
-    res.set_channels(render::Image::kChannels);
+    res.set_channels(image::Image::kChannels);
     std::string pixels = job::encode_floats(img.pixels.data(), img.pixels.size());
     res.set_checksum(job::checksum(pixels));
     if (corrupt_left > 0 && !pixels.empty()) {

@@ -14,7 +14,7 @@
 #include <memory>
 #include <string>
 
-#include "worker/daemon/http_client.h"
+#include "http/client.h"
 
 namespace relief::worker_daemon {
 

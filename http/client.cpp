@@ -1,4 +1,4 @@
-#include "worker/daemon/http_client.h"
+#include "http/client.h"
 
 #include <curl/curl.h>
 

@@ -1,6 +1,6 @@
 // relief::http against a real cpp-httplib server on loopback: methods,
 // bearer tokens, bodies, error codes, downloads, and timeouts on a dead port.
-#include "worker/daemon/http_client.h"
+#include "http/client.h"
 
 #include <gtest/gtest.h>
 #include <httplib.h>

@@ -1,0 +1,30 @@
+// The image a render produces and a farm assembles: nine float channels per
+// pixel (R G B A Z N.X N.Y N.Z cost), and its writers. An EXR keeps every
+// channel under the contract names (docs/http-api.md); a PNG is the
+// tone-mapped sRGB preview. Nothing here knows about scenes or rendering, so
+// the coordinator links it without the renderer.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace relief::image {
+
+/// Channels R G B A Z N.X N.Y N.Z cost, row-major, top row first.
+struct Image {
+  int width = 0, height = 0;
+  static constexpr int kChannels = 9;
+  std::vector<float> pixels;  ///< width * height * kChannels
+  float* at(int x, int y) { return &pixels[(static_cast<std::size_t>(y) * width + x) * kChannels]; }
+  const float* at(int x, int y) const {
+    return &pixels[(static_cast<std::size_t>(y) * width + x) * kChannels];
+  }
+};
+
+/// EXR through OpenImageIO with the contract channel names.
+void write_exr(const Image& img, const std::string& path);
+/// A tone-mapped sRGB preview (PNG).
+void write_png(const Image& img, const std::string& path);
+
+}  // namespace relief::image
