@@ -29,12 +29,12 @@ HealthServer::HealthServer(const Worker& w, const std::string& host_port)
            to_string(w.state()) + "\",\"registered\":" + (w.registered() ? "true" : "false") + "}";
   };
   impl_->svr.Get("/healthz", [&w, body](const httplib::Request&, httplib::Response& res) {
-    bool ok = w.state() != State::stopped;
+    bool ok = w.state() != State::kStopped;
     res.status = ok ? 200 : 503;
     res.set_content(body(ok), "application/json");
   });
   impl_->svr.Get("/readyz", [&w, body](const httplib::Request&, httplib::Response& res) {
-    bool ok = w.registered() && (w.state() == State::idle || w.state() == State::rendering);
+    bool ok = w.registered() && (w.state() == State::kIdle || w.state() == State::kRendering);
     res.status = ok ? 200 : 503;
     res.set_content(body(ok), "application/json");
   });

@@ -1,3 +1,5 @@
+// The worker daemon's state machine (worker.h): registration, the lease loop,
+// one compiled renderer per job, heartbeats while a tile renders, uploads.
 #include "worker/daemon/worker.h"
 
 #include <spdlog/spdlog.h>
@@ -21,15 +23,15 @@ namespace relief::worker_daemon {
 
 const char* to_string(State s) {
   switch (s) {
-    case State::starting:
+    case State::kStarting:
       return "starting";
-    case State::idle:
+    case State::kIdle:
       return "idle";
-    case State::rendering:
+    case State::kRendering:
       return "rendering";
-    case State::draining:
+    case State::kDraining:
       return "draining";
-    case State::stopped:
+    case State::kStopped:
       return "stopped";
   }
   return "?";
@@ -39,6 +41,25 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr const char* kProtobuf = "application/x-protobuf";
+
+// Stop levels (Worker::stop_level_): the first request drains, the second
+// hurries.
+constexpr int kStopDrain = 1;
+constexpr int kStopHurry = 2;
+/// How often a waiting thread looks at the stop level and its own wake-up.
+constexpr int kStopPollMs = 20;
+/// A heartbeat's timeout: the interval, but never under a second.
+constexpr int kMinHeartbeatTimeoutMs = 1000;
+constexpr int kSpecFetchRetries = 5;
+/// Job specs kept by hash: a few per cached renderer, and at least 8.
+constexpr std::size_t kMinCachedSpecs = 8;
+constexpr std::size_t kCachedSpecsPerJob = 4;
+constexpr long kReleaseTimeoutMs = 5000;
+constexpr long kDeregisterTimeoutMs = 5000;
+constexpr int kDeregisterAttempts = 3;
+constexpr int kDeregisterRetryMs = 200;
+/// An upload retries for two lease timeouts, and at least this long.
+constexpr int kMinUploadRetryMs = 60000;
 
 class CurlTransport : public Transport {
  public:
@@ -69,6 +90,98 @@ std::string default_name() {
 // A transport failure or a server-side error: the coordinator is away or
 // restarting, so waiting and retrying makes sense.
 bool retryable(const http::Response& r) { return r.transport_failed() || r.status >= 500; }
+
+/// Why a render was cancelled.
+enum class CancelReason { kNone, kLeaseGone, kHurry };
+
+/// Heartbeats for one lease from a second thread while its tile renders
+/// (every `interval_ms`, with the tile's progress), and the render's cancel
+/// flag: raised when the coordinator cancels the lease or forgets it, or when
+/// the worker is told to hurry. Stops (and joins) on stop() or destruction.
+class LeaseHeartbeat {
+ public:
+  LeaseHeartbeat(Transport& t, std::string lease_id, std::string worker_id, int interval_ms,
+                 const std::atomic<int>& stop_level)
+      : transport_(t),
+        lease_id_(std::move(lease_id)),
+        worker_id_(std::move(worker_id)),
+        interval_ms_(interval_ms),
+        stop_level_(stop_level) {
+    thread_ = std::thread([this] { run(); });
+  }
+  ~LeaseHeartbeat() { stop(); }
+  LeaseHeartbeat(const LeaseHeartbeat&) = delete;
+  LeaseHeartbeat& operator=(const LeaseHeartbeat&) = delete;
+
+  /// Ends the heartbeats; returns once the thread has.
+  void stop() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      done_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+  /// The fraction of the tile rendered, sent with the next heartbeat.
+  void set_progress(double p) { progress_ = p; }
+  const std::atomic<bool>& cancel_flag() const { return cancel_; }
+  CancelReason cancel_reason() const { return cancel_reason_; }
+
+ private:
+  void run() {
+    auto next = Clock::now() + std::chrono::milliseconds(interval_ms_);
+    std::unique_lock<std::mutex> lock(mu_);
+    while (!done_) {
+      cv_.wait_for(lock, std::chrono::milliseconds(kStopPollMs));
+      if (done_) break;
+      if (stop_level_.load() >= kStopHurry && !cancel_) cancel_for(CancelReason::kHurry);
+      if (Clock::now() < next) continue;
+      lock.unlock();
+      beat();
+      next = Clock::now() + std::chrono::milliseconds(interval_ms_);
+      lock.lock();
+    }
+  }
+
+  // One heartbeat; its reply may cancel the render.
+  void beat() {
+    wire::Heartbeat h;
+    h.set_worker_id(worker_id_);
+    h.set_tile_progress(progress_.load());
+    auto r = transport_.call("POST", "/v1/leases/" + lease_id_ + "/heartbeat",
+                             h.SerializeAsString(), std::max(kMinHeartbeatTimeoutMs, interval_ms_));
+    wire::HeartbeatReply reply;
+    if (r.ok() && reply.ParseFromString(r.body)) {
+      if (reply.cancel() && !cancel_) {
+        spdlog::info("lease {}: the coordinator cancelled it", lease_id_);
+        cancel_for(CancelReason::kLeaseGone);
+      }
+    } else if (r.status == 404 || r.status == 409 || r.status == 410) {
+      spdlog::info("lease {} is gone ({})", lease_id_, r.error_message());
+      if (!cancel_) cancel_for(CancelReason::kLeaseGone);
+    } else {
+      spdlog::warn("heartbeat for lease {}: {}", lease_id_, r.error_message());
+    }
+  }
+
+  // The reason first, so that whoever sees the flag reads it.
+  void cancel_for(CancelReason why) {
+    cancel_reason_ = why;
+    cancel_ = true;
+  }
+
+  Transport& transport_;
+  const std::string lease_id_, worker_id_;
+  const int interval_ms_;
+  const std::atomic<int>& stop_level_;
+  std::atomic<bool> cancel_{false};
+  std::atomic<CancelReason> cancel_reason_{CancelReason::kNone};
+  std::atomic<double> progress_{0};
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool done_ = false;
+  std::thread thread_;
+};
 
 }  // namespace
 
@@ -117,12 +230,12 @@ struct Worker::Impl {
   }
 
   // Sleeps up to ms, waking early when a stop is requested (any level above
-  // `level_at_start`).
+  // the level at the start).
   void sleep_ms(int ms) {
     int level = stop_level();
     auto until = Clock::now() + std::chrono::milliseconds(ms);
     while (Clock::now() < until && stop_level() == level)
-      std::this_thread::sleep_for(std::chrono::milliseconds(std::min(20, ms)));
+      std::this_thread::sleep_for(std::chrono::milliseconds(std::min(kStopPollMs, ms)));
   }
   int jitter(int ms) {
     std::uniform_int_distribution<int> d(-ms / 4, ms / 4);
@@ -192,7 +305,7 @@ struct Worker::Impl {
     w.counters_.registrations++;
     spdlog::info("registered as {} (name {}, heartbeat {} ms, lease timeout {} ms)", worker_id,
                  opt.name, heartbeat_ms, lease_timeout_ms);
-    set_state(State::idle);
+    set_state(State::kIdle);
     return -1;
   }
 
@@ -215,7 +328,7 @@ struct Worker::Impl {
     if (r.status == 404 || r.status == 410) {
       spdlog::warn("the coordinator forgot this worker ({}); registering again", r.error_message());
       w.registered_ = false;
-      set_state(State::starting);
+      set_state(State::kStarting);
       return -1;
     }
     if (r.status == 401 || r.status == 403) {
@@ -248,11 +361,12 @@ struct Worker::Impl {
         w.counters_.spec_fetches++;
         out = r.body;
         specs.emplace_front(hash, r.body);
-        while (specs.size() > static_cast<std::size_t>(std::max(8, 4 * opt.max_jobs)))
+        while (specs.size() > std::max(kMinCachedSpecs,
+                                       kCachedSpecsPerJob * static_cast<std::size_t>(opt.max_jobs)))
           specs.pop_back();
         return true;
       }
-      if (!retryable(r) || attempt >= 5 || stop_level() >= 2) {
+      if (!retryable(r) || attempt >= kSpecFetchRetries || stop_level() >= kStopHurry) {
         err = "cannot fetch job spec " + hash + ": " + r.error_message();
         return false;
       }
@@ -324,7 +438,7 @@ struct Worker::Impl {
     wire::LeaseRelease rel;
     rel.set_worker_id(id());
     auto r = t->call("POST", "/v1/leases/" + lease.lease_id() + "/release", rel.SerializeAsString(),
-                     5000);
+                     kReleaseTimeoutMs);
     w.counters_.tiles_released++;
     if (r.ok())
       spdlog::info("released lease {}", lease.lease_id());
@@ -332,21 +446,29 @@ struct Worker::Impl {
       spdlog::warn("releasing lease {}: {}", lease.lease_id(), r.error_message());
   }
 
-  void after_tile() { set_state(stop_level() >= 1 ? State::draining : State::idle); }
+  void after_tile() { set_state(stop_level() >= kStopDrain ? State::kDraining : State::kIdle); }
 
   // ----------------------------------------------------------- rendering
   void handle_lease(const wire::Lease& lease) {
-    set_state(stop_level() >= 1 ? State::draining : State::rendering);
+    set_state(stop_level() >= kStopDrain ? State::kDraining : State::kRendering);
     const auto& task = lease.task();
     spdlog::info("lease {}: job {} tile {} [{},{})x[{},{}) attempt {}", lease.lease_id(),
                  task.job_id(), task.tile_index(), task.x0(), task.x1(), task.y0(), task.y1(),
                  lease.attempt());
-    if (stop_level() >= 1) {
+    if (stop_level() >= kStopDrain) {
       // Granted after the stop request: not the current tile; give it back
       // now rather than make the coordinator wait for the lease to expire.
       post_release(lease);
       return after_tile();
     }
+    if (std::shared_ptr<Job> job = renderable_job(lease)) render_tile(lease, *job);
+    after_tile();
+  }
+
+  // The lease's job with its compiled renderer, or nullptr when the tile
+  // cannot be rendered (the failure reported where the tile should fail).
+  std::shared_ptr<Job> renderable_job(const wire::Lease& lease) {
+    const auto& task = lease.task();
     bool transient = false;
     std::string err;
     auto job = job_for(task.content_hash(), transient, err);
@@ -355,106 +477,59 @@ struct Worker::Impl {
       // expires and the tile is re-queued.
       spdlog::error("lease {}: {}", lease.lease_id(), err);
       if (!transient) post_fail(lease, err);
-      return after_tile();
+      return nullptr;
     }
     if (!job->renderer) {
       spdlog::error("lease {}: job {} cannot render: {}", lease.lease_id(), task.job_id(),
                     job->error);
       post_fail(lease, job->error);
-      return after_tile();
+      return nullptr;
     }
     if (task.x1() <= task.x0() || task.y1() <= task.y0()) {
       post_fail(lease, "empty tile region");
-      return after_tile();
+      return nullptr;
     }
+    return job;
+  }
 
-    // Heartbeats from a second thread while the render runs.
-    std::atomic<bool> cancel{false};
-    std::atomic<int> cancel_reason{0};  // 1: the lease is gone, 2: hurry
-    std::atomic<double> progress{0};
-    std::mutex mu;
-    std::condition_variable cv;
-    bool done = false;
-    std::thread hb([&] {
-      auto next = Clock::now() + std::chrono::milliseconds(heartbeat_ms);
-      std::unique_lock<std::mutex> lock(mu);
-      while (!done) {
-        cv.wait_for(lock, std::chrono::milliseconds(20));
-        if (done) break;
-        if (stop_level() >= 2 && !cancel) {
-          cancel_reason = 2;
-          cancel = true;
-        }
-        if (Clock::now() < next) continue;
-        lock.unlock();
-        wire::Heartbeat h;
-        h.set_worker_id(id());
-        h.set_tile_progress(progress.load());
-        auto r = t->call("POST", "/v1/leases/" + lease.lease_id() + "/heartbeat",
-                         h.SerializeAsString(), std::max(1000, heartbeat_ms));
-        wire::HeartbeatReply reply;
-        if (r.ok() && reply.ParseFromString(r.body)) {
-          if (reply.cancel() && !cancel) {
-            spdlog::info("lease {}: the coordinator cancelled it", lease.lease_id());
-            cancel_reason = 1;
-            cancel = true;
-          }
-        } else if (r.status == 404 || r.status == 409 || r.status == 410) {
-          spdlog::info("lease {} is gone ({})", lease.lease_id(), r.error_message());
-          if (!cancel) {
-            cancel_reason = 1;
-            cancel = true;
-          }
-        } else {
-          spdlog::warn("heartbeat for lease {}: {}", lease.lease_id(), r.error_message());
-        }
-        next = Clock::now() + std::chrono::milliseconds(heartbeat_ms);
-        lock.lock();
-      }
-    });
-    auto stop_hb = [&] {
-      {
-        std::lock_guard<std::mutex> lock(mu);
-        done = true;
-      }
-      cv.notify_all();
-      hb.join();
-    };
-
+  // Renders the leased crop with heartbeats running, then uploads it; a
+  // cancelled render is released (hurry) or dropped (lease gone), a failed
+  // one reported.
+  void render_tile(const wire::Lease& lease, Job& job) {
+    const auto& task = lease.task();
+    LeaseHeartbeat heartbeat(*t, lease.lease_id(), id(), heartbeat_ms, w.stop_level_);
     render::RenderStats stats;
     image::Image img;
     std::array<int, 4> crop{task.x0(), task.y0(), task.x1(), task.y1()};
     try {
-      img = job->renderer->render(
+      img = job.renderer->render(
           crop, stats,
-          [&](int d, int total, std::uint64_t) {
-            progress = total > 0 ? static_cast<double>(d) / total : 0.0;
+          [&heartbeat](int d, int total, std::uint64_t) {
+            heartbeat.set_progress(total > 0 ? static_cast<double>(d) / total : 0.0);
           },
-          &cancel);
+          &heartbeat.cancel_flag());
     } catch (const render::Cancelled&) {
-      stop_hb();
-      if (cancel_reason == 2) {
+      heartbeat.stop();
+      if (heartbeat.cancel_reason() == CancelReason::kHurry) {
         spdlog::info("lease {}: render cancelled (shutting down)", lease.lease_id());
         post_release(lease);
       } else {
         w.counters_.tiles_cancelled++;
         spdlog::info("lease {}: tile dropped", lease.lease_id());
       }
-      return after_tile();
+      return;
     } catch (const std::exception& e) {
-      stop_hb();
+      heartbeat.stop();
       spdlog::error("lease {}: render failed: {}", lease.lease_id(), e.what());
       post_fail(lease, e.what());
-      return after_tile();
+      return;
     }
-    stop_hb();
+    heartbeat.stop();
     w.counters_.tiles_rendered++;
     upload(lease, img, stats);
-    after_tile();
   }
 
-  void upload(const wire::Lease& lease, const image::Image& img,
-              const render::RenderStats& stats) {
+  void upload(const wire::Lease& lease, const image::Image& img, const render::RenderStats& stats) {
     wire::TileResult res;
     res.set_worker_id(id());
     res.set_width(img.width);
@@ -483,7 +558,8 @@ struct Worker::Impl {
 
     // The coordinator may be restarting: retry for about two lease timeouts
     // (a persisted lease is still valid after a restart).
-    auto give_up = Clock::now() + std::chrono::milliseconds(std::max(60000, 2 * lease_timeout_ms));
+    auto give_up =
+        Clock::now() + std::chrono::milliseconds(std::max(kMinUploadRetryMs, 2 * lease_timeout_ms));
     for (;;) {
       auto r = t->call("POST", "/v1/leases/" + lease.lease_id() + "/result", body,
                        opt.upload_timeout_ms);
@@ -507,7 +583,7 @@ struct Worker::Impl {
         spdlog::warn("lease {}: result not taken ({})", lease.lease_id(), r.error_message());
         return;
       }
-      if (stop_level() >= 2 || Clock::now() > give_up) {
+      if (stop_level() >= kStopHurry || Clock::now() > give_up) {
         spdlog::error("lease {}: giving up the upload ({})", lease.lease_id(), r.error_message());
         return;
       }
@@ -517,8 +593,8 @@ struct Worker::Impl {
 
   void deregister() {
     if (!w.registered_) return;
-    for (int attempt = 0; attempt < 3; ++attempt) {
-      auto r = t->call("POST", "/v1/workers/" + id() + "/deregister", "", 5000);
+    for (int attempt = 0; attempt < kDeregisterAttempts; ++attempt) {
+      auto r = t->call("POST", "/v1/workers/" + id() + "/deregister", "", kDeregisterTimeoutMs);
       if (r.ok() || !retryable(r)) {
         if (r.ok())
           spdlog::info("deregistered {}", id());
@@ -526,8 +602,8 @@ struct Worker::Impl {
           spdlog::warn("deregistering: {}", r.error_message());
         break;
       }
-      if (attempt == 2) spdlog::warn("deregistering: {}", r.error_message());
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      if (attempt == kDeregisterAttempts - 1) spdlog::warn("deregistering: {}", r.error_message());
+      std::this_thread::sleep_for(std::chrono::milliseconds(kDeregisterRetryMs));
     }
     w.registered_ = false;
   }
@@ -548,11 +624,11 @@ void Worker::request_hurry() noexcept {
 
 int Worker::run() {
   Impl& m = *impl_;
-  m.set_state(State::starting);
+  m.set_state(State::kStarting);
   int rc = kExitOk;
   while (m.stop_level() == 0) {
     int r = -1;
-    if (state_ == State::starting)
+    if (state_ == State::kStarting)
       r = m.do_register();
     else
       r = m.do_lease();
@@ -562,11 +638,11 @@ int Worker::run() {
     }
   }
   if (rc == kExitOk) {
-    m.set_state(State::draining);
+    m.set_state(State::kDraining);
     m.deregister();
   }
   m.jobs.clear();
-  m.set_state(State::stopped);
+  m.set_state(State::kStopped);
   return rc;
 }
 

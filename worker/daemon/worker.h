@@ -18,7 +18,7 @@
 
 namespace relief::worker_daemon {
 
-enum class State { starting, idle, rendering, draining, stopped };
+enum class State { kStarting, kIdle, kRendering, kDraining, kStopped };
 const char* to_string(State s);
 
 /// One call to the coordinator's worker API: method, path (e.g.
@@ -92,7 +92,7 @@ class Worker {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
-  std::atomic<State> state_{State::starting};
+  std::atomic<State> state_{State::kStarting};
   std::atomic<bool> registered_{false};
   std::atomic<int> stop_level_{0};
   Counters counters_;

@@ -170,7 +170,7 @@ TEST(WorkerDaemon, RendersEveryTileLikeALocalCropRender) {
   Harness h;
   auto tiles = job::tile_grid(32, 32, 16);
   EXPECT_EQ(h.w->run(), kExitOk);
-  EXPECT_EQ(h.w->state(), State::stopped);
+  EXPECT_EQ(h.w->state(), State::kStopped);
   EXPECT_EQ(h.fake->spec_fetches, 1);
   EXPECT_EQ(h.w->counters().renderers_built.load(), 1);
   ASSERT_EQ(h.fake->results.size(), tiles.size());
@@ -238,7 +238,7 @@ TEST(WorkerDaemon, ProtocolMismatchExitsNonZero) {
   Harness h;
   h.fake->refuse_protocol = true;
   EXPECT_EQ(h.w->run(), kExitProtocol);
-  EXPECT_EQ(h.w->state(), State::stopped);
+  EXPECT_EQ(h.w->state(), State::kStopped);
 }
 
 TEST(WorkerDaemon, StopBeforeRegistrationExitsCleanly) {
@@ -257,7 +257,7 @@ TEST(WorkerDaemon, HurryCancelsTheRenderAndReleasesTheLease) {
   // A larger tile so the render is still running when the hurry arrives;
   Harness h(fast_options(), 128, 128);
   std::thread stopper([&] {
-    while (h.w->state() != State::rendering)
+    while (h.w->state() != State::kRendering)
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     h.w->request_hurry();
   });
