@@ -1,3 +1,4 @@
+// The libcurl client (client.h): one easy handle per request.
 #include "http/client.h"
 
 #include <curl/curl.h>
@@ -43,6 +44,131 @@ size_t write_header(char* ptr, size_t size, size_t n, void* user) {
   return size * n;
 }
 
+using EasyHandle = std::unique_ptr<CURL, decltype(&curl_easy_cleanup)>;
+using HeaderList = std::unique_ptr<curl_slist, decltype(&curl_slist_free_all)>;
+
+/// How much of an error body a failed download reads back for its message.
+constexpr std::size_t kErrorBodyBytes = 4096;
+/// How much of a body that is not a JSON error goes into error_message().
+constexpr std::size_t kBodySummaryChars = 200;
+
+/// Timeouts, redirects, encodings, and where curl puts its error text and
+/// the response headers.
+void set_transport_options(CURL* c, const Request& r, char* errbuf, Response& resp) {
+  curl_easy_setopt(c, CURLOPT_URL, r.url.c_str());
+  curl_easy_setopt(c, CURLOPT_ERRORBUFFER, errbuf);
+  curl_easy_setopt(c, CURLOPT_NOSIGNAL, 1L);  // threads + timeouts: no SIGALRM
+  curl_easy_setopt(c, CURLOPT_CONNECTTIMEOUT_MS, r.connect_timeout_ms);
+  curl_easy_setopt(c, CURLOPT_TIMEOUT_MS, r.timeout_ms);
+  curl_easy_setopt(c, CURLOPT_FOLLOWLOCATION, 0L);
+  curl_easy_setopt(c, CURLOPT_ACCEPT_ENCODING, "");  // whatever libcurl decodes
+  curl_easy_setopt(c, CURLOPT_HEADERFUNCTION, write_header);
+  curl_easy_setopt(c, CURLOPT_HEADERDATA, &resp.headers);
+}
+
+/// The bearer token, content type and accept headers the request asks for
+/// (curl copies each line).
+HeaderList request_headers(const Request& r) {
+  struct curl_slist* hdrs = nullptr;
+  if (!r.token.empty()) {
+    std::string auth = "Authorization: Bearer " + r.token;
+    hdrs = curl_slist_append(hdrs, auth.c_str());
+  }
+  if (!r.content_type.empty()) {
+    std::string ctype = "Content-Type: " + r.content_type;
+    hdrs = curl_slist_append(hdrs, ctype.c_str());
+  }
+  if (!r.accept.empty()) {
+    std::string accept = "Accept: " + r.accept;
+    hdrs = curl_slist_append(hdrs, accept.c_str());
+  }
+  hdrs = curl_slist_append(hdrs, "Expect:");  // no 100-continue round trip
+  return HeaderList(hdrs, curl_slist_free_all);
+}
+
+void set_body(CURL* c, const std::string& body) {
+  curl_easy_setopt(c, CURLOPT_POSTFIELDS, body.data());
+  curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(body.size()));
+}
+
+/// GET and POST by name; any other method as a custom request, with its body
+/// when it has one.
+void set_method_and_body(CURL* c, const Request& r) {
+  if (r.method == "GET") {
+    curl_easy_setopt(c, CURLOPT_HTTPGET, 1L);
+  } else if (r.method == "POST") {
+    curl_easy_setopt(c, CURLOPT_POST, 1L);
+    set_body(c, r.body);
+  } else {
+    curl_easy_setopt(c, CURLOPT_CUSTOMREQUEST, r.method.c_str());
+    if (!r.body.empty()) set_body(c, r.body);
+  }
+}
+
+/// A download in progress: the body goes to `temp_path`, which replaces the
+/// target only on 2xx.
+struct Download {
+  std::string temp_path;
+  std::FILE* file = nullptr;
+};
+
+/// Points the response body at Response::body, or for a download at a fresh
+/// temporary file. False (with resp.error set) when that file cannot be
+/// created.
+bool open_body_sink(CURL* c, const Request& r, Response& resp, Download& dl) {
+  if (r.output_file.empty()) {
+    curl_easy_setopt(c, CURLOPT_WRITEFUNCTION, write_string);
+    curl_easy_setopt(c, CURLOPT_WRITEDATA, &resp.body);
+    return true;
+  }
+  dl.temp_path = r.output_file + ".part";
+  dl.file = std::fopen(dl.temp_path.c_str(), "wb");
+  if (!dl.file) {
+    resp.error = "cannot write " + dl.temp_path;
+    return false;
+  }
+  curl_easy_setopt(c, CURLOPT_WRITEFUNCTION, write_file);
+  curl_easy_setopt(c, CURLOPT_WRITEDATA, dl.file);
+  return true;
+}
+
+/// Runs the request: the status, or status 0 and curl's message.
+void transfer(CURL* c, const char* errbuf, Response& resp) {
+  CURLcode rc = curl_easy_perform(c);
+  if (rc != CURLE_OK) {
+    resp.status = 0;
+    resp.error = errbuf[0] ? errbuf : curl_easy_strerror(rc);
+  } else {
+    curl_easy_getinfo(c, CURLINFO_RESPONSE_CODE, &resp.status);
+  }
+}
+
+/// Closes the temporary file and moves it over the target on 2xx; otherwise
+/// reads the error body back for the message and removes the file.
+void finish_download(const Request& r, Download& dl, Response& resp) {
+  bool write_ok = std::fclose(dl.file) == 0;
+  dl.file = nullptr;
+  if (resp.ok() && write_ok) {
+    if (std::rename(dl.temp_path.c_str(), r.output_file.c_str()) != 0) {
+      resp.status = 0;
+      resp.error = "cannot rename " + dl.temp_path;
+    }
+    return;
+  }
+  // An error body went to the file: read it back for the message.
+  if (std::FILE* in = std::fopen(dl.temp_path.c_str(), "rb")) {
+    char buf[kErrorBodyBytes];
+    size_t n = std::fread(buf, 1, sizeof buf, in);
+    resp.body.assign(buf, n);
+    std::fclose(in);
+  }
+  std::remove(dl.temp_path.c_str());
+  if (resp.ok() && !write_ok) {
+    resp.status = 0;
+    resp.error = "cannot write " + r.output_file;
+  }
+}
+
 }  // namespace
 
 std::string Response::header(const std::string& lower_name) const {
@@ -68,108 +194,28 @@ std::string Response::error_message() const {
     return "HTTP " + std::to_string(status) + (code.empty() ? "" : " " + code) +
            (msg.empty() ? "" : ": " + msg);
   }
-  std::string b = body.substr(0, 200);
+  std::string b = body.substr(0, kBodySummaryChars);
   return "HTTP " + std::to_string(status) + (b.empty() ? "" : ": " + b);
 }
 
 Response perform(const Request& r) {
   global_init();
   Response resp;
-  std::unique_ptr<CURL, decltype(&curl_easy_cleanup)> h(curl_easy_init(), curl_easy_cleanup);
+  EasyHandle h(curl_easy_init(), curl_easy_cleanup);
   if (!h) {
     resp.error = "curl_easy_init failed";
     return resp;
   }
   CURL* c = h.get();
   char errbuf[CURL_ERROR_SIZE] = {0};
-  curl_easy_setopt(c, CURLOPT_URL, r.url.c_str());
-  curl_easy_setopt(c, CURLOPT_ERRORBUFFER, errbuf);
-  curl_easy_setopt(c, CURLOPT_NOSIGNAL, 1L);  // threads + timeouts: no SIGALRM
-  curl_easy_setopt(c, CURLOPT_CONNECTTIMEOUT_MS, r.connect_timeout_ms);
-  curl_easy_setopt(c, CURLOPT_TIMEOUT_MS, r.timeout_ms);
-  curl_easy_setopt(c, CURLOPT_FOLLOWLOCATION, 0L);
-  curl_easy_setopt(c, CURLOPT_ACCEPT_ENCODING, "");  // whatever libcurl decodes
-  curl_easy_setopt(c, CURLOPT_HEADERFUNCTION, write_header);
-  curl_easy_setopt(c, CURLOPT_HEADERDATA, &resp.headers);
-
-  struct curl_slist* hdrs = nullptr;
-  std::string auth, ctype, accept;
-  if (!r.token.empty()) {
-    auth = "Authorization: Bearer " + r.token;
-    hdrs = curl_slist_append(hdrs, auth.c_str());
-  }
-  if (!r.content_type.empty()) {
-    ctype = "Content-Type: " + r.content_type;
-    hdrs = curl_slist_append(hdrs, ctype.c_str());
-  }
-  if (!r.accept.empty()) {
-    accept = "Accept: " + r.accept;
-    hdrs = curl_slist_append(hdrs, accept.c_str());
-  }
-  hdrs = curl_slist_append(hdrs, "Expect:");  // no 100-continue round trip
-  std::unique_ptr<curl_slist, decltype(&curl_slist_free_all)> hguard(hdrs, curl_slist_free_all);
-  curl_easy_setopt(c, CURLOPT_HTTPHEADER, hdrs);
-
-  if (r.method == "GET") {
-    curl_easy_setopt(c, CURLOPT_HTTPGET, 1L);
-  } else if (r.method == "POST") {
-    curl_easy_setopt(c, CURLOPT_POST, 1L);
-    curl_easy_setopt(c, CURLOPT_POSTFIELDS, r.body.data());
-    curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(r.body.size()));
-  } else {
-    curl_easy_setopt(c, CURLOPT_CUSTOMREQUEST, r.method.c_str());
-    if (!r.body.empty()) {
-      curl_easy_setopt(c, CURLOPT_POSTFIELDS, r.body.data());
-      curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(r.body.size()));
-    }
-  }
-
-  // A download goes to a temporary file that replaces the target only on 2xx.
-  std::FILE* f = nullptr;
-  std::string tmp;
-  if (!r.output_file.empty()) {
-    tmp = r.output_file + ".part";
-    f = std::fopen(tmp.c_str(), "wb");
-    if (!f) {
-      resp.error = "cannot write " + tmp;
-      return resp;
-    }
-    curl_easy_setopt(c, CURLOPT_WRITEFUNCTION, write_file);
-    curl_easy_setopt(c, CURLOPT_WRITEDATA, f);
-  } else {
-    curl_easy_setopt(c, CURLOPT_WRITEFUNCTION, write_string);
-    curl_easy_setopt(c, CURLOPT_WRITEDATA, &resp.body);
-  }
-
-  CURLcode rc = curl_easy_perform(c);
-  if (rc != CURLE_OK) {
-    resp.status = 0;
-    resp.error = errbuf[0] ? errbuf : curl_easy_strerror(rc);
-  } else {
-    curl_easy_getinfo(c, CURLINFO_RESPONSE_CODE, &resp.status);
-  }
-  if (f) {
-    bool write_ok = std::fclose(f) == 0;
-    if (resp.ok() && write_ok) {
-      if (std::rename(tmp.c_str(), r.output_file.c_str()) != 0) {
-        resp.status = 0;
-        resp.error = "cannot rename " + tmp;
-      }
-    } else {
-      // An error body went to the file: read it back for the message.
-      if (std::FILE* in = std::fopen(tmp.c_str(), "rb")) {
-        char buf[4096];
-        size_t n = std::fread(buf, 1, sizeof buf, in);
-        resp.body.assign(buf, n);
-        std::fclose(in);
-      }
-      std::remove(tmp.c_str());
-      if (resp.ok() && !write_ok) {
-        resp.status = 0;
-        resp.error = "cannot write " + r.output_file;
-      }
-    }
-  }
+  set_transport_options(c, r, errbuf, resp);
+  HeaderList hdrs = request_headers(r);
+  curl_easy_setopt(c, CURLOPT_HTTPHEADER, hdrs.get());
+  set_method_and_body(c, r);
+  Download dl;
+  if (!open_body_sink(c, r, resp, dl)) return resp;
+  transfer(c, errbuf, resp);
+  if (dl.file) finish_download(r, dl, resp);
   return resp;
 }
 
