@@ -1,3 +1,5 @@
+// The farm client commands (farm_cmd.h): submit and wait with a progress bar,
+// status tables, image downloads, cancel, and error replies made readable.
 #include "cli/farm_cmd.h"
 
 #include <unistd.h>
@@ -20,9 +22,23 @@ namespace {
 
 using json = nlohmann::json;
 
+constexpr long kConnectTimeoutMs = 3000;
+/// Submitting uploads the whole scene with its shaders inline.
+constexpr long kSubmitTimeoutMs = 60000;
+constexpr long kStatusPollTimeoutMs = 10000;
+/// How long --wait keeps asking a coordinator that does not answer.
+constexpr auto kCoordinatorAwayLimit = std::chrono::minutes(5);
+constexpr auto kCoordinatorAwayRetry = std::chrono::milliseconds(500);
+/// How much of a reply that is not a JSON error goes into a message.
+constexpr std::size_t kPlainErrorBodyChars = 300;
+constexpr std::size_t kBadReplyChars = 200;
+/// The progress bar's width in characters (the '=' run below has as many).
+constexpr int kBarWidth = 30;
+constexpr const char* kBarFill = "==============================";
+
 http::Client client(const FarmOptions& f) {
   http::Client c(f.coordinator, f.token);
-  c.connect_timeout_ms = 3000;
+  c.connect_timeout_ms = kConnectTimeoutMs;
   return c;
 }
 
@@ -93,56 +109,92 @@ FarmOptions resolve(FarmOptions o) {
   return o;
 }
 
-std::string describe_error(long status, const std::string& body, const std::string& scene_json) {
-  auto j = json::parse(body, nullptr, false);
-  if (!j.is_object() || !j.contains("error") || !j["error"].is_object()) {
-    return "HTTP " + std::to_string(status) + (body.empty() ? "" : ": " + body.substr(0, 300)) +
-           "\n";
-  }
-  const json& e = j["error"];
-  std::string code = str(e, "code"), msg = str(e, "message"), file = str(e, "file"),
-              path = str(e, "path"), text = str(e, "text");
-  int line = num(e, "line"), column = num(e, "column");
+namespace {
+
+/// The fields of the coordinator's JSON error body {"error": {...}}.
+struct ErrorBody {
+  std::string code, message, file, path, text;
+  int line = 0, column = 0;  ///< shader errors only (1-based)
+};
+
+ErrorBody error_body(const json& e) {
+  ErrorBody b;
+  b.code = str(e, "code");
+  b.message = str(e, "message");
+  b.file = str(e, "file");
+  b.path = str(e, "path");
+  b.text = str(e, "text");
+  b.line = num(e, "line");
+  b.column = num(e, "column");
+  return b;
+}
+
+// The source line `line` of the scene's inline shader that `file` names (the
+// file names the shader, or its path), with a caret under `column`; empty
+// when the scene has no such shader or line.
+std::string source_caret(const std::string& scene_json, const std::string& file, int line,
+                         int column) {
   std::ostringstream o;
-  if (line > 0) {
-    // The coordinator's message may carry the location already.
-    std::string loc = ":" + std::to_string(line) + ":" + std::to_string(column) + ":";
-    if (msg.find(loc) != std::string::npos)
-      o << msg << (msg.ends_with("\n") ? "" : "\n");
-    else
-      o << (file.empty() ? "<shader>" : file) << ":" << line << ":" << column << ": error: " << msg
-        << "\n";
-    if (!text.empty() && text.find('^') != std::string::npos) {
-      o << text << (text.back() == '\n' ? "" : "\n");
-    } else if (msg.find('^') == std::string::npos) {
-      // The coordinator sent no caret: find the source line among the
-      // scene's inline shaders (the file names the shader, or its path).
-      auto s = json::parse(scene_json, nullptr, false);
-      if (s.is_object() && s.contains("shaders") && s["shaders"].is_object()) {
-        for (const auto& [name, sh] : s["shaders"].items()) {
-          if (!sh.is_object() || !sh.contains("source") || !sh["source"].is_string()) continue;
-          if (!file.empty() && file != name && file.find(name) == std::string::npos) continue;
-          std::istringstream src(sh["source"].get<std::string>());
-          std::string l;
-          for (int i = 1; std::getline(src, l); ++i) {
-            if (i != line) continue;
-            o << "  " << l << "\n  " << std::string(std::max(0, column - 1), ' ') << "^\n";
-            break;
-          }
-          break;
-        }
-      }
+  auto s = json::parse(scene_json, nullptr, false);
+  if (!s.is_object() || !s.contains("shaders") || !s["shaders"].is_object()) return "";
+  for (const auto& [name, sh] : s["shaders"].items()) {
+    if (!sh.is_object() || !sh.contains("source") || !sh["source"].is_string()) continue;
+    if (!file.empty() && file != name && file.find(name) == std::string::npos) continue;
+    std::istringstream src(sh["source"].get<std::string>());
+    std::string l;
+    for (int i = 1; std::getline(src, l); ++i) {
+      if (i != line) continue;
+      o << "  " << l << "\n  " << std::string(std::max(0, column - 1), ' ') << "^\n";
+      break;
     }
-    o << "(HTTP " << status << " " << code << ")\n";
-    return o.str();
+    break;
   }
-  o << "HTTP " << status << " " << code << ": " << (path.empty() ? "" : path + ": ") << msg << "\n";
   return o.str();
 }
 
-int submit_command(const FarmOptions& f0, const SubmitOptions& o, std::ostream& out,
-                   std::ostream& err) {
-  FarmOptions f = resolve(f0);
+// file:line:column: error: message, the source line with a caret (the
+// coordinator's, or found in the scene), and the status.
+std::string describe_shader_error(long status, const ErrorBody& e, const std::string& scene_json) {
+  std::ostringstream o;
+  // The coordinator's message may carry the location already.
+  std::string loc = ":" + std::to_string(e.line) + ":" + std::to_string(e.column) + ":";
+  if (e.message.find(loc) != std::string::npos)
+    o << e.message << (e.message.ends_with("\n") ? "" : "\n");
+  else
+    o << (e.file.empty() ? "<shader>" : e.file) << ":" << e.line << ":" << e.column
+      << ": error: " << e.message << "\n";
+  if (!e.text.empty() && e.text.find('^') != std::string::npos) {
+    o << e.text << (e.text.back() == '\n' ? "" : "\n");
+  } else if (e.message.find('^') == std::string::npos) {
+    // The coordinator sent no caret: find the source line in the scene.
+    o << source_caret(scene_json, e.file, e.line, e.column);
+  }
+  o << "(HTTP " << status << " " << e.code << ")\n";
+  return o.str();
+}
+
+}  // namespace
+
+std::string describe_error(long status, const std::string& body, const std::string& scene_json) {
+  auto j = json::parse(body, nullptr, false);
+  if (!j.is_object() || !j.contains("error") || !j["error"].is_object()) {
+    return "HTTP " + std::to_string(status) +
+           (body.empty() ? "" : ": " + body.substr(0, kPlainErrorBodyChars)) + "\n";
+  }
+  ErrorBody e = error_body(j["error"]);
+  if (e.line > 0) return describe_shader_error(status, e, scene_json);
+  std::ostringstream o;
+  o << "HTTP " << status << " " << e.code << ": " << (e.path.empty() ? "" : e.path + ": ")
+    << e.message << "\n";
+  return o.str();
+}
+
+namespace {
+
+// The job body POST /v1/jobs takes: the scene with every shader inline, and
+// the job's name and priority when given. nullopt (reported) when the scene
+// does not load.
+std::optional<std::string> job_body(const SubmitOptions& o, std::ostream& err) {
   std::vector<scene::Error> errors;
   // Absolute: job::inline_scene_file takes an empty folder (a bare file
   // name's parent) to mean "no paths allowed".
@@ -151,12 +203,12 @@ int submit_command(const FarmOptions& f0, const SubmitOptions& o, std::ostream& 
   auto text = job::inline_scene_file(ec ? o.scene : abs.string(), errors);
   if (!text) {
     for (const auto& e : errors) err << o.scene << ": " << e.to_string() << "\n";
-    return 1;
+    return std::nullopt;
   }
   auto doc = json::parse(*text, nullptr, false);
   if (!doc.is_object()) {
     err << o.scene << ": not a JSON object\n";
-    return 1;
+    return std::nullopt;
   }
   if (!o.name.empty() || o.priority) {
     json jobj = json::object();
@@ -164,26 +216,49 @@ int submit_command(const FarmOptions& f0, const SubmitOptions& o, std::ostream& 
     if (o.priority) jobj["priority"] = *o.priority;
     doc["job"] = jobj;
   }
-  std::string body = doc.dump();
-  auto c = client(f);
-  auto r = c.post("/v1/jobs", body, "application/json", 60000);
-  if (r.status != 201 && r.status != 200) return fail(err, r, "submitting " + o.scene, body);
+  return doc.dump();
+}
+
+// Submits the job; its id, or nullopt (reported).
+std::optional<std::string> post_job(const http::Client& c, const std::string& body,
+                                    const std::string& scene_path, std::ostream& err) {
+  auto r = c.post("/v1/jobs", body, "application/json", kSubmitTimeoutMs);
+  if (r.status != 201 && r.status != 200) {
+    fail(err, r, "submitting " + scene_path, body);
+    return std::nullopt;
+  }
   auto st = json::parse(r.body, nullptr, false);
   std::string id = st.is_object() ? str(st, "id") : "";
   if (id.empty()) {
-    err << "error: the coordinator's reply has no job id: " << r.body.substr(0, 200) << "\n";
-    return 1;
+    err << "error: the coordinator's reply has no job id: " << r.body.substr(0, kBadReplyChars)
+        << "\n";
+    return std::nullopt;
   }
-  out << id << std::endl;
-  bool wait = o.wait || !o.out.empty() || !o.png.empty();
-  if (!wait) return 0;
+  return id;
+}
 
+void draw_progress_bar(const json& j, const std::string& state) {
+  int done = num(j, "tiles_done"), total = num(j, "tiles_total");
+  int w = kBarWidth * done / std::max(total, 1);
+  std::fprintf(stderr, "\r[%.*s%*s] %d/%d tiles  %d workers  ETA %s  %-9s", w, kBarFill,
+               kBarWidth - w, "", done, total, num(j, "workers"),
+               fmt_eta(dnum(j, "eta_s", -1)).c_str(), state.c_str());
+  std::fflush(stderr);
+}
+
+bool finished(const std::string& state) {
+  return state == "done" || state == "failed" || state == "cancelled";
+}
+
+// Polls the job until it finishes, with a progress bar on a terminal, riding
+// out a coordinator restart; 0 when it is done, else 1 (reported).
+int wait_for_job(const http::Client& c, const std::string& id, const FarmOptions& f,
+                 std::ostream& err) {
   bool bar = !f.quiet && isatty(fileno(stderr));
   auto away_since = std::chrono::steady_clock::now();
   bool away = false;
-  std::string state;
   for (;;) {
-    auto s = c.get("/v1/jobs/" + id, 10000);
+    auto s = c.get("/v1/jobs/" + id, kStatusPollTimeoutMs);
     if (s.transport_failed() || s.status >= 500) {
       // The coordinator restarts without losing jobs: keep asking a while.
       auto now = std::chrono::steady_clock::now();
@@ -191,10 +266,10 @@ int submit_command(const FarmOptions& f0, const SubmitOptions& o, std::ostream& 
         away = true;
         away_since = now;
         if (!f.quiet) err << (bar ? "\n" : "") << "coordinator unavailable; waiting...\n";
-      } else if (now - away_since > std::chrono::minutes(5)) {
+      } else if (now - away_since > kCoordinatorAwayLimit) {
         return fail(err, s, "waiting for " + id);
       }
-      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      std::this_thread::sleep_for(kCoordinatorAwayRetry);
       continue;
     }
     away = false;
@@ -204,27 +279,34 @@ int submit_command(const FarmOptions& f0, const SubmitOptions& o, std::ostream& 
       err << "error: unreadable job status\n";
       return 1;
     }
-    state = str(j, "state");
-    int done = num(j, "tiles_done"), total = num(j, "tiles_total");
-    if (bar) {
-      int w = 30 * done / std::max(total, 1);
-      std::fprintf(stderr, "\r[%.*s%*s] %d/%d tiles  %d workers  ETA %s  %-9s", w,
-                   "==============================", 30 - w, "", done, total, num(j, "workers"),
-                   fmt_eta(dnum(j, "eta_s", -1)).c_str(), state.c_str());
-      std::fflush(stderr);
-    }
-    if (state == "done" || state == "failed" || state == "cancelled") {
+    std::string state = str(j, "state");
+    if (bar) draw_progress_bar(j, state);
+    if (finished(state)) {
       if (bar) std::fprintf(stderr, "\n");
-      if (state != "done") {
-        err << "error: job " << id << " " << state
-            << (str(j, "error").empty() ? "" : ": " + str(j, "error")) << "\n";
-        return 1;
-      }
-      break;
+      if (state == "done") return 0;
+      err << "error: job " << id << " " << state
+          << (str(j, "error").empty() ? "" : ": " + str(j, "error")) << "\n";
+      return 1;
     }
     std::this_thread::sleep_for(std::chrono::duration<double>(f.poll_s));
   }
-  return download_images(c, id, o.out, o.png, f.quiet, out, err);
+}
+
+}  // namespace
+
+int submit_command(const FarmOptions& f0, const SubmitOptions& o, std::ostream& out,
+                   std::ostream& err) {
+  FarmOptions f = resolve(f0);
+  std::optional<std::string> body = job_body(o, err);
+  if (!body) return 1;
+  auto c = client(f);
+  std::optional<std::string> id = post_job(c, *body, o.scene, err);
+  if (!id) return 1;
+  out << *id << std::endl;
+  bool wait = o.wait || !o.out.empty() || !o.png.empty();
+  if (!wait) return 0;
+  if (int rc = wait_for_job(c, *id, f, err); rc != 0) return rc;
+  return download_images(c, *id, o.out, o.png, f.quiet, out, err);
 }
 
 int status_command(const FarmOptions& f0, const std::string& job, std::ostream& out,
