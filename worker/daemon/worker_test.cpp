@@ -62,77 +62,11 @@ struct FakeCoordinator : Transport {
       r.error = "connection refused";
       return r;
     }
-    if (path == "/v1/workers/register") {
-      if (refuse_protocol)
-        return reply(409, R"({"error":{"code":"protocol_version","message":"want v2"}})");
-      wire::WorkerRegistration reg;
-      EXPECT_TRUE(reg.ParseFromString(body));
-      EXPECT_EQ(reg.protocol_version(), wire::PROTOCOL_VERSION);
-      ++registrations;
-      wire::RegistrationReply rr;
-      rr.set_worker_id("w" + std::to_string(registrations));
-      rr.set_protocol_version(wire::PROTOCOL_VERSION);
-      rr.set_heartbeat_interval_ms(50);
-      rr.set_lease_timeout_ms(1000);
-      return reply(200, rr.SerializeAsString());
-    }
-    if (path == "/v1/leases") {
-      wire::LeaseRequest lr;
-      EXPECT_TRUE(lr.ParseFromString(body));
-      if (forget_worker_once) {
-        forget_worker_once = false;
-        return reply(404, R"({"error":{"code":"unknown_worker","message":"who?"}})");
-      }
-      if (queue.empty()) {
-        if (++empty_polls >= 3 && worker) worker->request_stop();
-        return reply(204);
-      }
-      auto t = queue.front();
-      queue.pop_front();
-      std::string h = hash;
-      if (!queue_hash.empty()) {
-        h = queue_hash.front();
-        queue_hash.pop_front();
-      }
-      wire::Lease l;
-      l.set_lease_id("L" + std::to_string(next_lease++));
-      l.set_attempt(1);
-      auto* task = l.mutable_task();
-      task->set_job_id("J1");
-      task->set_tile_index(t.index);
-      task->set_x0(t.x0);
-      task->set_y0(t.y0);
-      task->set_x1(t.x1);
-      task->set_y1(t.y1);
-      task->set_content_hash(h);
-      return reply(200, l.SerializeAsString());
-    }
-    if (path.starts_with("/v1/workers/specs/")) {
-      ++spec_fetches;
-      ++fetches_by_hash[path.substr(std::string("/v1/workers/specs/").size())];
-      wire::JobSpec spec;
-      spec.set_scene(scene_text);
-      return reply(200, spec.SerializeAsString());
-    }
-    if (path.ends_with("/heartbeat")) {
-      ++heartbeats;
-      wire::HeartbeatReply hr;
-      hr.set_cancel(cancel_on_heartbeat);
-      return reply(200, hr.SerializeAsString());
-    }
-    if (path.ends_with("/result")) {
-      wire::TileResult tr;
-      EXPECT_TRUE(tr.ParseFromString(body));
-      EXPECT_EQ(tr.channels(), 9);
-      int lease = std::atoi(path.substr(std::string("/v1/leases/L").size()).c_str());
-      bool ok = job::checksum(tr.pixels()) == tr.checksum();
-      checksum_ok[lease] = ok;
-      if (!ok) return reply(422, R"({"error":{"code":"bad_tile","message":"checksum"}})");
-      results[lease] = tr.pixels();
-      wire::TileResultReply rep;
-      rep.set_accepted(true);
-      return reply(200, rep.SerializeAsString());
-    }
+    if (path == "/v1/workers/register") return register_worker(body);
+    if (path == "/v1/leases") return grant_lease(body);
+    if (path.starts_with("/v1/workers/specs/")) return job_spec(path);
+    if (path.ends_with("/heartbeat")) return heartbeat();
+    if (path.ends_with("/result")) return result(path, body);
     if (path.ends_with("/deregister")) return reply(200, "{}");
     if (path.ends_with("/release")) {
       ++releases;
@@ -140,6 +74,84 @@ struct FakeCoordinator : Transport {
     }
     ADD_FAILURE() << "unexpected " << method << " " << path;
     return reply(404, R"({"error":{"code":"not_found","message":"no route"}})");
+  }
+
+  http::Response register_worker(const std::string& body) {
+    if (refuse_protocol)
+      return reply(409, R"({"error":{"code":"protocol_version","message":"want v2"}})");
+    wire::WorkerRegistration reg;
+    EXPECT_TRUE(reg.ParseFromString(body));
+    EXPECT_EQ(reg.protocol_version(), wire::PROTOCOL_VERSION);
+    ++registrations;
+    wire::RegistrationReply rr;
+    rr.set_worker_id("w" + std::to_string(registrations));
+    rr.set_protocol_version(wire::PROTOCOL_VERSION);
+    rr.set_heartbeat_interval_ms(50);
+    rr.set_lease_timeout_ms(1000);
+    return reply(200, rr.SerializeAsString());
+  }
+
+  // The next queued tile as a lease; 204 (and a stop after a few) when none.
+  http::Response grant_lease(const std::string& body) {
+    wire::LeaseRequest lr;
+    EXPECT_TRUE(lr.ParseFromString(body));
+    if (forget_worker_once) {
+      forget_worker_once = false;
+      return reply(404, R"({"error":{"code":"unknown_worker","message":"who?"}})");
+    }
+    if (queue.empty()) {
+      if (++empty_polls >= 3 && worker) worker->request_stop();
+      return reply(204);
+    }
+    auto t = queue.front();
+    queue.pop_front();
+    std::string h = hash;
+    if (!queue_hash.empty()) {
+      h = queue_hash.front();
+      queue_hash.pop_front();
+    }
+    wire::Lease l;
+    l.set_lease_id("L" + std::to_string(next_lease++));
+    l.set_attempt(1);
+    auto* task = l.mutable_task();
+    task->set_job_id("J1");
+    task->set_tile_index(t.index);
+    task->set_x0(t.x0);
+    task->set_y0(t.y0);
+    task->set_x1(t.x1);
+    task->set_y1(t.y1);
+    task->set_content_hash(h);
+    return reply(200, l.SerializeAsString());
+  }
+
+  http::Response job_spec(const std::string& path) {
+    ++spec_fetches;
+    ++fetches_by_hash[path.substr(std::string("/v1/workers/specs/").size())];
+    wire::JobSpec spec;
+    spec.set_scene(scene_text);
+    return reply(200, spec.SerializeAsString());
+  }
+
+  http::Response heartbeat() {
+    ++heartbeats;
+    wire::HeartbeatReply hr;
+    hr.set_cancel(cancel_on_heartbeat);
+    return reply(200, hr.SerializeAsString());
+  }
+
+  // Keeps the pixels of a result whose checksum matches; 422 otherwise.
+  http::Response result(const std::string& path, const std::string& body) {
+    wire::TileResult tr;
+    EXPECT_TRUE(tr.ParseFromString(body));
+    EXPECT_EQ(tr.channels(), 9);
+    int lease = std::atoi(path.substr(std::string("/v1/leases/L").size()).c_str());
+    bool ok = job::checksum(tr.pixels()) == tr.checksum();
+    checksum_ok[lease] = ok;
+    if (!ok) return reply(422, R"({"error":{"code":"bad_tile","message":"checksum"}})");
+    results[lease] = tr.pixels();
+    wire::TileResultReply rep;
+    rep.set_accepted(true);
+    return reply(200, rep.SerializeAsString());
   }
 };
 
