@@ -23,6 +23,8 @@ int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& 
     return 1;
   }
   render::RenderOptions ro;
+  std::optional<render::Region> crop;
+  render::ProgressCallback progress;
   if (o.bounds) {
     if (*o.bounds != "affine" && *o.bounds != "reduced-affine" && *o.bounds != "interval") {
       err << "error: --bounds must be affine, reduced-affine or interval\n";
@@ -89,7 +91,7 @@ int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& 
       err << "error: --crop wants X0,Y0,X1,Y1\n";
       return 2;
     }
-    ro.crop = c;
+    crop = c;
   }
   ro.threads = o.threads;
   ro.all_hits = o.all_hits;
@@ -97,7 +99,7 @@ int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& 
   auto t0 = std::chrono::steady_clock::now();
   std::mutex mu;
   if (!o.quiet && isatty(fileno(stderr))) {
-    ro.progress = [&](int done, int total, std::uint64_t rays) {
+    progress = [&](int done, int total, std::uint64_t rays) {
       std::lock_guard<std::mutex> lock(mu);
       double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       double eta = done > 0 ? el * (total - done) / done : 0;
@@ -111,7 +113,7 @@ int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& 
   render::RenderStats st;
   render::Image img;
   try {
-    img = render::render(*s, ro, st);
+    img = render::render(*s, ro, st, crop, progress);
     render::write_exr(img, o.out);
     if (!o.png.empty()) render::write_png(img, o.png);
   } catch (const std::exception& e) {

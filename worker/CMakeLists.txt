@@ -4,7 +4,8 @@
 find_package(TBB REQUIRED)
 find_package(embree 3 REQUIRED)
 
-add_library(relief_render intersect.cpp cache.cpp analytic.cpp embree_scene.cpp render.cpp)
+add_library(relief_render intersect.cpp cache.cpp analytic.cpp embree_scene.cpp render.cpp
+            camera.cpp lights.cpp tessellate.cpp)
 add_library(relief::render ALIAS relief_render)
 target_include_directories(relief_render PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(relief_render PUBLIC relief::shaders relief::proto

@@ -1,3 +1,9 @@
+// relief render (render.h): a Renderer's construction (settings, shaders,
+// world boxes, the BVH and the tessellation baseline) and its render calls
+// (tiles in parallel, a pixel's camera samples, the normal and surface
+// shading of a hit, shadow rays), with the per-thread state that carries
+// over between calls. The camera (camera.h), the lights (lights.h) and the
+// tessellated meshes (tessellate.h) live in files of their own.
 #include "worker/render.h"
 
 #include <sys/resource.h>
@@ -14,44 +20,44 @@
 
 #include "shaders/compile/compile.h"
 #include "shaders/lang/stock_library.h"
+#include "shaders/range/transform.h"
 #include "shaders/tape/eval.h"
 #include "worker/analytic.h"
+#include "worker/camera.h"
 #include "worker/embree_scene.h"
 #include "worker/intersect.h"
+#include "worker/lights.h"
+#include "worker/tessellate.h"
+#include "worker/vector_math.h"
 
 namespace relief::render {
 namespace {
 
-using V3 = std::array<double, 3>;
-V3 sub(V3 a, V3 b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-V3 add(V3 a, V3 b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
-V3 mul(V3 a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
-double dot(V3 a, V3 b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-V3 cross(V3 a, V3 b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-V3 norm(V3 a) {
-  double l = std::sqrt(dot(a, a));
-  return l > 0 ? mul(a, 1 / l) : a;
-}
-
-using M4 = std::array<double, 16>;
-V3 xform_point(const M4& m, V3 p) {
-  return {m[0] * p[0] + m[1] * p[1] + m[2] * p[2] + m[3],
-          m[4] * p[0] + m[5] * p[1] + m[6] * p[2] + m[7],
-          m[8] * p[0] + m[9] * p[1] + m[10] * p[2] + m[11]};
-}
-V3 xform_vector(const M4& m, V3 v) {
-  return {m[0] * v[0] + m[1] * v[1] + m[2] * v[2], m[4] * v[0] + m[5] * v[1] + m[6] * v[2],
-          m[8] * v[0] + m[9] * v[1] + m[10] * v[2]};
-}
-/// Normals transform by the inverse transpose: n' = (M^-1)^T n.
-V3 xform_normal(const M4& inv, V3 n) {
-  return {inv[0] * n[0] + inv[4] * n[1] + inv[8] * n[2],
-          inv[1] * n[0] + inv[5] * n[1] + inv[9] * n[2],
-          inv[2] * n[0] + inv[6] * n[1] + inv[10] * n[2]};
-}
-M4 inverse(const M4& m) { return shading::inverse4(m); }
+/// Rays start this far along themselves: past the surface they leave.
+constexpr double kRayTmin = 1e-9;
+/// A shadow ray's start moves off the surface by this much of |P| too (the
+/// rounding of P itself).
+constexpr double kShadowOffsetRelative = 1e-9;
+/// No end: a camera ray runs until it hits something.
+constexpr double kUnlimitedT = 1e300;
+/// The filter widths du, dv bound when the hit tape computes a hit's normal.
+constexpr double kHitFilterWidth = 1e-3;
+/// A world box is padded by this much of its coordinates' size: its corners
+/// were mapped to world in double, each rounded.
+constexpr double kWorldBoxPad = 1e-9;
+/// A root cell whose box is unbounded is split this many levels deep (4^6 =
+/// 4096 cells) before the object's box is given up as unbounded.
+constexpr int kMaxBoxSplitDepth = 6;
+/// The NaN warning samples the displacement on a grid of this many cells a
+/// side (17 x 17 points).
+constexpr int kNanSampleCells = 16;
+/// A small region is cut into tiles no smaller than this many pixels a side
+/// to give every thread work...
+constexpr int kMinTileSide = 8;
+/// ...until there are this many tiles per thread.
+constexpr int kTilesPerThread = 4;
+/// The image's channels (Image): R G B A, then these.
+constexpr int kAlphaChannel = 3, kDepthChannel = 4, kNormalChannel = 5, kCostChannel = 8;
 
 /// The surface tape's inputs and outputs, resolved once per object: shading
 /// a sample writes registers, it does not look names up.
@@ -88,18 +94,29 @@ struct ShadeSlots {
   }
 };
 
+/// Writes a sample's values into a surface tape's input registers, skipping
+/// the ones the tape does not read (kNoReg).
+struct ShadeInputs {
+  tape::Evaluator<double>& ev;
+  void set(tape::Reg r, double value) const {
+    if (r != tape::kNoReg) ev.reg(r) = value;
+  }
+  void set(const ShadeSlots::R3& r, const Vec3<double>& value) const {
+    for (int c = 0; c < 3; ++c) set(r[c], value[c]);
+  }
+};
+
 struct ObjectData {
   DisplacedSurface surface;
   shading::CompiledShader displacement;
   std::optional<shading::CompiledShader> shader;  ///< surface shader
   ShadeSlots slots;                               ///< its shade tape's registers
-  M4 to_world, to_object;
+  Transform to_world, to_object;
   double max_scale = 1;
   bool undisplaced = false;  ///< no displacement shader: exact analytic intersection
-  // The tessellation baseline: an N x N grid of the displaced surface.
-  Mesh mesh;
-  std::vector<float> normals, uvs;  ///< per vertex: world normal, (u, v)
-  bool tessellated = false;
+  /// The tessellation baseline's mesh; none with direct geometry, and for
+  /// undisplaced objects, which stay analytic.
+  std::optional<TessellatedSurface> tessellation;
 };
 
 struct ShaderCompileError : std::runtime_error {
@@ -109,7 +126,7 @@ struct ShaderCompileError : std::runtime_error {
 };
 
 shading::CompiledShader compile_ref(const scene::Scene& s, const scene::ShaderRef& ref,
-                                    const char* fallback, int lights, const M4& to_object) {
+                                    const char* fallback, int lights, const Matrix4& to_object) {
   shading::CompileOptions co;
   co.lights = lights;
   for (const auto& [k, v] : ref.params) co.params[k] = shading::ParamValue{v.v, v.text};
@@ -149,18 +166,27 @@ struct ThreadState final : SceneQuery {
   std::vector<std::unique_ptr<tape::Evaluator<double>>> shade;
   std::vector<std::unique_ptr<tape::Evaluator<Dual>>> normal;  ///< hit tapes, for N
   std::vector<geo::GlobalInputs> normal_in;
+  // The counters since the last merge_into.
   std::uint64_t rays = 0;
-  IntersectStats stats;
+  IntersectStats intersect_stats;
   // The current ray, in world space, and the objects' data.
   const std::vector<ObjectData>* objs = nullptr;
-  std::array<double, 3> o{}, d{};
-  double tmin = 1e-9, f0 = 0, f1 = 0;
+  WorldRay ray;
+  double tmin = kRayTmin;
   std::vector<Hit> last;                   ///< per object: its last hit
   std::vector<std::pair<int, int>> order;  ///< scratch: a tile's pixels in ray order
 
   Ray object_ray(unsigned i, double tmax) const;
   std::optional<double> intersect(unsigned object, double tmax) override;
   bool occluded(unsigned object, double tmax) override;
+  /// The cell boxes this thread's rays have used, from the cache or
+  /// evaluated: the same count with any cache.
+  std::uint64_t boxes_used() const {
+    return intersect_stats.cache_hits + intersect_stats.cache_misses;
+  }
+  /// Adds the counters (and the cache's) to `stats` and starts them over;
+  /// the state itself, caches included, lives on for the next call.
+  void merge_into(RenderStats& stats);
 };
 
 struct Found {
@@ -170,21 +196,22 @@ struct Found {
 
 Ray ThreadState::object_ray(unsigned i, double tmax) const {
   const ObjectData& od = (*objs)[i];
+  Vec3<double> origin = od.to_object.point(ray.origin), dir = od.to_object.vector(ray.dir);
   Ray r;
-  r.o = xform_point(od.to_object, o);
-  r.d = xform_vector(od.to_object, d);
+  r.o = {origin.x, origin.y, origin.z};
+  r.d = {dir.x, dir.y, dir.z};
   r.tmin = tmin;
   r.tmax = tmax;
-  r.footprint0 = f0 / od.max_scale;
-  r.footprint1 = f1 / od.max_scale;
+  r.footprint0 = ray.footprint0 / od.max_scale;
+  r.footprint1 = ray.footprint1 / od.max_scale;
   return r;
 }
 
 std::optional<double> ThreadState::intersect(unsigned i, double tmax) {
   const ObjectData& od = (*objs)[i];
   Ray r = object_ray(i, tmax);
-  std::optional<Hit> h =
-      od.undisplaced ? intersect_analytic(od.surface.shape, r) : isect[i]->closest(r, stats);
+  std::optional<Hit> h = od.undisplaced ? intersect_analytic(od.surface.shape, r)
+                                        : isect[i]->closest(r, intersect_stats);
   if (!h) return std::nullopt;
   last[i] = *h;
   return h->t;
@@ -194,7 +221,25 @@ bool ThreadState::occluded(unsigned i, double tmax) {
   const ObjectData& od = (*objs)[i];
   Ray r = object_ray(i, tmax);
   if (od.undisplaced) return intersect_analytic(od.surface.shape, r).has_value();
-  return isect[i]->occluded(r, stats);
+  return isect[i]->occluded(r, intersect_stats);
+}
+
+void ThreadState::merge_into(RenderStats& stats) {
+  stats.rays += rays;
+  stats.range_evals += intersect_stats.range_evals;
+  stats.boxes_tested += intersect_stats.boxes_tested;
+  stats.unresolved_cells += intersect_stats.unresolved;
+  stats.cache_hits += intersect_stats.cache_hits;
+  stats.cache_misses += intersect_stats.cache_misses;
+  stats.cache_evals_saved += intersect_stats.cache_hits;
+  if (cache) {
+    stats.cache_evictions += cache->stats().evictions;
+    stats.cache_sweeps += cache->stats().sweeps;
+    stats.cache_peak_bytes += cache->peak_bytes();
+    cache->stats() = CacheStats{};
+  }
+  rays = 0;
+  intersect_stats = IntersectStats{};
 }
 
 /// The object's box in world space: the union of range boxes over cells of
@@ -207,7 +252,7 @@ void cell_union(Intersector& is, double u0, double u1, double v0, double v1, int
   Box b = is.bound(u0, u1, v0, v1);
   acc.maybe_nan |= b.maybe_nan;
   if (b.unbounded()) {
-    if (depth >= 6) {
+    if (depth >= kMaxBoxSplitDepth) {
       unbounded = true;
       return;
     }
@@ -234,20 +279,77 @@ std::array<double, 6> world_box(Intersector& is, const ObjectData& d, bool& mayb
   if (unbounded) return {-fp::kInf, -fp::kInf, -fp::kInf, fp::kInf, fp::kInf, fp::kInf};
   std::array<double, 6> w{fp::kInf, fp::kInf, fp::kInf, -fp::kInf, -fp::kInf, -fp::kInf};
   for (int c = 0; c < 8; ++c) {
-    V3 p{c & 1 ? b.hi[0] : b.lo[0], c & 2 ? b.hi[1] : b.lo[1], c & 4 ? b.hi[2] : b.lo[2]};
-    V3 q = xform_point(d.to_world, p);
+    Vec3<double> corner{c & 1 ? b.hi[0] : b.lo[0], c & 2 ? b.hi[1] : b.lo[1],
+                        c & 4 ? b.hi[2] : b.lo[2]};
+    Vec3<double> q = d.to_world.point(corner);
     for (int k = 0; k < 3; ++k) {
       w[k] = std::min(w[k], q[k]);
       w[3 + k] = std::max(w[3 + k], q[k]);
     }
   }
   for (int k = 0; k < 3; ++k) {
-    double pad = 1e-9 * (std::fabs(w[k]) + std::fabs(w[3 + k]) + 1e-300);
+    double pad = kWorldBoxPad * (std::fabs(w[k]) + std::fabs(w[3 + k]) + 1e-300);
     w[k] -= pad;
     w[3 + k] += pad;
   }
   return w;
 }
+
+/// Where the displacement is NaN at a point of a grid over (u, v), as
+/// "u=..., v=..." (the first such point, v slowest); empty where none is.
+/// The bound saying "may be NaN" is not enough: loose bounds say it too
+/// (sqrt of a square whose range dips below 0).
+std::string nan_sample(Intersector& is) {
+  constexpr double kStep = 1 / double(kNanSampleCells);
+  for (int j = 0; j <= kNanSampleCells; ++j)
+    for (int k = 0; k <= kNanSampleCells; ++k) {
+      double u = k / double(kNanSampleCells), v = j / double(kNanSampleCells);
+      std::array<double, 3> p{};
+      try {
+        p = is.point(u, v, kStep, kStep);
+      } catch (const tape::EvalError&) {
+        continue;
+      }
+      if (std::isnan(p[0]) || std::isnan(p[1]) || std::isnan(p[2]))
+        return "u=" + std::to_string(u) + ", v=" + std::to_string(v);
+    }
+  return "";
+}
+
+BoundsDomain bounds_domain(const std::string& name) {
+  return name == "affine"     ? BoundsDomain::kAffine
+         : name == "interval" ? BoundsDomain::kInterval
+                              : BoundsDomain::kReducedAffine;
+}
+
+/// This process's peak resident set, in bytes.
+std::uint64_t peak_rss_bytes() {
+  constexpr std::uint64_t kBytesPerKiB = 1024;  // Linux gives ru_maxrss in KiB
+  struct rusage ru;
+  getrusage(RUSAGE_SELF, &ru);
+  return static_cast<std::uint64_t>(ru.ru_maxrss) * kBytesPerKiB;
+}
+
+/// The first error of a render call's pixels, from any thread.
+struct FirstFailure {
+  std::atomic<bool> failed{false};
+  std::string message;
+  void record(const std::exception& e) {
+    if (!failed.exchange(true)) message = e.what();
+  }
+};
+
+/// What shading a camera sample gives its pixel.
+struct ShadedSample {
+  Vec3<double> color;   ///< Ci
+  double alpha;         ///< the mean of Oi
+  Vec3<double> normal;  ///< the shading normal, facing the viewer
+};
+
+constexpr const char* kNoDisplacement = "displacement none() { }";
+constexpr const char* kDefaultSurface =
+    "surface defaultsurface() { normal Nf = faceforward(normalize(N), I); "
+    "Oi = Os; Ci = Os * Cs * (ambient() + diffuse(Nf)); }";
 
 }  // namespace
 
@@ -256,18 +358,41 @@ struct Renderer::Impl {
   /// with_cache: a render thread's state, with a share of the cache budget.
   std::unique_ptr<ThreadState> make_state(bool with_cache) const;
 
+  // Construction, in order.
+  void resolve_settings();
+  void compile_objects();
+  /// The objects' world boxes for the BVH, with a warning per object whose
+  /// displacement is NaN somewhere.
+  std::vector<std::array<double, 6>> world_boxes();
+  /// The tessellation baseline's meshes (nullptr: the object's box).
+  std::vector<const Mesh*> tessellate_objects();
+
+  // A render call, in order.
+  void report_setup_once(RenderStats& stats);
+  Region checked_region(const std::optional<Region>& crop) const;
+  void render_tiles(Image& img, const Region& region, const ProgressCallback& progress,
+                    const std::atomic<bool>* cancel);
+  void collect_stats(RenderStats& stats, std::chrono::steady_clock::time_point start);
+
+  // Tiles, pixels and samples.
+  int tile_side(int width, int height) const;
+  void shade_pixel(ThreadState& ts, int x, int y, float* out) const;
+  ShadedSample shade_hit(ThreadState& ts, const WorldRay& ray, const Found& found) const;
+  Vec3<double> surface_normal(ThreadState& ts, const Found& found) const;
+  Vec3<double> displacement_normal(ThreadState& ts, const Found& found) const;
+  bool shadowed(ThreadState& ts, const WorldRay& ray, const Found& found, const Vec3<double>& P,
+                const Vec3<double>& N, const Vec3<double>& L, double tmax) const;
+  std::optional<Found> closest_hit(ThreadState& ts, const WorldRay& ray) const;
+  bool any_hit(ThreadState& ts, const WorldRay& ray, double tmax) const;
+
   scene::Scene s;
   RenderOptions opt;
   BoundsDomain dom = BoundsDomain::kReducedAffine;
-  bool tessellate = false;
-  int tess = 256;
-  int lights = 0;
-  V3 ambient{0, 0, 0};
+  bool use_tessellation = false;
+  int tessellation_n = 256;  ///< the grid is N x N cells
+  SceneLights lights;
+  Camera camera;
   std::vector<ObjectData> objs;
-  const scene::Camera& cam = s.camera;
-  int spp = 1;
-  V3 f{}, right{}, up{};
-  double half = 0, px = 0;
   std::uint64_t setup_evals = 0;
   bool counted_setup = false;
   std::vector<std::string> warnings;  ///< found while preparing; reported once
@@ -303,11 +428,18 @@ std::unique_ptr<ThreadState> Renderer::Impl::make_state(bool with_cache) const {
 }
 
 Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
-    : s(scene_in), opt(opt_in) {
-  std::string bounds = opt.bounds.value_or(s.render.bounds);
-  dom = bounds == "affine"     ? BoundsDomain::kAffine
-        : bounds == "interval" ? BoundsDomain::kInterval
-                               : BoundsDomain::kReducedAffine;
+    : s(scene_in), opt(opt_in), lights(s.lights), camera(s.camera, opt.spp.value_or(s.camera.spp)) {
+  resolve_settings();
+  compile_objects();
+  std::vector<std::array<double, 6>> boxes = world_boxes();
+  std::vector<const Mesh*> meshes = tessellate_objects();
+  bvh = std::make_unique<EmbreeScene>(boxes, meshes);
+}
+
+/// The scene's render settings under the options; throws on a cache policy
+/// or ray order it does not know.
+void Renderer::Impl::resolve_settings() {
+  dom = bounds_domain(opt.bounds.value_or(s.render.bounds));
   threads = opt.threads > 0 ? opt.threads : tbb::info::default_concurrency();
   long long limit = s.render.cache_bytes;
   thread_limit = limit < 0 ? -1 : limit / threads;
@@ -315,32 +447,25 @@ Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
     throw std::runtime_error("render: cache_policy must be paper or clock");
   if (!parse_ray_order(s.render.ray_order, order))
     throw std::runtime_error("render: ray_order must be scanline, morton or hilbert");
-  tessellate = s.render.geometry == "tessellate";
-  tess = std::max(1, s.render.tessellation);
-  lights = 0;
-  ambient = {0, 0, 0};
-  for (const scene::Light& l : s.lights) {
-    if (l.type == "ambient") {
-      ambient = add(ambient, mul(l.color, l.intensity));
-    } else {
-      ++lights;
-    }
-  }
-  // Compile every object's shaders once (specialized to its parameters).
+  use_tessellation = s.render.geometry == "tessellate";
+  tessellation_n = std::max(1, s.render.tessellation);
+}
+
+/// Every object's shaders, compiled once (specialized to its parameters),
+/// and its surface for the intersector.
+void Renderer::Impl::compile_objects() {
+  const int shader_lights = static_cast<int>(lights.direct.size());
   objs = std::vector<ObjectData>(s.objects.size());
   for (std::size_t i = 0; i < s.objects.size(); ++i) {
     const scene::Object& o = s.objects[i];
     ObjectData& d = objs[i];
-    d.to_world = o.transform.matrix();
-    d.to_object = inverse(d.to_world);
+    d.to_world = Transform(o.transform.matrix());
+    d.to_object = d.to_world.inverse();
     d.max_scale = std::max({std::fabs(o.transform.scale[0]), std::fabs(o.transform.scale[1]),
                             std::fabs(o.transform.scale[2])});
-    d.displacement = compile_ref(s, o.displacement, "displacement none() { }", 0, d.to_object);
-    d.shader = compile_ref(s, o.surface,
-                           "surface defaultsurface() { normal Nf = faceforward(normalize(N), I); "
-                           "Oi = Os; Ci = Os * Cs * (ambient() + diffuse(Nf)); }",
-                           lights, d.to_object);
-    d.slots = ShadeSlots(d.shader->shade, lights);
+    d.displacement = compile_ref(s, o.displacement, kNoDisplacement, 0, d.to_object.matrix());
+    d.shader = compile_ref(s, o.surface, kDefaultSurface, shader_lights, d.to_object.matrix());
+    d.slots = ShadeSlots(d.shader->shade, shader_lights);
     d.surface.shape = shape_of(o.shape);
     d.undisplaced = o.displacement.shader.empty();
     d.surface.shader = &d.displacement;
@@ -348,290 +473,76 @@ Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
     d.surface.domain = dom;
     d.surface.all_hits = opt.all_hits;
   }
-  spp = opt.spp.value_or(cam.spp);
-  f = norm(sub(cam.look_at, cam.eye));
-  right = norm(cross(f, cam.up));
-  up = cross(right, f);
-  half = std::tan(cam.fov_deg * M_PI / 360.0);
-  px = 2.0 * half / std::min(cam.width, cam.height);  // one pixel, per unit distance
-
-  // The scene BVH over the objects' world boxes (Embree).
-  std::vector<std::array<double, 6>> boxes;
-  {
-    auto ts = make_state(false);
-    for (std::size_t i = 0; i < objs.size(); ++i) {
-      bool nan = false;
-      boxes.push_back(world_box(*ts->isect[i], objs[i], nan));
-      if (nan && !objs[i].undisplaced) {
-        // The bound says "may be NaN", which loose bounds say too (sqrt of a
-        // square whose range dips below 0): warn only when points sampled
-        // on a 17 x 17 grid show it.
-        std::string where;
-        for (int j = 0; j <= 16 && where.empty(); ++j)
-          for (int k = 0; k <= 16 && where.empty(); ++k) {
-            std::array<double, 3> p{};
-            try {
-              p = ts->isect[i]->point(k / 16.0, j / 16.0, 1 / 16.0, 1 / 16.0);
-            } catch (const tape::EvalError&) {
-              continue;
-            }
-            if (std::isnan(p[0]) || std::isnan(p[1]) || std::isnan(p[2]))
-              where = "u=" + std::to_string(k / 16.0) + ", v=" + std::to_string(j / 16.0);
-          }
-        if (!where.empty()) {
-          warnings.push_back("objects[" + std::to_string(i) + "]: the displacement is NaN at " +
-                             where +
-                             " (e.g. sqrt or log of a negative number); where it is NaN the "
-                             "surface has a hole, with either geometry");
-        }
-      }
-    }
-    setup_evals = objs.size();
-  }
-  std::vector<const Mesh*> meshes(objs.size(), nullptr);
-  if (tessellate) {
-    // Sample the displaced surface (Dual: P and its exact normal) on an
-    // N x N grid; undisplaced objects stay analytic.
-    for (std::size_t i = 0; i < objs.size(); ++i) {
-      ObjectData& d = objs[i];
-      if (d.undisplaced) continue;
-      tape::Evaluator<Dual> ev(d.displacement.hit);
-      const auto& P = *d.displacement.hit.find_output("P");
-      const auto& N = *d.displacement.hit.find_output("N");
-      int n = tess;
-      for (int j = 0; j <= n; ++j)
-        for (int k = 0; k <= n; ++k) {
-          double u = double(k) / n, v = double(j) / n;
-          Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
-          auto sp = geo::evaluate(d.surface.shape, du, dv);
-          geo::bind_globals(ev, sp, du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
-          ev.run();
-          V3 p = xform_point(d.to_world, {ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v});
-          V3 nn = norm(xform_normal(d.to_object, {ev.reg(N[0]).v, ev.reg(N[1]).v, ev.reg(N[2]).v}));
-          for (int c = 0; c < 3; ++c) {
-            d.mesh.xyz.push_back(static_cast<float>(p[c]));
-            d.normals.push_back(static_cast<float>(nn[c]));
-          }
-          d.uvs.push_back(static_cast<float>(u));
-          d.uvs.push_back(static_cast<float>(v));
-        }
-      for (int j = 0; j < n; ++j)
-        for (int k = 0; k < n; ++k) {
-          unsigned a = j * (n + 1) + k, b = a + 1, c = a + (n + 1), e = c + 1;
-          d.mesh.indices.insert(d.mesh.indices.end(), {a, b, e, a, e, c});
-        }
-      d.tessellated = true;
-      meshes[i] = &d.mesh;
-    }
-  }
-  bvh = std::make_unique<EmbreeScene>(boxes, meshes);
 }
 
-Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, RenderStats& stats,
-                       const std::function<void(int, int, std::uint64_t)>& progress,
-                       const std::atomic<bool>* cancel) {
-  auto t_start = std::chrono::steady_clock::now();
-  Impl& im = *impl_;
-  const scene::Scene& s = im.s;
-  const scene::Camera& cam = s.camera;
-  auto& objs = im.objs;
-  const int spp = im.spp;
-  const double px = im.px;
-  const V3 f = im.f, right = im.right, up = im.up, ambient = im.ambient;
-  auto& bvh = im.bvh;
-  auto& tls = im.tls;
-  if (!im.counted_setup) {
-    stats.range_evals += im.setup_evals;
-    stats.warnings.insert(stats.warnings.end(), im.warnings.begin(), im.warnings.end());
-    im.counted_setup = true;
+std::vector<std::array<double, 6>> Renderer::Impl::world_boxes() {
+  std::vector<std::array<double, 6>> boxes;
+  auto ts = make_state(false);
+  for (std::size_t i = 0; i < objs.size(); ++i) {
+    bool nan = false;
+    boxes.push_back(world_box(*ts->isect[i], objs[i], nan));
+    if (!nan || objs[i].undisplaced) continue;
+    std::string where = nan_sample(*ts->isect[i]);
+    if (!where.empty()) {
+      warnings.push_back("objects[" + std::to_string(i) + "]: the displacement is NaN at " + where +
+                         " (e.g. sqrt or log of a negative number); where it is NaN the "
+                         "surface has a hole, with either geometry");
+    }
   }
-  stats.geometry_bytes = bvh->bvh_bytes();
-  std::array<int, 4> crop = crop_opt.value_or(std::array<int, 4>{0, 0, cam.width, cam.height});
-  if (crop[0] < 0 || crop[1] < 0 || crop[2] > cam.width || crop[3] > cam.height ||
-      crop[0] >= crop[2] || crop[1] >= crop[3]) {
+  setup_evals = objs.size();
+  return boxes;
+}
+
+std::vector<const Mesh*> Renderer::Impl::tessellate_objects() {
+  std::vector<const Mesh*> meshes(objs.size(), nullptr);
+  if (!use_tessellation) return meshes;
+  for (std::size_t i = 0; i < objs.size(); ++i) {
+    ObjectData& d = objs[i];
+    if (d.undisplaced) continue;
+    d.tessellation = tessellate(d.surface.shape, d.displacement, d.to_world, tessellation_n);
+    meshes[i] = &d.tessellation->mesh;
+  }
+  return meshes;
+}
+
+/// The preparation's range evaluations and warnings go to the first call's
+/// stats alone.
+void Renderer::Impl::report_setup_once(RenderStats& stats) {
+  if (counted_setup) return;
+  stats.range_evals += setup_evals;
+  stats.warnings.insert(stats.warnings.end(), warnings.begin(), warnings.end());
+  counted_setup = true;
+}
+
+Region Renderer::Impl::checked_region(const std::optional<Region>& crop) const {
+  const scene::Camera& cam = s.camera;
+  Region region = crop.value_or(Region{0, 0, cam.width, cam.height});
+  if (region[0] < 0 || region[1] < 0 || region[2] > cam.width || region[3] > cam.height ||
+      region[0] >= region[2] || region[1] >= region[3]) {
     throw std::runtime_error("render: --crop must lie inside the image and be non-empty");
   }
-  Image img;
-  img.width = crop[2] - crop[0];
-  img.height = crop[3] - crop[1];
-  img.pixels.assign(static_cast<std::size_t>(img.width) * img.height * Image::kChannels, 0.0f);
+  return region;
+}
 
-  auto trace = [&](ThreadState& ts, const V3& o, const V3& dir, double f0, double f1, bool any,
-                   double tmax) -> std::optional<Found> {
-    ts.o = o;
-    ts.d = dir;
-    ts.f0 = f0;
-    ts.f1 = f1;
-    if (any) {
-      if (bvh->occluded(o, dir, ts.tmin, tmax, ts)) return Found{0, Hit{}};
-      return std::nullopt;
-    }
-    auto h = bvh->intersect(o, dir, ts.tmin, tmax, ts);
-    if (!h) return std::nullopt;
-    if (!h->mesh) return Found{h->object, ts.last[h->object]};
-    // A triangle: (u, v) interpolated from its vertices.
-    const ObjectData& od = objs[h->object];
-    const unsigned* tri = &od.mesh.indices[3 * h->prim];
-    double w0 = 1.0 - h->b1 - h->b2;
-    Hit hit;
-    hit.t = h->t;
-    hit.u = w0 * od.uvs[2 * tri[0]] + h->b1 * od.uvs[2 * tri[1]] + h->b2 * od.uvs[2 * tri[2]];
-    hit.v = w0 * od.uvs[2 * tri[0] + 1] + h->b1 * od.uvs[2 * tri[1] + 1] +
-            h->b2 * od.uvs[2 * tri[2] + 1];
-    hit.prim = h->prim;
-    hit.b1 = h->b1;
-    hit.b2 = h->b2;
-    return Found{h->object, hit};
-  };
-
-  auto shade_pixel = [&](ThreadState& ts, int x, int y, float* out) {
-    // cost: the cell boxes the pixel's rays used, each a range evaluation
-    // without the cache; read from it or not, the count is the same, so the
-    // channel too is independent of cache, threads and crops.
-    auto boxes = [&] { return ts.stats.cache_hits + ts.stats.cache_misses; };
-    std::uint64_t evals0 = boxes();
-    int m = static_cast<int>(std::ceil(std::sqrt(double(spp))));
-    double acc[4] = {0, 0, 0, 0};
-    for (int k = 0; k < spp; ++k) {
-      // Stratified, deterministic: cell k of an m x m grid, at its centre
-      // (spp 1: the pixel centre).
-      double sx = (k % m + 0.5) / m, sy = (k / m + 0.5) / m;
-      double ndc_x = (x + sx - cam.width * 0.5) * px;
-      double ndc_y = -(y + sy - cam.height * 0.5) * px;
-      V3 dir = add(f, add(mul(right, ndc_x), mul(up, ndc_y)));
-      ++ts.rays;
-      auto found = trace(ts, cam.eye, dir, 0.0, px * std::sqrt(dot(dir, dir)), false, 1e300);
-      if (!found) continue;
-      const ObjectData& d = objs[found->object];
-      // Position and normal at the hit, from the Dual hit tape in object space.
-      V3 P = add(cam.eye, mul(dir, found->hit.t));
-      // Normal: the shape's, or the displacement shader's N (calculatenormal)
-      // by the Dual hit tape.
-      V3 No;
-      bool world_normal = false;
-      if (d.tessellated) {
-        // The mesh's shading normal: the vertices' exact normals, interpolated,
-        // unless one of them is more than 60 degrees from the triangle's own
-        // normal (a crease: a triangle spanning a jump, whose vertices carry
-        // the normals of the two sides); there the face normal is taken, as a
-        // mesh's crease angle does.
-        const unsigned* tri = &d.mesh.indices[3 * found->hit.prim];
-        double w0 = 1.0 - found->hit.b1 - found->hit.b2;
-        for (int c = 0; c < 3; ++c) {
-          No[c] = w0 * d.normals[3 * tri[0] + c] + found->hit.b1 * d.normals[3 * tri[1] + c] +
-                  found->hit.b2 * d.normals[3 * tri[2] + c];
-        }
-        auto vtx = [&](int corner) {
-          const float* q = &d.mesh.xyz[3 * tri[corner]];
-          return V3{q[0], q[1], q[2]};
-        };
-        V3 face = cross(sub(vtx(1), vtx(0)), sub(vtx(2), vtx(0)));
-        double fl = std::sqrt(dot(face, face));
-        bool crease = false;
-        for (int corner = 0; corner < 3 && fl > 0; ++corner) {
-          const float* q = &d.normals[3 * tri[corner]];
-          V3 n{q[0], q[1], q[2]};
-          double nl = std::sqrt(dot(n, n));
-          crease |= nl > 0 && std::fabs(dot(face, n)) < 0.5 * fl * nl;
-        }
-        if (crease) No = face;
-        world_normal = true;
-      } else if (d.undisplaced) {
-        auto sp0 = geo::evaluate(d.surface.shape, found->hit.u, found->hit.v);
-        No = {sp0.N.x, sp0.N.y, sp0.N.z};
-      } else if (auto wn = found->hit.wall ? ts.isect[found->object]->wall_normal(
-                                                 found->hit.cell[0], found->hit.cell[1],
-                                                 found->hit.cell[2], found->hit.cell[3])
-                                           : std::nullopt) {
-        // A wall (the discontinuity rule): the normal of the wall itself,
-        // not of the surface on either side of the jump.
-        No = *wn;
-      } else {
-        tape::Evaluator<Dual>& nev = *ts.normal[found->object];
-        Dual du = Dual::variable(found->hit.u, 0), dv = Dual::variable(found->hit.v, 1);
-        auto sp = geo::evaluate(d.surface.shape, du, dv);
-        geo::bind_globals(nev, ts.normal_in[found->object], sp, du, dv, 1e-3, 1e-3, {0, 0, 0});
-        nev.run();
-        const auto& Nreg = *d.displacement.hit.find_output("N");
-        No = {nev.reg(Nreg[0]).v, nev.reg(Nreg[1]).v, nev.reg(Nreg[2]).v};
-      }
-      V3 N = world_normal ? norm(No) : norm(xform_normal(d.to_object, No));
-      if (dot(N, dir) > 0) N = mul(N, -1);  // face the viewer for shading and shadows
-      // Surface shading in double: lights as inputs.
-      tape::Evaluator<double>& sev = *ts.shade[found->object];
-      const ShadeSlots& sl = d.slots;
-      auto set1 = [&](tape::Reg r, double value) {
-        if (r != tape::kNoReg) sev.reg(r) = value;
-      };
-      auto set3 = [&](const ShadeSlots::R3& r, V3 v) {
-        for (int c = 0; c < 3; ++c) set1(r[c], v[c]);
-      };
-      set3(sl.P, P);
-      set3(sl.N, N);
-      set3(sl.Ng, N);
-      set3(sl.I, sub(P, cam.eye));
-      set3(sl.E, cam.eye);
-      set3(sl.Cs, {1, 1, 1});
-      set3(sl.Os, {1, 1, 1});
-      set3(sl.ambient, ambient);
-      set1(sl.u, found->hit.u);
-      set1(sl.v, found->hit.v);
-      set1(sl.s, found->hit.u);
-      set1(sl.t, found->hit.v);
-      int li = 0;
-      for (const scene::Light& l : s.lights) {
-        if (l.type == "ambient") continue;
-        V3 L = l.type == "point" ? sub(l.from, P) : sub(l.from, l.to);
-        V3 cl = mul(l.color, l.intensity);
-        if (l.type == "point") cl = mul(cl, 1.0 / std::max(dot(L, L), 1e-300));
-        if (s.render.shadows && sl.reads_cl[li] && dot(L, N) > 0) {
-          // Offset along the normal, from the bounds' errors: the hit point is
-          // within hit.error of the surface, and the shadow ray's own leaves
-          // are boxes up to tolerance_px footprints wide (their diagonal),
-          // one of which may hold its start. Meshes have no such bound: they
-          // use the leaf term alone.
-          double fp0 = px * found->hit.t * std::sqrt(dot(dir, dir));
-          double off = found->hit.error * d.max_scale +
-                       std::sqrt(3.0) * d.surface.tolerance_px * fp0 + 1e-9 * std::sqrt(dot(P, P));
-          V3 o = add(P, mul(N, off));
-          double tmax = l.type == "point" ? 1.0 : 1e300;
-          ++ts.rays;
-          if (trace(ts, o, L, px * found->hit.t, 0.0, true, tmax)) cl = {0, 0, 0};
-        }
-        set3(sl.L[li], L);
-        set3(sl.Cl[li], cl);
-        ++li;
-      }
-      sev.run();
-      const auto& ci = *sl.Ci;
-      const auto& oi = *sl.Oi;
-      for (int c = 0; c < 3; ++c) acc[c] += sev.reg(ci[c]);
-      acc[3] += (sev.reg(oi[0]) + sev.reg(oi[1]) + sev.reg(oi[2])) / 3.0;
-      if (k == 0) {
-        out[4] = static_cast<float>(found->hit.t * dot(dir, f));
-        out[5] = static_cast<float>(N[0]);
-        out[6] = static_cast<float>(N[1]);
-        out[7] = static_cast<float>(N[2]);
-      }
-    }
-    for (int c = 0; c < 4; ++c) out[c] = static_cast<float>(acc[c] / spp);
-    if (out[3] == 0.0f && out[4] == 0.0f) out[4] = std::numeric_limits<float>::infinity();
-    out[8] = static_cast<float>(boxes() - evals0);
-  };
-
-  int threads = im.threads;
-  tbb::global_control gc(tbb::global_control::max_allowed_parallelism, threads);
-  // Blocks of the scene's tile size; a small region (a farm tile) is cut
-  // finer so that every thread has work. Pixels do not depend on blocks.
+/// Blocks of the scene's tile size; a small region (a farm tile) is cut
+/// finer so that every thread has work. Pixels do not depend on blocks.
+int Renderer::Impl::tile_side(int width, int height) const {
   int tile = s.render.tile;
-  while (tile > 8 &&
-         ((img.width + tile - 1) / tile) * ((img.height + tile - 1) / tile) < 4 * threads)
+  while (tile > kMinTileSide &&
+         ((width + tile - 1) / tile) * ((height + tile - 1) / tile) < kTilesPerThread * threads)
     tile /= 2;
-  int tiles_x = (img.width + tile - 1) / tile, tiles_y = (img.height + tile - 1) / tile;
-  std::atomic<bool> failed{false};
+  return tile;
+}
+
+void Renderer::Impl::render_tiles(Image& img, const Region& region,
+                                  const ProgressCallback& progress,
+                                  const std::atomic<bool>* cancel) {
+  tbb::global_control gc(tbb::global_control::max_allowed_parallelism, threads);
+  const int tile = tile_side(img.width, img.height);
+  const int tiles_x = (img.width + tile - 1) / tile, tiles_y = (img.height + tile - 1) / tile;
+  FirstFailure failure;
   std::atomic<int> tiles_done{0};
   std::atomic<std::uint64_t> rays_done{0};
-  std::string failure;
   tbb::parallel_for(0, tiles_x * tiles_y, [&](int ti) {
     if (cancel && cancel->load(std::memory_order_relaxed)) return;
     ThreadState& ts = *tls.local();
@@ -639,46 +550,199 @@ Image Renderer::render(const std::optional<std::array<int, 4>>& crop_opt, Render
     int tw = std::min(tile, img.width - tx), th = std::min(tile, img.height - ty);
     // Rays in the scene's order within the tile (the cache's coherence);
     // pixels do not depend on it.
-    tile_order(im.order, tw, th, ts.order);
+    tile_order(order, tw, th, ts.order);
     for (auto [ox, oy] : ts.order) {
       int x = tx + ox, y = ty + oy;
       try {
         std::uint64_t r0 = ts.rays;
-        shade_pixel(ts, crop[0] + x, crop[1] + y, img.at(x, y));
+        shade_pixel(ts, region[0] + x, region[1] + y, img.at(x, y));
         rays_done += ts.rays - r0;
       } catch (const std::exception& e) {
-        if (!failed.exchange(true)) failure = e.what();
+        failure.record(e);
       }
     }
     int done = ++tiles_done;
     if (progress) progress(done, tiles_x * tiles_y, rays_done.load());
   });
-  if (failed) throw std::runtime_error(failure);
+  if (failure.failed) throw std::runtime_error(failure.message);
   if (cancel && cancel->load()) throw Cancelled();
-  for (auto& ts : tls) {
-    stats.rays += ts->rays;
-    stats.range_evals += ts->stats.range_evals;
-    stats.boxes_tested += ts->stats.boxes_tested;
-    stats.unresolved_cells += ts->stats.unresolved;
-    stats.cache_hits += ts->stats.cache_hits;
-    stats.cache_misses += ts->stats.cache_misses;
-    stats.cache_evals_saved += ts->stats.cache_hits;
-    if (ts->cache) {
-      stats.cache_evictions += ts->cache->stats().evictions;
-      stats.cache_sweeps += ts->cache->stats().sweeps;
-      stats.cache_peak_bytes += ts->cache->peak_bytes();
-      ts->cache->stats() = CacheStats{};
-    }
-    // Per call: the thread states (and their caches) live on.
-    ts->rays = 0;
-    ts->stats = IntersectStats{};
-  }
-  if (!im.tessellate) stats.geometry_bytes += stats.cache_peak_bytes;
-  stats.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  struct rusage ru;
-  getrusage(RUSAGE_SELF, &ru);
-  stats.peak_rss_bytes = static_cast<std::uint64_t>(ru.ru_maxrss) * 1024;
+}
+
+/// Every thread's counters into `stats` (the one place they merge), then
+/// what the call as a whole measured.
+void Renderer::Impl::collect_stats(RenderStats& stats,
+                                   std::chrono::steady_clock::time_point start) {
+  for (auto& ts : tls) ts->merge_into(stats);
+  if (!use_tessellation) stats.geometry_bytes += stats.cache_peak_bytes;
+  stats.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  stats.peak_rss_bytes = peak_rss_bytes();
   stats.cache_limit_bytes = s.render.cache_bytes;
+}
+
+/// One pixel's channels: its camera samples' shading averaged; depth and
+/// normal from the first sample; the cost.
+void Renderer::Impl::shade_pixel(ThreadState& ts, int x, int y, float* out) const {
+  // cost: the cell boxes the pixel's rays used, each a range evaluation
+  // without the cache; read from it or not, the count is the same, so the
+  // channel too is independent of cache, threads and crops.
+  const std::uint64_t boxes_before = ts.boxes_used();
+  const int spp = camera.spp();
+  double acc[4] = {0, 0, 0, 0};
+  for (int k = 0; k < spp; ++k) {
+    WorldRay ray = camera.primary(x, y, k);
+    ++ts.rays;
+    std::optional<Found> found = closest_hit(ts, ray);
+    if (!found) continue;
+    ShadedSample sample = shade_hit(ts, ray, *found);
+    for (int c = 0; c < 3; ++c) acc[c] += sample.color[c];
+    acc[kAlphaChannel] += sample.alpha;
+    if (k == 0) {
+      out[kDepthChannel] = static_cast<float>(camera.depth(found->hit.t, ray.dir));
+      for (int c = 0; c < 3; ++c) out[kNormalChannel + c] = static_cast<float>(sample.normal[c]);
+    }
+  }
+  for (int c = 0; c < 4; ++c) out[c] = static_cast<float>(acc[c] / spp);
+  // Nothing hit: an infinite depth.
+  if (out[kAlphaChannel] == 0.0f && out[kDepthChannel] == 0.0f)
+    out[kDepthChannel] = std::numeric_limits<float>::infinity();
+  out[kCostChannel] = static_cast<float>(ts.boxes_used() - boxes_before);
+}
+
+/// The surface shader, in double, at a camera ray's hit: the hit's globals,
+/// and per light its L and Cl (black where a shadow ray is occluded).
+ShadedSample Renderer::Impl::shade_hit(ThreadState& ts, const WorldRay& ray,
+                                       const Found& found) const {
+  const ObjectData& d = objs[found.object];
+  const ShadeSlots& sl = d.slots;
+  const Vec3<double>& eye = ray.origin;
+  Vec3<double> P = eye + ray.dir * found.hit.t;
+  Vec3<double> N = surface_normal(ts, found);
+  if (dot(N, ray.dir) > 0) N = N * -1.0;  // face the viewer for shading and shadows
+  tape::Evaluator<double>& shader = *ts.shade[found.object];
+  const ShadeInputs in{shader};
+  in.set(sl.P, P);
+  in.set(sl.N, N);
+  in.set(sl.Ng, N);
+  in.set(sl.I, P - eye);
+  in.set(sl.E, eye);
+  in.set(sl.Cs, Vec3<double>(1.0));
+  in.set(sl.Os, Vec3<double>(1.0));
+  in.set(sl.ambient, lights.ambient);
+  in.set(sl.u, found.hit.u);
+  in.set(sl.v, found.hit.v);
+  in.set(sl.s, found.hit.u);
+  in.set(sl.t, found.hit.v);
+  for (std::size_t li = 0; li < lights.direct.size(); ++li) {
+    const Light& light = lights.direct[li];
+    Vec3<double> L = light.toward(P);
+    Vec3<double> cl = light.color_for(L);
+    if (s.render.shadows && sl.reads_cl[li] && dot(L, N) > 0 &&
+        shadowed(ts, ray, found, P, N, L, light.shadow_tmax()))
+      cl = Vec3<double>(0.0);
+    in.set(sl.L[li], L);
+    in.set(sl.Cl[li], cl);
+  }
+  shader.run();
+  const auto& ci = *sl.Ci;
+  const auto& oi = *sl.Oi;
+  ShadedSample sample;
+  sample.color = {shader.reg(ci[0]), shader.reg(ci[1]), shader.reg(ci[2])};
+  sample.alpha = (shader.reg(oi[0]) + shader.reg(oi[1]) + shader.reg(oi[2])) / 3.0;
+  sample.normal = N;
+  return sample;
+}
+
+/// The unit world-space normal at a hit (either orientation), from its one
+/// source: a mesh's shading normal (tessellate.h, already in world space),
+/// the shape's own (undisplaced objects), a wall's (the discontinuity rule:
+/// the normal of the wall itself, not of the surface on either side of the
+/// jump), or the displacement shader's N.
+Vec3<double> Renderer::Impl::surface_normal(ThreadState& ts, const Found& found) const {
+  const ObjectData& d = objs[found.object];
+  const Hit& hit = found.hit;
+  if (d.tessellation) return unit_or_zero(d.tessellation->shading_normal(hit));
+  Vec3<double> object_normal;
+  if (d.undisplaced) {
+    object_normal = geo::evaluate(d.surface.shape, hit.u, hit.v).N;
+  } else if (auto wall = hit.wall ? ts.isect[found.object]->wall_normal(hit.cell[0], hit.cell[1],
+                                                                        hit.cell[2], hit.cell[3])
+                                  : std::nullopt) {
+    object_normal = vec3_of(*wall);
+  } else {
+    object_normal = displacement_normal(ts, found);
+  }
+  return unit_or_zero(d.to_world.normal(object_normal));
+}
+
+/// The displacement shader's N (calculatenormal) at a hit, in object space:
+/// the hit tape in Dual, whose derivatives give the displaced tangents.
+Vec3<double> Renderer::Impl::displacement_normal(ThreadState& ts, const Found& found) const {
+  const ObjectData& d = objs[found.object];
+  tape::Evaluator<Dual>& hit_tape = *ts.normal[found.object];
+  Dual du = Dual::variable(found.hit.u, 0), dv = Dual::variable(found.hit.v, 1);
+  auto sp = geo::evaluate(d.surface.shape, du, dv);
+  geo::bind_globals(hit_tape, ts.normal_in[found.object], sp, du, dv, kHitFilterWidth,
+                    kHitFilterWidth, {0, 0, 0});
+  hit_tape.run();
+  const auto& n = *d.displacement.hit.find_output("N");
+  return {hit_tape.reg(n[0]).v, hit_tape.reg(n[1]).v, hit_tape.reg(n[2]).v};
+}
+
+/// Whether a shadow ray from the hit P towards L is occluded before tmax.
+/// It starts offset along N by the bounds' errors: the hit point is within
+/// hit.error of the surface, and the shadow ray's own leaves are boxes up
+/// to tolerance_px footprints wide (their diagonal, sqrt 3 sides), one of
+/// which may hold its start; a relative term covers the rounding of P.
+/// Meshes have no such bound: they use the leaf term alone.
+bool Renderer::Impl::shadowed(ThreadState& ts, const WorldRay& ray, const Found& found,
+                              const Vec3<double>& P, const Vec3<double>& N, const Vec3<double>& L,
+                              double tmax) const {
+  const ObjectData& d = objs[found.object];
+  const double box_diagonal_per_side = std::sqrt(3.0);
+  double fp0 = camera.footprint_at(found.hit.t, ray.dir);
+  double off = found.hit.error * d.max_scale +
+               box_diagonal_per_side * d.surface.tolerance_px * fp0 +
+               kShadowOffsetRelative * std::sqrt(dot(P, P));
+  WorldRay shadow;
+  shadow.origin = P + N * off;
+  shadow.dir = L;
+  shadow.footprint0 = camera.secondary_footprint(found.hit.t);
+  shadow.footprint1 = 0.0;
+  ++ts.rays;
+  return any_hit(ts, shadow, tmax);
+}
+
+std::optional<Found> Renderer::Impl::closest_hit(ThreadState& ts, const WorldRay& ray) const {
+  ts.ray = ray;
+  const Vec3<double>& o = ray.origin;
+  const Vec3<double>& dir = ray.dir;
+  auto h = bvh->intersect({o.x, o.y, o.z}, {dir.x, dir.y, dir.z}, ts.tmin, kUnlimitedT, ts);
+  if (!h) return std::nullopt;
+  if (!h->mesh) return Found{h->object, ts.last[h->object]};
+  // A triangle: (u, v) interpolated from its vertices.
+  return Found{h->object, objs[h->object].tessellation->hit(h->t, h->prim, h->b1, h->b2)};
+}
+
+bool Renderer::Impl::any_hit(ThreadState& ts, const WorldRay& ray, double tmax) const {
+  ts.ray = ray;
+  const Vec3<double>& o = ray.origin;
+  const Vec3<double>& dir = ray.dir;
+  return bvh->occluded({o.x, o.y, o.z}, {dir.x, dir.y, dir.z}, ts.tmin, tmax, ts);
+}
+
+Image Renderer::render(const std::optional<Region>& crop, RenderStats& stats,
+                       const ProgressCallback& progress, const std::atomic<bool>* cancel) {
+  auto start = std::chrono::steady_clock::now();
+  Impl& im = *impl_;
+  im.report_setup_once(stats);
+  stats.geometry_bytes = im.bvh->bvh_bytes();
+  Region region = im.checked_region(crop);
+  Image img;
+  img.width = region[2] - region[0];
+  img.height = region[3] - region[1];
+  img.pixels.assign(static_cast<std::size_t>(img.width) * img.height * Image::kChannels, 0.0f);
+  im.render_tiles(img, region, progress, cancel);
+  im.collect_stats(stats, start);
   return img;
 }
 
@@ -688,7 +752,7 @@ std::vector<ShaderError> check_shaders(const scene::Scene& s) {
   for (const scene::Light& l : s.lights) lights += l.type != "ambient";
   for (std::size_t i = 0; i < s.objects.size(); ++i) {
     const scene::Object& o = s.objects[i];
-    M4 to_object = inverse(o.transform.matrix());
+    Matrix4 to_object = inverse4(o.transform.matrix());
     for (int slot = 0; slot < 2; ++slot) {
       const scene::ShaderRef& ref = slot == 0 ? o.displacement : o.surface;
       if (ref.shader.empty()) continue;
@@ -719,16 +783,17 @@ Renderer::~Renderer() = default;
 
 std::uint64_t Renderer::geometry_bytes() const {
   std::uint64_t b = impl_->bvh->bvh_bytes();
-  if (!impl_->tessellate)
+  if (!impl_->use_tessellation)
     for (auto& ts : impl_->tls)
       if (ts->cache) b += ts->cache->peak_bytes();
   return b;
 }
 
-Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats) {
+Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats,
+             const std::optional<Region>& crop, const ProgressCallback& progress) {
   auto t0 = std::chrono::steady_clock::now();
   Renderer r(s, opt);
-  Image img = r.render(opt.crop, stats, opt.progress);
+  Image img = r.render(crop, stats, progress);
   stats.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return img;
 }

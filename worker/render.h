@@ -24,6 +24,14 @@
 
 namespace relief::render {
 
+/// A region of the image: X0, Y0, X1, Y1 in pixels, X1 and Y1 exclusive.
+using Region = std::array<int, 4>;
+/// Called from the render threads as tiles finish (tiles done, total, rays
+/// so far); keep it cheap.
+using ProgressCallback = std::function<void(int, int, std::uint64_t)>;
+
+/// How to render a scene, over its own settings. Where and with what
+/// progress reports are arguments of each render call instead.
 struct RenderOptions {
   std::optional<std::string> bounds;  ///< overrides scene.render.bounds
   std::optional<double> tolerance_px;
@@ -31,11 +39,6 @@ struct RenderOptions {
   int threads = 0;  ///< 0: all cores
   /// Study mode: no pruning beyond the closest hit (DisplacedSurface::all_hits).
   bool all_hits = false;
-  /// Region X0,Y0,X1,Y1 (X1, Y1 exclusive); empty: the whole image.
-  std::optional<std::array<int, 4>> crop;
-  /// Called from the render threads as tiles finish (tiles done, total,
-  /// rays so far); keep it cheap. Empty: no progress reports.
-  std::function<void(int, int, std::uint64_t)> progress;
 };
 
 /// Channels R G B A Z N.X N.Y N.Z cost, row-major, top row first.
@@ -84,12 +87,12 @@ class Renderer {
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
 
-  /// Renders the region (X0,Y0,X1,Y1, exclusive ends; nullopt: the whole
-  /// image). Stats are added to `stats` for this call alone.
-  /// When `cancel` becomes true the call stops early and throws Cancelled.
-  Image render(const std::optional<std::array<int, 4>>& crop, RenderStats& stats,
-               const std::function<void(int, int, std::uint64_t)>& progress = {},
-               const std::atomic<bool>* cancel = nullptr);
+  /// Renders the region `crop` (nullopt: the whole image), reporting to
+  /// `progress` (empty: no reports). Stats are added to `stats` for this call
+  /// alone. When `cancel` becomes true the call stops early and throws
+  /// Cancelled.
+  Image render(const std::optional<Region>& crop, RenderStats& stats,
+               const ProgressCallback& progress = {}, const std::atomic<bool>* cancel = nullptr);
   std::uint64_t geometry_bytes() const;
 
  private:
@@ -108,9 +111,12 @@ struct ShaderError {
 /// their parameters), without building any geometry. Empty: all compile.
 std::vector<ShaderError> check_shaders(const scene::Scene& s);
 
-/// Renders once (a Renderer for one call); throws std::runtime_error with a readable message when a
-/// shader does not compile or an option is invalid.
-Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats);
+/// Renders once (a Renderer for one call), the region `crop` (nullopt: the
+/// whole image) with reports to `progress`; throws std::runtime_error with a
+/// readable message when a shader does not compile or an option is invalid.
+Image render(const scene::Scene& s, const RenderOptions& opt, RenderStats& stats,
+             const std::optional<Region>& crop = std::nullopt,
+             const ProgressCallback& progress = {});
 
 /// EXR through OpenImageIO with the contract channel names.
 void write_exr(const Image& img, const std::string& path);

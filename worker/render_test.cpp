@@ -43,10 +43,7 @@ TEST(Render, BitIdenticalForAnyThreadCountAndCrop) {
   EXPECT_GT(covered, 300);  // identical images must not be empty ones
   EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)), 0);
   // Crops assembled together equal the full render.
-  RenderOptions left = two, right = two;
-  left.crop = std::array<int, 4>{0, 0, 20, 40};
-  right.crop = std::array<int, 4>{20, 0, 48, 40};
-  Image l = render(s, left, st), r = render(s, right, st);
+  Image l = render(s, two, st, Region{0, 0, 20, 40}), r = render(s, two, st, Region{20, 0, 48, 40});
   for (int y = 0; y < 40; ++y)
     for (int x = 0; x < 48; ++x) {
       const float* want = a.at(x, y);
@@ -275,10 +272,8 @@ int spikes_seen(const std::string& geometry) {
     for (int j = 0; j < 10; ++j) {
       int cx = static_cast<int>((i + 0.5) / 10 * 512),
           cy = static_cast<int>((1 - (j + 0.5) / 10) * 512);
-      RenderOptions o;
-      o.crop = std::array<int, 4>{cx - 3, cy - 3, cx + 3, cy + 3};
       RenderStats st;
-      Image img = render(*s, o, st);
+      Image img = render(*s, RenderOptions{}, st, Region{cx - 3, cy - 3, cx + 3, cy + 3});
       bool up = false;
       for (int y = 0; y < 6; ++y)
         for (int x = 0; x < 6; ++x) up |= img.at(x, y)[4] < 10 - 0.1;  // Z: 10 on the ground
@@ -335,10 +330,9 @@ TEST(Render, NailShaftIsAClosedWall) {
   auto s = scene::load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/nail.json", errs);
   ASSERT_TRUE(s);
   s->camera.width = s->camera.height = 128;
-  RenderOptions o;
-  o.crop = std::array<int, 4>{0, 30, 128, 60};  // rows of shaft against the background
+  const Region shaft_rows{0, 30, 128, 60};  // rows of shaft against the background
   RenderStats st;
-  Image img = render(*s, o, st);
+  Image img = render(*s, RenderOptions{}, st, shaft_rows);
   for (int y = 0; y < img.height; ++y) {
     int runs = 0, width = 0;
     bool in = false;
@@ -368,9 +362,9 @@ TEST(Render, NailWallShadesWithTheWallsNormal) {
       RenderOptions o;
       o.bounds = dom;
       o.tolerance_px = tol;
-      o.crop = std::array<int, 4>{0, 40, 128, 55};  // the shaft's middle
+      const Region shaft_middle{0, 40, 128, 55};
       RenderStats st;
-      Image img = render(*s, o, st);
+      Image img = render(*s, o, st, shaft_middle);
       int hits = 0;
       for (int y = 0; y < img.height; ++y) {
         double amin = 1e9, amax = -1e9;
@@ -403,10 +397,9 @@ TEST(Render, TessellatedWallTakesItsTrianglesNormal) {
   s->render.shadows = false;
   s->render.geometry = "tessellate";
   s->render.tessellation = 512;
-  RenderOptions o;
-  o.crop = std::array<int, 4>{0, 40, 128, 55};  // the shaft's middle
+  const Region shaft_middle{0, 40, 128, 55};
   RenderStats st;
-  Image img = render(*s, o, st);
+  Image img = render(*s, RenderOptions{}, st, shaft_middle);
   int hits = 0;
   for (int y = 0; y < img.height; ++y)
     for (int x = 0; x < img.width; ++x) {

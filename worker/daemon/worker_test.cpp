@@ -181,9 +181,9 @@ TEST(WorkerDaemon, RendersEveryTileLikeALocalCropRender) {
   for (std::size_t i = 0; i < tiles.size(); ++i) {
     render::RenderOptions ro;
     ro.threads = 1;
-    ro.crop = std::array<int, 4>{tiles[i].x0, tiles[i].y0, tiles[i].x1, tiles[i].y1};
+    render::Region tile{tiles[i].x0, tiles[i].y0, tiles[i].x1, tiles[i].y1};
     render::RenderStats st;
-    auto img = render::render(*s, ro, st);
+    auto img = render::render(*s, ro, st, tile);
     EXPECT_EQ(h.fake->results[static_cast<int>(i)],
               job::encode_floats(img.pixels.data(), img.pixels.size()))
         << "tile " << i;

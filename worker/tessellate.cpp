@@ -1,0 +1,100 @@
+// The tessellation baseline (tessellate.h): grid sampling, the triangles,
+// and the interpolation of a triangle hit. Its images are compared bit for
+// bit, so the float/double mix of the interpolation is deliberate.
+#include "worker/tessellate.h"
+
+#include <cmath>
+
+#include "shaders/tape/eval.h"
+#include "worker/vector_math.h"
+
+namespace relief::render {
+namespace {
+
+/// A vertex normal further than this from its triangle's normal marks a
+/// crease: cos 60 degrees.
+constexpr double kCreaseCosine = 0.5;
+
+/// Vertices (j, k) of the grid, k fastest: (u, v) = (k / n, j / n).
+void sample_vertices(const geo::ShapeParams& shape, const shading::CompiledShader& displacement,
+                     const Transform& to_world, int n, TessellatedSurface& out) {
+  tape::Evaluator<Dual> ev(displacement.hit);
+  const auto& P = *displacement.hit.find_output("P");
+  const auto& N = *displacement.hit.find_output("N");
+  for (int j = 0; j <= n; ++j)
+    for (int k = 0; k <= n; ++k) {
+      double u = double(k) / n, v = double(j) / n;
+      Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
+      auto sp = geo::evaluate(shape, du, dv);
+      geo::bind_globals(ev, sp, du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
+      ev.run();
+      Vec3<double> p = to_world.point({ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v});
+      Vec3<double> nn =
+          unit_or_zero(to_world.normal({ev.reg(N[0]).v, ev.reg(N[1]).v, ev.reg(N[2]).v}));
+      for (int c = 0; c < 3; ++c) {
+        out.mesh.xyz.push_back(static_cast<float>(p[c]));
+        out.normals.push_back(static_cast<float>(nn[c]));
+      }
+      out.uvs.push_back(static_cast<float>(u));
+      out.uvs.push_back(static_cast<float>(v));
+    }
+}
+
+/// Two triangles per grid cell, both counter-clockwise in (u, v).
+void grid_triangles(int n, std::vector<unsigned>& indices) {
+  for (int j = 0; j < n; ++j)
+    for (int k = 0; k < n; ++k) {
+      unsigned a = j * (n + 1) + k, b = a + 1, c = a + (n + 1), e = c + 1;
+      indices.insert(indices.end(), {a, b, e, a, e, c});
+    }
+}
+
+}  // namespace
+
+TessellatedSurface tessellate(const geo::ShapeParams& shape,
+                              const shading::CompiledShader& displacement,
+                              const Transform& to_world, int n) {
+  TessellatedSurface out;
+  sample_vertices(shape, displacement, to_world, n, out);
+  grid_triangles(n, out.mesh.indices);
+  return out;
+}
+
+Hit TessellatedSurface::hit(double t, unsigned prim, float b1, float b2) const {
+  const unsigned* tri = &mesh.indices[3 * prim];
+  double w0 = 1.0 - b1 - b2;
+  Hit h;
+  h.t = t;
+  h.u = w0 * uvs[2 * tri[0]] + b1 * uvs[2 * tri[1]] + b2 * uvs[2 * tri[2]];
+  h.v = w0 * uvs[2 * tri[0] + 1] + b1 * uvs[2 * tri[1] + 1] + b2 * uvs[2 * tri[2] + 1];
+  h.prim = prim;
+  h.b1 = b1;
+  h.b2 = b2;
+  return h;
+}
+
+/// The vertices' exact normals, interpolated, unless one of them is more
+/// than 60 degrees from the triangle's own normal (a crease: a triangle
+/// spanning a jump, whose vertices carry the normals of the two sides);
+/// there the face normal is taken, as a mesh's crease angle does.
+Vec3<double> TessellatedSurface::shading_normal(const Hit& hit) const {
+  const unsigned* tri = &mesh.indices[3 * hit.prim];
+  double w0 = 1.0 - hit.b1 - hit.b2;
+  Vec3<double> interpolated;
+  for (int c = 0; c < 3; ++c) {
+    interpolated[c] = w0 * normals[3 * tri[0] + c] + hit.b1 * normals[3 * tri[1] + c] +
+                      hit.b2 * normals[3 * tri[2] + c];
+  }
+  auto vertex = [&](int corner) { return vec3_of(&mesh.xyz[3 * tri[corner]]); };
+  Vec3<double> face = cross(vertex(1) - vertex(0), vertex(2) - vertex(0));
+  double face_length = std::sqrt(dot(face, face));
+  bool crease = false;
+  for (int corner = 0; corner < 3 && face_length > 0; ++corner) {
+    Vec3<double> n = vec3_of(&normals[3 * tri[corner]]);
+    double n_length = std::sqrt(dot(n, n));
+    crease |= n_length > 0 && std::fabs(dot(face, n)) < kCreaseCosine * face_length * n_length;
+  }
+  return crease ? face : interpolated;
+}
+
+}  // namespace relief::render
