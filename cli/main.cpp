@@ -6,6 +6,33 @@
 #include "cli/render_cmd.h"
 #include "cli/shader_cmd.h"
 
+namespace {
+
+/// `relief render`: its flags into `ro` (cli/render_cmd.h).
+CLI::App* add_render_command(CLI::App& app, relief::cli::RenderToolOptions& ro) {
+  CLI::App* rend = app.add_subcommand("render", "render a scene locally into an EXR");
+  rend->add_option("scene", ro.scene, "scene file (.json)")->required();
+  rend->add_option("-o,--output", ro.out, "output EXR")->required();
+  rend->add_option("--png", ro.png, "also write a tone-mapped sRGB preview");
+  rend->add_option("--stats", ro.stats, "write statistics JSON");
+  rend->add_option("--bounds", ro.bounds, "affine, reduced-affine or interval");
+  rend->add_option("--geometry", ro.geometry, "direct or tessellate");
+  rend->add_option("--tessellation", ro.tessellation, "N for an N x N grid");
+  rend->add_option("--tolerance", ro.tolerance, "tolerance in pixel footprints");
+  rend->add_option("--cache", ro.cache, "box-cache budget in bytes, or unlimited");
+  rend->add_option("--cache-policy", ro.cache_policy, "box-cache eviction: paper or clock");
+  rend->add_option("--ray-order", ro.ray_order, "rays within a tile: scanline, morton or hilbert");
+  rend->add_option("--threads", ro.threads, "render threads (default: all cores)");
+  rend->add_option("--spp", ro.spp, "samples per pixel");
+  rend->add_option("--crop", ro.crop, "X0,Y0,X1,Y1 (X1, Y1 exclusive)");
+  rend->add_flag("--all-hits", ro.all_hits,
+                 "study mode: no pruning beyond the closest hit (same image, more work)");
+  rend->add_flag("-q,--quiet", ro.quiet, "print nothing on success");
+  return rend;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{"relief: direct ray tracing of procedural displacement"};
   app.require_subcommand(1);
@@ -43,24 +70,7 @@ int main(int argc, char** argv) {
   bounds->add_option("--domain", o.domain, "affine, reduced-affine (default) or interval");
 
   relief::cli::RenderToolOptions ro;
-  CLI::App* rend = app.add_subcommand("render", "render a scene locally into an EXR");
-  rend->add_option("scene", ro.scene, "scene file (.json)")->required();
-  rend->add_option("-o,--output", ro.out, "output EXR")->required();
-  rend->add_option("--png", ro.png, "also write a tone-mapped sRGB preview");
-  rend->add_option("--stats", ro.stats, "write statistics JSON");
-  rend->add_option("--bounds", ro.bounds, "affine, reduced-affine or interval");
-  rend->add_option("--geometry", ro.geometry, "direct or tessellate");
-  rend->add_option("--tessellation", ro.tessellation, "N for an N x N grid");
-  rend->add_option("--tolerance", ro.tolerance, "tolerance in pixel footprints");
-  rend->add_option("--cache", ro.cache, "box-cache budget in bytes, or unlimited");
-  rend->add_option("--cache-policy", ro.cache_policy, "box-cache eviction: paper or clock");
-  rend->add_option("--ray-order", ro.ray_order, "rays within a tile: scanline, morton or hilbert");
-  rend->add_option("--threads", ro.threads, "render threads (default: all cores)");
-  rend->add_option("--spp", ro.spp, "samples per pixel");
-  rend->add_option("--crop", ro.crop, "X0,Y0,X1,Y1 (X1, Y1 exclusive)");
-  rend->add_flag("--all-hits", ro.all_hits,
-                 "study mode: no pruning beyond the closest hit (same image, more work)");
-  rend->add_flag("-q,--quiet", ro.quiet, "print nothing on success");
+  CLI::App* rend = add_render_command(app, ro);
 
   // The farm: submit, status, fetch, cancel (cli/farm_cmd.h).
   relief::cli::FarmOptions fo;

@@ -1,10 +1,16 @@
+// `relief render` (render_cmd.h): the flags onto the scene's settings and the
+// RenderOptions, one render, the EXR and PNG, the --stats JSON and what the
+// user is told on stderr and stdout.
 #include "cli/render_cmd.h"
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <functional>
+#include <initializer_list>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <ostream>
@@ -14,142 +20,206 @@
 #include "worker/render.h"
 
 namespace relief::cli {
+namespace {
+
+/// The exit status of a flag that is not valid.
+constexpr int kExitUsage = 2;
+/// The exit status of a scene that does not load or a render that fails.
+constexpr int kExitFailure = 1;
+/// The highest --spp (the scene format's limit).
+constexpr int kMaxSpp = 1024;
+
+/// What the flags ask for beyond the scene's own settings.
+struct RenderRequest {
+  render::RenderOptions options;
+  std::optional<render::Region> crop;
+};
+
+bool one_of(const std::string& value, std::initializer_list<const char*> choices) {
+  for (const char* c : choices)
+    if (value == c) return true;
+  return false;
+}
+
+/// --bounds, --geometry, --tessellation, --tolerance and --spp; false (with
+/// the message on `err`) at the first that is not valid.
+bool apply_sampling_flags(const RenderToolOptions& o, scene::Scene& s, RenderRequest& req,
+                          std::ostream& err) {
+  if (o.bounds) {
+    if (!one_of(*o.bounds, {"affine", "reduced-affine", "interval"})) {
+      err << "error: --bounds must be affine, reduced-affine or interval\n";
+      return false;
+    }
+    req.options.bounds = o.bounds;
+  }
+  if (o.geometry) {
+    if (!one_of(*o.geometry, {"direct", "tessellate"})) {
+      err << "error: --geometry must be direct or tessellate\n";
+      return false;
+    }
+    s.render.geometry = *o.geometry;
+  }
+  if (o.tessellation) s.render.tessellation = *o.tessellation;
+  if (o.tolerance) {
+    if (!(*o.tolerance > 0)) {
+      err << "error: --tolerance must be > 0\n";
+      return false;
+    }
+    req.options.tolerance_px = o.tolerance;
+  }
+  if (o.spp) {
+    if (*o.spp < 1 || *o.spp > kMaxSpp) {
+      err << "error: --spp must be 1 .. 1024\n";
+      return false;
+    }
+    req.options.spp = o.spp;
+  }
+  return true;
+}
+
+/// --cache, --cache-policy and --ray-order onto the scene's settings.
+bool apply_cache_flags(const RenderToolOptions& o, scene::Scene& s, std::ostream& err) {
+  if (o.cache) {
+    if (*o.cache == "unlimited") {
+      s.render.cache_bytes = -1;
+    } else {
+      char* end = nullptr;
+      long long b = std::strtoll(o.cache->c_str(), &end, 10);
+      if (end == o.cache->c_str() || *end || b < 0) {
+        err << "error: --cache wants a byte count or unlimited\n";
+        return false;
+      }
+      s.render.cache_bytes = b;
+    }
+  }
+  if (o.cache_policy) {
+    if (!one_of(*o.cache_policy, {"paper", "clock"})) {
+      err << "error: --cache-policy must be paper or clock\n";
+      return false;
+    }
+    s.render.cache_policy = *o.cache_policy;
+  }
+  if (o.ray_order) {
+    if (!one_of(*o.ray_order, {"scanline", "morton", "hilbert"})) {
+      err << "error: --ray-order must be scanline, morton or hilbert\n";
+      return false;
+    }
+    s.render.ray_order = *o.ray_order;
+  }
+  return true;
+}
+
+/// --crop X0,Y0,X1,Y1 (whether it lies in the image is the renderer's check).
+bool parse_crop(const std::string& text, render::Region& crop, std::ostream& err) {
+  std::stringstream ss(text);
+  std::string item;
+  int n = 0;
+  while (std::getline(ss, item, ',') && n < 4) crop[n++] = std::atoi(item.c_str());
+  if (n != 4) {
+    err << "error: --crop wants X0,Y0,X1,Y1\n";
+    return false;
+  }
+  return true;
+}
+
+/// Every flag, in the order they are checked; false at the first that is
+/// not valid.
+bool apply_flags(const RenderToolOptions& o, scene::Scene& s, RenderRequest& req,
+                 std::ostream& err) {
+  if (!apply_sampling_flags(o, s, req, err) || !apply_cache_flags(o, s, err)) return false;
+  if (o.crop) {
+    render::Region crop{};
+    if (!parse_crop(*o.crop, crop, err)) return false;
+    req.crop = crop;
+  }
+  req.options.threads = o.threads;
+  req.options.all_hits = o.all_hits;
+  return true;
+}
+
+/// A progress bar on stderr: tiles, rays/s and the time left. Called from
+/// the render threads.
+class ProgressBar {
+ public:
+  void operator()(int done, int total, std::uint64_t rays) {
+    std::lock_guard<std::mutex> lock(mu_);
+    double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    double eta = done > 0 ? el * (total - done) / done : 0;
+    int bar = kWidth * done / std::max(total, 1);
+    std::fprintf(stderr, "\r[%.*s%*s] %d/%d tiles  %.0f rays/s  ETA %.0f s ", bar,
+                 "==============================", kWidth - bar, "", done, total,
+                 el > 0 ? rays / el : 0.0, eta);
+    if (done == total) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  static constexpr int kWidth = 30;  ///< characters; the "=" string above has as many
+  std::mutex mu_;
+  std::chrono::steady_clock::time_point t0_ = std::chrono::steady_clock::now();
+};
+
+/// The --stats JSON (its keys are a contract: docs/render.md).
+nlohmann::json stats_json(const render::RenderStats& st, const scene::RenderSettings& settings) {
+  return {{"time_s", st.time_s},
+          {"rays", st.rays},
+          {"range_evals", st.range_evals},
+          {"boxes_tested", st.boxes_tested},
+          {"peak_rss_bytes", st.peak_rss_bytes},
+          {"cache",
+           {{"limit_bytes", st.cache_limit_bytes},
+            {"peak_bytes", st.cache_peak_bytes},
+            {"hits", st.cache_hits},
+            {"misses", st.cache_misses},
+            {"evictions", st.cache_evictions},
+            {"evals_saved", st.cache_evals_saved},
+            {"sweeps", st.cache_sweeps},
+            {"policy", settings.cache_policy},
+            {"ray_order", settings.ray_order}}},
+          {"geometry_bytes", st.geometry_bytes},
+          {"unresolved_cells", st.unresolved_cells},
+          {"warnings", st.warnings}};
+}
+
+/// Warnings on stderr, said even with -q: unresolved cells are holes in the
+/// image where the shader's value is undefined (NaN, overflow, normalize of
+/// zero).
+void print_warnings(const render::RenderStats& st, std::ostream& err) {
+  for (const std::string& w : st.warnings) err << "warning: " << w << "\n";
+  if (st.unresolved_cells > 0) {
+    err << "warning: " << st.unresolved_cells
+        << " cells stayed unbounded or NaN however far they were split (a displacement that "
+           "overflows, divides by zero or takes sqrt/log of a negative); they are left out of "
+           "the image\n";
+  }
+}
+
+}  // namespace
 
 int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& err) {
   std::vector<scene::Error> errors;
   auto s = scene::load_scene(o.scene, errors);
   if (!s) {
     for (const auto& e : errors) err << o.scene << ": " << e.to_string() << "\n";
-    return 1;
+    return kExitFailure;
   }
-  render::RenderOptions ro;
-  std::optional<render::Region> crop;
+  RenderRequest req;
+  if (!apply_flags(o, *s, req, err)) return kExitUsage;
+  ProgressBar bar;
   render::ProgressCallback progress;
-  if (o.bounds) {
-    if (*o.bounds != "affine" && *o.bounds != "reduced-affine" && *o.bounds != "interval") {
-      err << "error: --bounds must be affine, reduced-affine or interval\n";
-      return 2;
-    }
-    ro.bounds = o.bounds;
-  }
-  if (o.geometry) {
-    if (*o.geometry != "direct" && *o.geometry != "tessellate") {
-      err << "error: --geometry must be direct or tessellate\n";
-      return 2;
-    }
-    s->render.geometry = *o.geometry;
-  }
-  if (o.tessellation) s->render.tessellation = *o.tessellation;
-  if (o.tolerance) {
-    if (!(*o.tolerance > 0)) {
-      err << "error: --tolerance must be > 0\n";
-      return 2;
-    }
-    ro.tolerance_px = o.tolerance;
-  }
-  if (o.spp) {
-    if (*o.spp < 1 || *o.spp > 1024) {
-      err << "error: --spp must be 1 .. 1024\n";
-      return 2;
-    }
-    ro.spp = o.spp;
-  }
-  if (o.cache) {
-    if (*o.cache == "unlimited") {
-      s->render.cache_bytes = -1;
-    } else {
-      char* end = nullptr;
-      long long b = std::strtoll(o.cache->c_str(), &end, 10);
-      if (end == o.cache->c_str() || *end || b < 0) {
-        err << "error: --cache wants a byte count or unlimited\n";
-        return 2;
-      }
-      s->render.cache_bytes = b;
-    }
-  }
-  if (o.cache_policy) {
-    if (*o.cache_policy != "paper" && *o.cache_policy != "clock") {
-      err << "error: --cache-policy must be paper or clock\n";
-      return 2;
-    }
-    s->render.cache_policy = *o.cache_policy;
-  }
-  if (o.ray_order) {
-    if (*o.ray_order != "scanline" && *o.ray_order != "morton" && *o.ray_order != "hilbert") {
-      err << "error: --ray-order must be scanline, morton or hilbert\n";
-      return 2;
-    }
-    s->render.ray_order = *o.ray_order;
-  }
-  if (o.crop) {
-    std::array<int, 4> c{};
-    std::stringstream ss(*o.crop);
-    std::string item;
-    int n = 0;
-    while (std::getline(ss, item, ',') && n < 4) c[n++] = std::atoi(item.c_str());
-    if (n != 4) {
-      err << "error: --crop wants X0,Y0,X1,Y1\n";
-      return 2;
-    }
-    crop = c;
-  }
-  ro.threads = o.threads;
-  ro.all_hits = o.all_hits;
-  // A progress bar on a terminal: tiles, rays/s and the time left.
-  auto t0 = std::chrono::steady_clock::now();
-  std::mutex mu;
-  if (!o.quiet && isatty(fileno(stderr))) {
-    progress = [&](int done, int total, std::uint64_t rays) {
-      std::lock_guard<std::mutex> lock(mu);
-      double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      double eta = done > 0 ? el * (total - done) / done : 0;
-      int bar = 30 * done / std::max(total, 1);
-      std::fprintf(stderr, "\r[%.*s%*s] %d/%d tiles  %.0f rays/s  ETA %.0f s ", bar,
-                   "==============================", 30 - bar, "", done, total,
-                   el > 0 ? rays / el : 0.0, eta);
-      if (done == total) std::fprintf(stderr, "\n");
-    };
-  }
+  if (!o.quiet && isatty(fileno(stderr))) progress = std::ref(bar);
+
   render::RenderStats st;
   render::Image img;
   try {
-    img = render::render(*s, ro, st, crop, progress);
+    img = render::render(*s, req.options, st, req.crop, progress);
     render::write_exr(img, o.out);
     if (!o.png.empty()) render::write_png(img, o.png);
   } catch (const std::exception& e) {
     err << e.what() << "\n";
-    return 1;
+    return kExitFailure;
   }
-  if (!o.stats.empty()) {
-    nlohmann::json j = {{"time_s", st.time_s},
-                        {"rays", st.rays},
-                        {"range_evals", st.range_evals},
-                        {"boxes_tested", st.boxes_tested},
-                        {"peak_rss_bytes", st.peak_rss_bytes},
-                        {"cache",
-                         {{"limit_bytes", st.cache_limit_bytes},
-                          {"peak_bytes", st.cache_peak_bytes},
-                          {"hits", st.cache_hits},
-                          {"misses", st.cache_misses},
-                          {"evictions", st.cache_evictions},
-                          {"evals_saved", st.cache_evals_saved},
-                          {"sweeps", st.cache_sweeps},
-                          {"policy", s->render.cache_policy},
-                          {"ray_order", s->render.ray_order}}},
-                        {"geometry_bytes", st.geometry_bytes},
-                        {"unresolved_cells", st.unresolved_cells},
-                        {"warnings", st.warnings}};
-    std::ofstream(o.stats) << j.dump(2) << "\n";
-  }
-  for (const std::string& w : st.warnings) err << "warning: " << w << "\n";
-  if (st.unresolved_cells > 0) {
-    // Said even with -q: the image has holes where the shader's value is
-    // undefined (NaN, overflow, normalize of zero).
-    err << "warning: " << st.unresolved_cells
-        << " cells stayed unbounded or NaN however far they were split (a displacement that "
-           "overflows, divides by zero or takes sqrt/log of a negative); they are left out of "
-           "the image\n";
-  }
+  if (!o.stats.empty()) std::ofstream(o.stats) << stats_json(st, s->render).dump(2) << "\n";
+  print_warnings(st, err);
   if (!o.quiet) {
     out << "wrote " << o.out << (o.png.empty() ? "" : " and " + o.png) << ": " << img.width << "x"
         << img.height << ", " << st.rays << " rays, " << st.range_evals << " range evaluations, "
