@@ -1,9 +1,10 @@
 // The coordinator's service layer: jobs, tiles, leases and workers kept in
-// SQLite (WAL), the lease scheduler, and tile assembly. It knows nothing of
-// HTTP: every method either returns its reply or throws ApiError, which the
-// HTTP layer (server.h) turns into a status and the JSON error body. Every
-// state change is one SQLite transaction, so a process killed at any moment
-// restarts on the same data directory with every accepted tile intact.
+// SQLite (WAL) by its store (store.h), the lease scheduler, and tile
+// assembly. It knows nothing of HTTP: every method either returns its reply
+// or throws ApiError, which the HTTP layer (server.h) turns into a status and
+// the JSON error body. Every state change is one SQLite transaction, so a
+// process killed at any moment restarts on the same data directory with
+// every accepted tile intact.
 #pragma once
 
 #include <cstdint>
@@ -15,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "coordinator/states.h"
 #include "proto/relief.pb.h"
 #include "proto/scene.h"
 #include "worker/render.h"
@@ -48,8 +50,8 @@ struct Options {
 /// prove no completed tile was rendered twice).
 struct TileInfo {
   int index = 0;
-  std::string state;  ///< queued | leased | done | failed | cancelled
-  int attempts = 0;   ///< leases granted
+  TileState state = TileState::kQueued;
+  int attempts = 0;  ///< leases granted
   int failures = 0;
   int results_received = 0;  ///< valid results posted, duplicates included
   int results_accepted = 0;  ///< 0 or 1
@@ -62,8 +64,8 @@ struct Assembled {
 };
 
 struct Metrics {
-  std::map<std::string, int> jobs;   ///< by state
-  std::map<std::string, int> tiles;  ///< queued, running, done, failed
+  std::map<std::string, int> jobs;   ///< by state name (to_string(JobState))
+  std::map<std::string, int> tiles;  ///< queued, running (leased), done, failed
   int workers_alive = 0;
   std::uint64_t lease_expiries_total = 0;
   std::uint64_t tiles_accepted_total = 0;

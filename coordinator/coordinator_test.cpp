@@ -15,6 +15,8 @@
 
 #include "coordinator/coordinator.h"
 #include "coordinator/server.h"
+#include "coordinator/states.h"
+#include "coordinator/store.h"
 #include "proto/job.h"
 #include "proto/relief.pb.h"
 #include "worker/render.h"
@@ -727,4 +729,57 @@ TEST(Coordinator, UnknownLeasesAndSpecs) {
   EXPECT_EQ(error_of(r)["code"], "not_found");
   wire::Lease l;
   EXPECT_EQ(f.lease(w, &l), 204);  // no jobs
+}
+
+// The state names are the store's on-disk format and the API's: pinned here.
+TEST(CoordinatorStates, NamesAreTheStoredStringsAndParseBack) {
+  EXPECT_EQ(to_string(JobState::kRunning), "running");
+  EXPECT_EQ(to_string(TileState::kLeased), "leased");
+  EXPECT_EQ(to_string(LeaseState::kLive), "live");
+  EXPECT_EQ(to_string(WorkerState::kGone), "gone");
+  for (JobState s : all_states<JobState>()) EXPECT_EQ(parse_state<JobState>(to_string(s)), s);
+  for (TileState s : all_states<TileState>()) EXPECT_EQ(parse_state<TileState>(to_string(s)), s);
+  for (LeaseState s : all_states<LeaseState>()) EXPECT_EQ(parse_state<LeaseState>(to_string(s)), s);
+  for (WorkerState s : all_states<WorkerState>())
+    EXPECT_EQ(parse_state<WorkerState>(to_string(s)), s);
+  EXPECT_EQ(all_states<JobState>().size(), 5u);
+  EXPECT_EQ(all_states<LeaseState>().size(), 6u);
+  EXPECT_FALSE(parse_state<TileState>("running"));
+  EXPECT_FALSE(parse_state<JobState>(""));
+}
+
+TEST(CoordinatorStore, RowsSurviveAReopen) {
+  char tmpl[] = "/tmp/relief-store-test-XXXXXX";
+  const fs::path dir = mkdtemp(tmpl);
+  const std::string path = (dir / "relief.db").string();
+  {
+    Store s(path);
+    Txn t = s.transaction();
+    NewJob j;
+    j.id = "jtest";
+    j.name = "n";
+    j.scene = "{}";
+    j.content_hash = "h";
+    j.width = 3;
+    j.height = 2;
+    j.tile = 2;
+    j.created_ms = 7;
+    s.insert_job(j);
+    s.insert_tiles(j.id, job::tile_grid(3, 2, 2));
+    s.mark_tile_leased(j.id, 1);
+    t.commit();
+  }
+  Store s(path);
+  const std::optional<JobRow> j = s.job("jtest");
+  ASSERT_TRUE(j);
+  EXPECT_EQ(j->state, JobState::kQueued);
+  EXPECT_EQ(j->created_ms, 7);
+  EXPECT_FALSE(j->started_ms);
+  EXPECT_EQ(s.tile_states("jtest"),
+            (std::vector<TileState>{TileState::kQueued, TileState::kLeased}));
+  EXPECT_EQ(s.tile("jtest", 1)->attempts, 1);
+  EXPECT_EQ(s.count_active_jobs(), 1);
+  EXPECT_EQ(s.scene_by_hash("h"), "{}");
+  EXPECT_FALSE(s.job_state("jnone"));
+  fs::remove_all(dir);
 }

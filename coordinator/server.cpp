@@ -191,7 +191,7 @@ Server::Server(Coordinator& c, ServerOptions opt)
       json tiles = json::array();
       for (const TileInfo& t : c_.tiles(m[1])) {
         tiles.push_back({{"index", t.index},
-                         {"state", t.state},
+                         {"state", std::string(to_string(t.state))},
                          {"attempts", t.attempts},
                          {"leases_granted", t.attempts},
                          {"failures", t.failures},

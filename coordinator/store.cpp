@@ -1,0 +1,539 @@
+// The store's schema and statements. States are bound as parameters, spelled
+// by states.h, so no state name is written in SQL here.
+#include "coordinator/store.h"
+
+namespace relief::coordinator {
+
+namespace {
+
+/// Schema version 1. Every statement is idempotent, so it runs at every
+/// open; a later version appends a migration step that reads
+/// meta.schema_version and alters the tables, keeping existing data.
+constexpr const char* kSchemaVersion1 = R"sql(
+CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS jobs(
+  seq INTEGER PRIMARY KEY AUTOINCREMENT,
+  id TEXT UNIQUE NOT NULL,
+  state TEXT NOT NULL,
+  priority INTEGER NOT NULL,
+  name TEXT NOT NULL,
+  scene TEXT NOT NULL,
+  content_hash TEXT NOT NULL,
+  spec_bytes INTEGER NOT NULL,
+  width INTEGER NOT NULL,
+  height INTEGER NOT NULL,
+  tile INTEGER NOT NULL,
+  created_ms INTEGER NOT NULL,
+  started_ms INTEGER,
+  finished_ms INTEGER,
+  error TEXT NOT NULL DEFAULT '');
+CREATE INDEX IF NOT EXISTS jobs_hash ON jobs(content_hash);
+CREATE INDEX IF NOT EXISTS jobs_state ON jobs(state);
+CREATE TABLE IF NOT EXISTS tiles(
+  job TEXT NOT NULL,
+  idx INTEGER NOT NULL,
+  x0 INTEGER NOT NULL, y0 INTEGER NOT NULL, x1 INTEGER NOT NULL, y1 INTEGER NOT NULL,
+  state TEXT NOT NULL,
+  attempts INTEGER NOT NULL DEFAULT 0,
+  failures INTEGER NOT NULL DEFAULT 0,
+  results_received INTEGER NOT NULL DEFAULT 0,
+  results_accepted INTEGER NOT NULL DEFAULT 0,
+  done_by TEXT,
+  latency_ms INTEGER,
+  PRIMARY KEY(job, idx)) WITHOUT ROWID;
+CREATE INDEX IF NOT EXISTS tiles_state ON tiles(job, state, idx);
+CREATE TABLE IF NOT EXISTS leases(
+  id TEXT PRIMARY KEY,
+  job TEXT NOT NULL,
+  tile INTEGER NOT NULL,
+  worker TEXT NOT NULL,
+  deadline_ms INTEGER NOT NULL,
+  attempt INTEGER NOT NULL,
+  granted_ms INTEGER NOT NULL,
+  state TEXT NOT NULL);
+CREATE INDEX IF NOT EXISTS leases_live ON leases(state, deadline_ms);
+CREATE INDEX IF NOT EXISTS leases_job ON leases(job, state);
+CREATE INDEX IF NOT EXISTS leases_worker ON leases(worker, state);
+CREATE TABLE IF NOT EXISTS results(
+  job TEXT NOT NULL,
+  tile INTEGER NOT NULL,
+  pixels BLOB NOT NULL,
+  checksum INTEGER NOT NULL,
+  PRIMARY KEY(job, tile));
+CREATE TABLE IF NOT EXISTS workers(
+  id TEXT PRIMARY KEY,
+  name TEXT NOT NULL,
+  threads INTEGER NOT NULL,
+  cache_bytes INTEGER NOT NULL,
+  build TEXT NOT NULL,
+  registered_ms INTEGER NOT NULL,
+  last_seen_ms INTEGER NOT NULL,
+  state TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS blocklist(
+  job TEXT NOT NULL,
+  worker TEXT NOT NULL,
+  failures INTEGER NOT NULL,
+  PRIMARY KEY(job, worker));
+INSERT OR IGNORE INTO meta(key, value) VALUES('schema_version', '1');
+)sql";
+
+/// The migrations in order; each is safe to run again on a store it
+/// already brought up to date.
+constexpr const char* kMigrations[] = {kSchemaVersion1};
+
+constexpr const char* kLeaseColumns =
+    "id, job, tile, worker, deadline_ms, attempt, granted_ms, state";
+constexpr const char* kTileColumns =
+    "idx, x0, y0, x1, y1, state, attempts, failures, results_received, results_accepted";
+
+/// A state column's text as its enum; the store writes only names from
+/// states.h, so anything else means the file was changed by hand.
+template <class State>
+State state_column(const Stmt& q, int c) {
+  const std::string text = q.text(c);
+  if (auto s = parse_state<State>(text)) return *s;
+  throw DbError("unknown state '" + text + "' in the store");
+}
+
+LeaseRow read_lease(const Stmt& q) {
+  LeaseRow r;
+  r.id = q.text(0);
+  r.job = q.text(1);
+  r.tile = q.i32(2);
+  r.worker = q.text(3);
+  r.deadline_ms = q.i64(4);
+  r.attempt = q.i32(5);
+  r.granted_ms = q.i64(6);
+  r.state = state_column<LeaseState>(q, 7);
+  return r;
+}
+
+TileRow read_tile(const Stmt& q) {
+  TileRow t;
+  t.index = q.i32(0);
+  t.x0 = q.i32(1);
+  t.y0 = q.i32(2);
+  t.x1 = q.i32(3);
+  t.y1 = q.i32(4);
+  t.state = state_column<TileState>(q, 5);
+  t.attempts = q.i32(6);
+  t.failures = q.i32(7);
+  t.results_received = q.i32(8);
+  t.results_accepted = q.i32(9);
+  return t;
+}
+
+std::optional<std::int64_t> nullable_i64(const Stmt& q, int c) {
+  if (q.is_null(c)) return std::nullopt;
+  return q.i64(c);
+}
+
+/// Runs a `SELECT state, COUNT(*) ... GROUP BY state` already bound.
+template <class State>
+std::map<State, int> counts_by_state(Stmt& q) {
+  std::map<State, int> out;
+  while (q.step()) out[state_column<State>(q, 0)] = q.i32(1);
+  return out;
+}
+
+int count(Stmt& q) { return q.step() ? q.i32(0) : 0; }
+
+std::vector<LeaseRow> read_leases(Stmt& q) {
+  std::vector<LeaseRow> out;
+  while (q.step()) out.push_back(read_lease(q));
+  return out;
+}
+
+}  // namespace
+
+Store::Store(const std::string& path) : db_(path) {
+  db_.exec("PRAGMA journal_mode=WAL");
+  // NORMAL: a commit survives the process being killed (the WAL is in the
+  // OS page cache); only a power loss could drop the last commits.
+  db_.exec("PRAGMA synchronous=NORMAL");
+  for (const char* migration : kMigrations) db_.exec(migration);
+}
+
+// ----- jobs
+
+void Store::insert_job(const NewJob& j) {
+  Stmt(db_,
+       "INSERT INTO jobs(id, state, priority, name, scene, content_hash, spec_bytes, width, "
+       "height, tile, created_ms) VALUES(?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
+      .bind(1, j.id)
+      .bind(2, to_string(JobState::kQueued))
+      .bind(3, j.priority)
+      .bind(4, j.name)
+      .bind(5, j.scene)
+      .bind(6, j.content_hash)
+      .bind(7, j.spec_bytes)
+      .bind(8, j.width)
+      .bind(9, j.height)
+      .bind(10, j.tile)
+      .bind(11, j.created_ms)
+      .run();
+}
+
+std::optional<JobRow> Store::job(const std::string& id) {
+  Stmt q(db_,
+         "SELECT state, name, priority, width, height, error, content_hash, spec_bytes, "
+         "created_ms, started_ms, finished_ms, tile FROM jobs WHERE id=?");
+  q.bind(1, id);
+  if (!q.step()) return std::nullopt;
+  JobRow j;
+  j.id = id;
+  j.state = state_column<JobState>(q, 0);
+  j.name = q.text(1);
+  j.priority = q.i32(2);
+  j.width = q.i32(3);
+  j.height = q.i32(4);
+  j.error = q.text(5);
+  j.content_hash = q.text(6);
+  j.spec_bytes = q.i64(7);
+  j.created_ms = q.i64(8);
+  j.started_ms = nullable_i64(q, 9);
+  j.finished_ms = nullable_i64(q, 10);
+  j.tile = q.i32(11);
+  return j;
+}
+
+std::optional<JobState> Store::job_state(const std::string& id) {
+  Stmt q(db_, "SELECT state FROM jobs WHERE id=?");
+  q.bind(1, id);
+  if (!q.step()) return std::nullopt;
+  return state_column<JobState>(q, 0);
+}
+
+std::vector<std::string> Store::job_ids() {
+  Stmt q(db_, "SELECT id FROM jobs ORDER BY seq");
+  std::vector<std::string> ids;
+  while (q.step()) ids.push_back(q.text(0));
+  return ids;
+}
+
+std::optional<std::string> Store::scene_by_hash(const std::string& content_hash) {
+  Stmt q(db_, "SELECT scene FROM jobs WHERE content_hash=? ORDER BY seq DESC LIMIT 1");
+  q.bind(1, content_hash);
+  if (!q.step()) return std::nullopt;
+  return q.text(0);
+}
+
+int Store::count_active_jobs() {
+  Stmt q(db_, "SELECT COUNT(*) FROM jobs WHERE state IN (?1, ?2)");
+  q.bind(1, to_string(JobState::kQueued)).bind(2, to_string(JobState::kRunning));
+  return count(q);
+}
+
+std::map<JobState, int> Store::count_jobs_by_state() {
+  Stmt q(db_, "SELECT state, COUNT(*) FROM jobs GROUP BY state");
+  return counts_by_state<JobState>(q);
+}
+
+void Store::finish_job(const std::string& id, JobState state, const std::string& error,
+                       std::int64_t now_ms) {
+  Stmt(db_, "UPDATE jobs SET state=?, error=?, finished_ms=? WHERE id=?")
+      .bind(1, to_string(state))
+      .bind(2, error)
+      .bind(3, now_ms)
+      .bind(4, id)
+      .run();
+}
+
+void Store::mark_job_done(const std::string& id, std::int64_t now_ms) {
+  Stmt(db_, "UPDATE jobs SET state=?, finished_ms=? WHERE id=?")
+      .bind(1, to_string(JobState::kDone))
+      .bind(2, now_ms)
+      .bind(3, id)
+      .run();
+}
+
+void Store::mark_job_running(const std::string& id, std::int64_t now_ms) {
+  Stmt(db_,
+       "UPDATE jobs SET state=?1, started_ms=COALESCE(started_ms, ?2) WHERE id=?3 AND state=?4")
+      .bind(1, to_string(JobState::kRunning))
+      .bind(2, now_ms)
+      .bind(3, id)
+      .bind(4, to_string(JobState::kQueued))
+      .run();
+}
+
+std::vector<LeasableJob> Store::leasable_jobs(const std::string& worker, int max_worker_failures) {
+  Stmt q(db_,
+         "SELECT j.id, j.content_hash, j.priority, j.seq FROM jobs j WHERE j.state IN (?3, ?4) "
+         "AND NOT EXISTS (SELECT 1 FROM blocklist b WHERE b.job=j.id AND b.worker=?1 AND "
+         "b.failures>=?2) AND EXISTS (SELECT 1 FROM tiles t WHERE t.job=j.id AND t.state=?5)");
+  q.bind(1, worker)
+      .bind(2, max_worker_failures)
+      .bind(3, to_string(JobState::kQueued))
+      .bind(4, to_string(JobState::kRunning))
+      .bind(5, to_string(TileState::kQueued));
+  std::vector<LeasableJob> out;
+  while (q.step()) out.push_back({q.text(0), q.text(1), q.i32(2), q.i64(3)});
+  return out;
+}
+
+// ----- tiles
+
+void Store::insert_tiles(const std::string& job, const std::vector<job::TileRect>& grid) {
+  Stmt ins(db_, "INSERT INTO tiles(job, idx, x0, y0, x1, y1, state) VALUES(?, ?, ?, ?, ?, ?, ?)");
+  for (const job::TileRect& r : grid) {
+    ins.bind(1, job).bind(2, r.index).bind(3, r.x0).bind(4, r.y0).bind(5, r.x1).bind(6, r.y1);
+    ins.bind(7, to_string(TileState::kQueued));
+    ins.run();
+  }
+}
+
+std::optional<TileRow> Store::tile(const std::string& job, int index) {
+  Stmt q(db_, std::string("SELECT ") + kTileColumns + " FROM tiles WHERE job=? AND idx=?");
+  q.bind(1, job).bind(2, index);
+  if (!q.step()) return std::nullopt;
+  return read_tile(q);
+}
+
+std::optional<TileState> Store::tile_state(const std::string& job, int index) {
+  Stmt q(db_, "SELECT state FROM tiles WHERE job=? AND idx=?");
+  q.bind(1, job).bind(2, index);
+  if (!q.step()) return std::nullopt;
+  return state_column<TileState>(q, 0);
+}
+
+std::vector<TileRow> Store::tiles(const std::string& job) {
+  Stmt q(db_, std::string("SELECT ") + kTileColumns + " FROM tiles WHERE job=? ORDER BY idx");
+  q.bind(1, job);
+  std::vector<TileRow> out;
+  while (q.step()) out.push_back(read_tile(q));
+  return out;
+}
+
+std::vector<TileState> Store::tile_states(const std::string& job) {
+  Stmt q(db_, "SELECT state FROM tiles WHERE job=? ORDER BY idx");
+  q.bind(1, job);
+  std::vector<TileState> out;
+  while (q.step()) out.push_back(state_column<TileState>(q, 0));
+  return out;
+}
+
+std::map<TileState, int> Store::count_tiles_by_state(const std::string& job) {
+  Stmt q(db_, "SELECT state, COUNT(*) FROM tiles WHERE job=? GROUP BY state");
+  q.bind(1, job);
+  return counts_by_state<TileState>(q);
+}
+
+std::map<TileState, int> Store::count_tiles_by_state() {
+  Stmt q(db_, "SELECT state, COUNT(*) FROM tiles GROUP BY state");
+  return counts_by_state<TileState>(q);
+}
+
+int Store::count_unfinished_tiles(const std::string& job) {
+  Stmt q(db_, "SELECT COUNT(*) FROM tiles WHERE job=? AND state!=?");
+  q.bind(1, job).bind(2, to_string(TileState::kDone));
+  return count(q);
+}
+
+std::optional<double> Store::mean_tile_latency_ms(const std::string& job) {
+  Stmt q(db_,
+         "SELECT AVG(latency_ms) FROM tiles WHERE job=? AND state=? AND latency_ms IS NOT NULL");
+  q.bind(1, job).bind(2, to_string(TileState::kDone));
+  if (!q.step() || q.is_null(0)) return std::nullopt;
+  return q.f64(0);
+}
+
+void Store::set_tile_state(const std::string& job, int index, TileState state) {
+  Stmt(db_, "UPDATE tiles SET state=? WHERE job=? AND idx=?")
+      .bind(1, to_string(state))
+      .bind(2, job)
+      .bind(3, index)
+      .run();
+}
+
+void Store::mark_tile_leased(const std::string& job, int index) {
+  Stmt(db_, "UPDATE tiles SET state=?, attempts=attempts+1 WHERE job=? AND idx=?")
+      .bind(1, to_string(TileState::kLeased))
+      .bind(2, job)
+      .bind(3, index)
+      .run();
+}
+
+bool Store::requeue_leased_tile(const std::string& job, int index) {
+  Stmt(db_, "UPDATE tiles SET state=?1 WHERE job=?2 AND idx=?3 AND state=?4")
+      .bind(1, to_string(TileState::kQueued))
+      .bind(2, job)
+      .bind(3, index)
+      .bind(4, to_string(TileState::kLeased))
+      .run();
+  return db_.changes() != 0;
+}
+
+void Store::requeue_failed_tile(const std::string& job, int index) {
+  Stmt(db_, "UPDATE tiles SET failures=failures+1, state=?1 WHERE job=?2 AND idx=?3 AND state=?4")
+      .bind(1, to_string(TileState::kQueued))
+      .bind(2, job)
+      .bind(3, index)
+      .bind(4, to_string(TileState::kLeased))
+      .run();
+}
+
+void Store::cancel_open_tiles(const std::string& job) {
+  Stmt(db_, "UPDATE tiles SET state=?1 WHERE job=?2 AND state IN (?3, ?4)")
+      .bind(1, to_string(TileState::kCancelled))
+      .bind(2, job)
+      .bind(3, to_string(TileState::kQueued))
+      .bind(4, to_string(TileState::kLeased))
+      .run();
+}
+
+void Store::count_duplicate_result(const std::string& job, int index) {
+  Stmt(db_, "UPDATE tiles SET results_received=results_received+1 WHERE job=? AND idx=?")
+      .bind(1, job)
+      .bind(2, index)
+      .run();
+}
+
+void Store::mark_tile_done(const std::string& job, int index, const std::string& worker,
+                           std::int64_t latency_ms) {
+  Stmt(db_,
+       "UPDATE tiles SET state=?1, done_by=?2, latency_ms=?3, "
+       "results_received=results_received+1, results_accepted=1 WHERE job=?4 AND idx=?5")
+      .bind(1, to_string(TileState::kDone))
+      .bind(2, worker)
+      .bind(3, latency_ms)
+      .bind(4, job)
+      .bind(5, index)
+      .run();
+}
+
+// ----- results
+
+void Store::put_result(const std::string& job, int tile, const std::string& pixels,
+                       std::uint64_t checksum) {
+  Stmt(db_, "INSERT OR REPLACE INTO results(job, tile, pixels, checksum) VALUES(?, ?, ?, ?)")
+      .bind(1, job)
+      .bind(2, tile)
+      .bind_blob(3, pixels)
+      .bind(4, static_cast<std::int64_t>(checksum))
+      .run();
+}
+
+std::vector<TilePixels> Store::results(const std::string& job) {
+  Stmt q(db_,
+         "SELECT t.x0, t.y0, t.x1, t.y1, r.pixels FROM results r JOIN tiles t ON t.job=r.job "
+         "AND t.idx=r.tile WHERE r.job=?");
+  q.bind(1, job);
+  std::vector<TilePixels> out;
+  while (q.step()) out.push_back({q.i32(0), q.i32(1), q.i32(2), q.i32(3), q.blob(4)});
+  return out;
+}
+
+// ----- leases
+
+void Store::insert_lease(const LeaseRow& l) {
+  Stmt(db_,
+       "INSERT INTO leases(id, job, tile, worker, deadline_ms, attempt, granted_ms, state) "
+       "VALUES(?, ?, ?, ?, ?, ?, ?, ?)")
+      .bind(1, l.id)
+      .bind(2, l.job)
+      .bind(3, l.tile)
+      .bind(4, l.worker)
+      .bind(5, l.deadline_ms)
+      .bind(6, l.attempt)
+      .bind(7, l.granted_ms)
+      .bind(8, to_string(l.state))
+      .run();
+}
+
+std::optional<LeaseRow> Store::lease(const std::string& id) {
+  Stmt q(db_, std::string("SELECT ") + kLeaseColumns + " FROM leases WHERE id=?");
+  q.bind(1, id);
+  if (!q.step()) return std::nullopt;
+  return read_lease(q);
+}
+
+void Store::set_lease_state(const std::string& id, LeaseState state) {
+  Stmt(db_, "UPDATE leases SET state=? WHERE id=?").bind(1, to_string(state)).bind(2, id).run();
+}
+
+void Store::set_lease_deadline(const std::string& id, std::int64_t deadline_ms) {
+  Stmt(db_, "UPDATE leases SET deadline_ms=? WHERE id=?").bind(1, deadline_ms).bind(2, id).run();
+}
+
+std::vector<LeaseRow> Store::overdue_leases(std::int64_t now_ms) {
+  Stmt q(db_,
+         std::string("SELECT ") + kLeaseColumns + " FROM leases WHERE state=? AND deadline_ms<?");
+  q.bind(1, to_string(LeaseState::kLive)).bind(2, now_ms);
+  return read_leases(q);
+}
+
+std::vector<LeaseRow> Store::live_leases_of_worker(const std::string& worker) {
+  Stmt q(db_, std::string("SELECT ") + kLeaseColumns + " FROM leases WHERE worker=? AND state=?");
+  q.bind(1, worker).bind(2, to_string(LeaseState::kLive));
+  return read_leases(q);
+}
+
+int Store::count_job_workers(const std::string& job) {
+  Stmt q(db_, "SELECT COUNT(DISTINCT worker) FROM leases WHERE job=? AND state=?");
+  q.bind(1, job).bind(2, to_string(LeaseState::kLive));
+  return count(q);
+}
+
+void Store::cancel_live_leases(const std::string& job) {
+  Stmt(db_, "UPDATE leases SET state=?1 WHERE job=?2 AND state=?3")
+      .bind(1, to_string(LeaseState::kCancelled))
+      .bind(2, job)
+      .bind(3, to_string(LeaseState::kLive))
+      .run();
+}
+
+// ----- workers
+
+void Store::insert_worker(const NewWorker& w) {
+  Stmt(db_,
+       "INSERT INTO workers(id, name, threads, cache_bytes, build, registered_ms, last_seen_ms, "
+       "state) VALUES(?, ?, ?, ?, ?, ?, ?, ?)")
+      .bind(1, w.id)
+      .bind(2, w.name)
+      .bind(3, w.threads)
+      .bind(4, w.cache_bytes)
+      .bind(5, w.build)
+      .bind(6, w.registered_ms)
+      .bind(7, w.last_seen_ms)
+      .bind(8, to_string(WorkerState::kAlive))
+      .run();
+}
+
+std::optional<WorkerState> Store::worker_state(const std::string& id) {
+  Stmt q(db_, "SELECT state FROM workers WHERE id=?");
+  q.bind(1, id);
+  if (!q.step()) return std::nullopt;
+  return state_column<WorkerState>(q, 0);
+}
+
+void Store::touch_worker(const std::string& id, std::int64_t now_ms) {
+  Stmt(db_, "UPDATE workers SET last_seen_ms=? WHERE id=?").bind(1, now_ms).bind(2, id).run();
+}
+
+void Store::mark_worker_gone(const std::string& id, std::int64_t now_ms) {
+  Stmt(db_, "UPDATE workers SET state=?, last_seen_ms=? WHERE id=?")
+      .bind(1, to_string(WorkerState::kGone))
+      .bind(2, now_ms)
+      .bind(3, id)
+      .run();
+}
+
+int Store::count_workers_seen_since(std::int64_t since_ms) {
+  Stmt q(db_, "SELECT COUNT(*) FROM workers WHERE state=? AND last_seen_ms>=?");
+  q.bind(1, to_string(WorkerState::kAlive)).bind(2, since_ms);
+  return count(q);
+}
+
+// ----- blocklist
+
+void Store::count_worker_failure(const std::string& job, const std::string& worker) {
+  Stmt(db_,
+       "INSERT INTO blocklist(job, worker, failures) VALUES(?, ?, 1) ON CONFLICT(job, worker) "
+       "DO UPDATE SET failures=failures+1")
+      .bind(1, job)
+      .bind(2, worker)
+      .run();
+}
+
+}  // namespace relief::coordinator
