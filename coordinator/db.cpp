@@ -1,8 +1,18 @@
+// The SQLite C API behind db.h: open, prepare, bind, step, and the
+// transaction statements. The schema and the queries live in store.cpp.
 #include "coordinator/db.h"
 
 #include <sqlite3.h>
 
 namespace relief::coordinator {
+
+namespace {
+
+/// How long a statement waits for a lock held by another connection (a
+/// backup or an inspecting sqlite3 shell) before it fails with SQLITE_BUSY.
+constexpr int kBusyTimeoutMs = 5000;
+
+}  // namespace
 
 Db::Db(const std::string& path) {
   if (sqlite3_open_v2(path.c_str(), &db_,
@@ -13,7 +23,7 @@ Db::Db(const std::string& path) {
     db_ = nullptr;
     throw DbError("cannot open " + path + ": " + msg);
   }
-  sqlite3_busy_timeout(db_, 5000);
+  sqlite3_busy_timeout(db_, kBusyTimeoutMs);
 }
 
 Db::~Db() { sqlite3_close(db_); }
