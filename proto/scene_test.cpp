@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <cstdlib>
 #include <functional>
 
 #include <nlohmann/json.hpp>
@@ -168,6 +170,172 @@ TEST(Scene, TransformMatrixScalesRotatesThenTranslates) {
   EXPECT_NEAR(m[0] * 1 + m[3], 10, 1e-12);
   EXPECT_NEAR(m[4] * 1 + m[7], 2, 1e-12);
   EXPECT_NEAR(m[8] * 1 + m[11], 0, 1e-12);
+}
+
+// Every error of some badly broken scenes, in the order they are collected:
+// the loader's messages and their order are a contract (the coordinator and
+// the CLI print them as they come).
+const char* kBroken = R"({
+  "camera": {"eye": [0, 0, "x"], "look_at": [0, 0, 1, 2], "up": [0, 1, 0], "fov_deg": 200,
+             "width": 0, "height": 20000, "spp": 1.5, "zoom": 2},
+  "render": {"tolerance_px": -1, "bounds": "taylor", "geometry": 3, "tessellation": 0,
+             "cache_bytes": "lots", "cache_policy": "lru", "ray_order": "zigzag", "tile": 5000,
+             "shadows": "yes", "extra": 1},
+  "shaders": {"a": {"path": "x.sl", "source": "y"}, "b": {}, "c": {"path": "m.sl"},
+              "d": {"source": 5, "what": 1}, "e": 7, "ok": {"source": "surface ok() {}"}},
+  "lights": [{"type": "distant", "from": [1, 1, 1], "to": [1, 1, 1]},
+             {"type": "laser", "intensity": -1, "color": [1, 2], "glow": 1}, 5, {}],
+  "objects": [
+    {"name": 5, "shape": {"type": "patch", "P": [[0, 0, 0], [1, 0, "a"], [0, 1, 0]]}},
+    {"shape": {"type": "patch", "P": [[0, 0, 0], [1, 0, "a"], [0, 1, 0], [1, 1]]},
+     "transform": {"scale": [0, 1, 0], "rotate": [1, 2, "x", 4], "translate": [1], "skew": 1}},
+    {"shape": {"type": "sphere", "radius": 0, "thetamax": 400, "zmin": 2, "zmax": 1, "height": 1}},
+    {"shape": {"type": "disk", "height": "h", "zmin": 0},
+     "surface": {"shader": "zz", "params": {"a": [1, 2], "b": true, "c": [1, "x", 3], "d": "s",
+                                            "e": 1}, "junk": 1},
+     "displacement": {"params": 3}},
+    {"shape": {"type": "cylinder", "radius": 2, "zmin": -3}, "transform": {"rotate": [1, 2, 3]},
+     "surface": 4, "displacement": {"shader": "ok"}},
+    {"shape": 3}, {"shape": {"type": "torus"}}, {}, "x"
+  ],
+  "outputs": ["rgba", 3, "alpha"],
+  "bogus": 1
+})";
+
+std::vector<std::string> all_errors(const std::string& text, const std::string& base_dir,
+                                    const Limits& lim = {}) {
+  std::vector<Error> errs;
+  EXPECT_FALSE(parse_scene(text, base_dir, errs, lim));
+  std::vector<std::string> out;
+  for (const Error& e : errs) out.push_back(e.to_string());
+  // RELIEF_PRINT_SCENE_ERRORS=1 prints them as the C++ the tests below hold.
+  if (const char* p = std::getenv("RELIEF_PRINT_SCENE_ERRORS"); p && std::string(p) == "1") {
+    std::printf("---\n");
+    for (const std::string& e : out) std::printf("      %s,\n", nlohmann::json(e).dump().c_str());
+  }
+  return out;
+}
+
+TEST(Scene, ErrorsComeInTheirDocumentedOrder) {
+  const std::vector<std::string> want = {
+      "camera.eye[2]: must be a finite number",
+      "camera.look_at: must be an array of 3 numbers",
+      "camera.fov_deg: must be <= 179",
+      "camera.width: must be >= 1",
+      "camera.height: must be <= 16384 (limit)",
+      "camera.spp: must be an integer",
+      "camera.zoom: unknown field",
+      "render.tolerance_px: must be > 0",
+      "render.bounds: must be one of affine, interval, reduced-affine, not 'taylor'",
+      "render.geometry: must be a string",
+      "render.tessellation: must be >= 1",
+      "render.cache_bytes: must be a byte count >= 0 or \"unlimited\"",
+      "render.cache_policy: must be one of clock, paper, not 'lru'",
+      "render.ray_order: must be one of hilbert, morton, scanline, not 'zigzag'",
+      "render.tile: must be <= 1024 (limit)",
+      "render.shadows: must be true or false",
+      "render.extra: unknown field",
+      "shaders.a: needs exactly one of \"path\" and \"source\"",
+      "shaders.b: needs exactly one of \"path\" and \"source\"",
+      "shaders.c.path: is not allowed here: a job carries every shader as \"source\"",
+      "shaders.d.source: must be a string",
+      "shaders.d.what: unknown field",
+      "shaders.e: must be an object",
+      "shaders.e: needs exactly one of \"path\" and \"source\"",
+      "lights[0].to: must differ from from",
+      "lights[1].type: must be one of ambient, distant, point, not 'laser'",
+      "lights[1].intensity: must be >= 0",
+      "lights[1].color: must be an array of 3 numbers",
+      "lights[1].glow: unknown field",
+      "lights[2]: must be an object",
+      "lights[2].type: is required",
+      "lights[3].type: is required",
+      "objects[0].name: must be a string",
+      "objects[0].shape.P: must be an array of 4 points, in the order (0,0) (1,0) (0,1) (1,1)",
+      "objects[1].shape.P[1][2]: must be a finite number",
+      "objects[1].shape.P[3]: must be an array of 3 numbers",
+      "objects[1].transform.translate: must be an array of 3 numbers",
+      "objects[1].transform.scale: must not be 0",
+      "objects[1].transform.scale: must not be 0",
+      "objects[1].transform.rotate: must be [degrees, axis x, axis y, axis z]",
+      "objects[1].transform.skew: unknown field",
+      "objects[2].shape.radius: must be > 0",
+      "objects[2].shape.thetamax: must be <= 360",
+      "objects[2].shape.zmax: must be > zmin",
+      "objects[2].shape.height: unknown field",
+      "objects[3].shape.height: must be a number",
+      "objects[3].shape.zmin: unknown field",
+      "objects[3].displacement.shader: is required",
+      "objects[3].displacement.params: must be an object",
+      "objects[3].surface.params.a: must be a number, a string or an array of 3 numbers",
+      "objects[3].surface.params.b: must be a number, a string or an array of 3 numbers",
+      "objects[3].surface.params.c[1]: must be a finite number",
+      "objects[3].surface.junk: unknown field",
+      "objects[3].surface.shader: unknown shader 'zz' (not in \"shaders\")",
+      "objects[4].transform.rotate: must be [degrees, axis x, axis y, axis z]",
+      "objects[4].surface: must be an object",
+      "objects[4].surface.shader: is required",
+      "objects[5].shape: must be an object",
+      "objects[5].shape.type: is required",
+      "objects[6].shape.type: must be one of cylinder, disk, patch, sphere, not 'torus'",
+      "objects[7].shape: is required",
+      "objects[8]: must be an object",
+      "objects[8].shape: is required",
+      "outputs[1]: must be one of rgba, z, n, cost",
+      "outputs[2]: must be one of rgba, z, n, cost",
+      "bogus: unknown field",
+  };
+  EXPECT_EQ(all_errors(kBroken, ""), want);
+}
+
+TEST(Scene, ErrorsWithAFolderAndTightLimitsComeInOrder) {
+  Limits lim;
+  lim.max_shader_bytes = 4;
+  lim.max_pixels = 100;
+  lim.max_lights = 1;
+  const char* text = R"({
+    "camera": {"width": 20, "height": 20, "look_at": [0, 0, 5], "up": [0, 0, 3]},
+    "shaders": {"long": {"source": "surface s() {}"}, "gone": {"path": "no-such.sl"},
+                "big": {"path": "scenes/wave.json"}},
+    "lights": [{}, {}],
+    "objects": [{"shape": {"type": "disk"}, "surface": {"shader": "long"}}]
+  })";
+  const std::vector<std::string> want = {
+      "camera.width: width x height is over the limit of 100 pixels",
+      "camera.look_at: must differ from eye",
+      "camera.up: must not be parallel to the view direction",
+      "shaders.big.path: shader file is over the limit of 4 bytes",
+      "shaders.gone.path: cannot read '" RELIEF_SOURCE_DIR "/no-such.sl'",
+      "shaders.long.source: is over the limit of 4 bytes",
+      "lights: more than 1 lights",
+      "objects[0].surface.shader: unknown shader 'long' (not in \"shaders\")",
+  };
+  EXPECT_EQ(all_errors(text, RELIEF_SOURCE_DIR, lim), want);
+}
+
+TEST(Scene, ErrorsOfWrongSectionKindsComeInOrder) {
+  Limits lim;
+  lim.max_objects = 0;
+  EXPECT_EQ(all_errors("[1]", ""), (std::vector<std::string>{
+                                       "must be an object",
+                                       "camera: is required",
+                                       "objects: is required",
+                                   }));
+  EXPECT_EQ(all_errors(R"({"camera": 1, "render": [], "shaders": [], "lights": {}, "objects": 2,
+                          "outputs": "rgba"})",
+                       ""),
+            (std::vector<std::string>{
+                "camera: must be an object",
+                "render: must be an object",
+                "shaders: must be an object",
+                "lights: must be an array",
+                "objects: must be an array",
+                "outputs: must be an array",
+            }));
+  EXPECT_EQ(all_errors(R"({"camera": {}, "objects": [{}], "lights": [], "outputs": []})", "", lim),
+            (std::vector<std::string>{
+                "objects: more than 0 objects",
+            }));
 }
 
 }  // namespace

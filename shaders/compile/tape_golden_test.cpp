@@ -1,0 +1,566 @@
+// Golden tapes: every shader the project ships (shaders/lib, scenes/, the
+// fuzz seed corpus) and a shader that calls every built-in, compiled with
+// and without lights and spaces, hash to the values recorded before the
+// lowering was split into files. A refactoring of the compiler must keep
+// every tape identical instruction for instruction (up to the order of phis
+// and loop carries, which the heap decides: see CanonicalHash); a change that
+// means to alter the tapes records new values (RELIEF_PRINT_TAPE_HASHES=1
+// prints them).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+
+#include "proto/scene.h"
+#include "shaders/compile/compile.h"
+#include "shaders/lang/stock_library.h"
+
+namespace relief::shading {
+namespace {
+
+/// FNV-1a, 64 bit: stable across runs and platforms, unlike std::hash.
+class Fnv {
+ public:
+  void bytes(const void* p, std::size_t n) {
+    const auto* c = static_cast<const unsigned char*>(p);
+    for (std::size_t i = 0; i < n; ++i) h_ = (h_ ^ c[i]) * kPrime;
+  }
+  template <class T>
+  void pod(const T& v) {
+    bytes(&v, sizeof v);
+  }
+  void text(const std::string& s) {
+    pod(s.size());
+    bytes(s.data(), s.size());
+  }
+  std::uint64_t value() const { return h_; }
+
+ private:
+  static constexpr std::uint64_t kPrime = 0x100000001b3ull;
+  std::uint64_t h_ = 0xcbf29ce484222325ull;
+};
+
+std::uint64_t mix(std::initializer_list<std::uint64_t> parts) {
+  Fnv h;
+  for (std::uint64_t p : parts) h.pod(p);
+  return h.value();
+}
+
+std::uint64_t bits(double d) {
+  std::uint64_t u;
+  std::memcpy(&u, &d, sizeof u);
+  return u;
+}
+
+/// A tape's structure, independent of the order of the phis after an if and
+/// of the carried variables of a loop. That order follows the lowering's
+/// variable map, an unordered_map over symbol addresses, so it changes with
+/// the heap's layout (the same code compiled after other allocations gives
+/// another order and other register numbers, so other operand orders of the
+/// commutative operations, with the same values). Every
+/// register is named by a hash of how it is computed (value numbering);
+/// everything else is hashed in order, each phi or carry group sorted.
+class CanonicalHash {
+ public:
+  explicit CanonicalHash(const tape::Tape& t) : t_(t), val_(t.num_regs, 0) {}
+
+  std::uint64_t run() {
+    for (std::size_t i = 0; i < t_.constants.size(); ++i) {
+      const tape::Constant& c = t_.constants[i];
+      float f = c.f;
+      std::uint32_t fb;
+      std::memcpy(&fb, &f, sizeof fb);
+      val_[i] = mix({1, bits(c.d), fb, bits(c.iv.lo), bits(c.iv.hi)});
+    }
+    for (std::size_t i = 0; i < t_.input_names.size(); ++i) {
+      Fnv n;
+      n.text(t_.input_names[i]);
+      val_[t_.input_reg(i)] = mix({2, n.value()});
+    }
+    Fnv out;
+    std::vector<std::uint64_t> consts(val_.begin(), val_.begin() + t_.constants.size());
+    std::sort(consts.begin(), consts.end());
+    for (std::uint64_t c : consts) out.pod(c);
+    for (const std::string& n : t_.input_names) out.text(n);
+    for (double d : t_.immediates) out.pod(d);
+    region(0, t_.code.size(), out);
+    for (const auto& [name, regs] : t_.outputs) {
+      out.text(name);
+      for (tape::Reg r : regs) out.pod(reg(r));
+    }
+    out.pod(t_.code.size());
+    out.pod(t_.num_regs);
+    out.pod(t_.max_loop_depth);
+    out.pod(t_.max_carries);
+    return out.value();
+  }
+
+ private:
+  std::uint64_t reg(tape::Reg r) const { return r == tape::kNoReg ? 3 : val_[r]; }
+  // The builder orders these operands by register number (tape.cpp), and so
+  // by the heap too.
+  static bool commutative(tape::Op op) {
+    using tape::Op;
+    return op == Op::kAdd || op == Op::kMul || op == Op::kMin || op == Op::kMax || op == Op::kEq ||
+           op == Op::kNe || op == Op::kAnd || op == Op::kOr;
+  }
+
+  void region(std::size_t i, std::size_t end, Fnv& out) {
+    while (i < end) {
+      const tape::Instr& in = t_.code[i];
+      if (in.op == tape::Op::kIf) {
+        i = if_node(i, out);
+      } else if (in.op == tape::Op::kLoop) {
+        i = loop_node(i, out);
+      } else {
+        // Operands past the opcode's arity are not read (and hold any register).
+        int n = tape::arity(in.op);
+        std::uint64_t a = reg(in.a), b = n > 1 ? reg(in.b) : 0, c = n > 2 ? reg(in.c) : 0;
+        if (commutative(in.op) && b < a) std::swap(a, b);
+        val_[in.dst] = mix({4, std::uint64_t(in.op), a, b, c, in.imm});
+        out.pod(val_[in.dst]);
+        ++i;
+      }
+    }
+  }
+
+  static void sorted_into(std::vector<std::uint64_t> group, Fnv& out) {
+    std::sort(group.begin(), group.end());
+    for (std::uint64_t g : group) out.pod(g);
+  }
+
+  std::size_t if_node(std::size_t i, Fnv& out) {
+    const tape::Instr& in = t_.code[i];
+    std::size_t then_n = in.imm, else_n = in.b, phis = in.c;
+    std::uint64_t header = mix({5, reg(in.a), then_n, else_n, phis, serial_++});
+    out.pod(header);
+    region(i + 1, i + 1 + then_n, out);
+    region(i + 1 + then_n, i + 1 + then_n + else_n, out);
+    std::vector<std::uint64_t> group;
+    for (std::size_t k = 0; k < phis; ++k) {
+      const tape::Instr& p = t_.code[i + 1 + then_n + else_n + k];
+      val_[p.dst] = mix({6, reg(p.a), reg(p.b), header});
+      group.push_back(val_[p.dst]);
+    }
+    sorted_into(group, out);
+    return i + 1 + then_n + else_n + phis;
+  }
+
+  // The carried variables are named by their initial value, then (a second
+  // round) by their initial and next values, which tells most of them apart.
+  std::size_t loop_node(std::size_t i, Fnv& out) {
+    const tape::Instr& in = t_.code[i];
+    std::size_t cond_n = in.imm, body_n = in.b, vars = in.c;
+    std::uint64_t header = mix({7, cond_n, body_n, vars, serial_++});
+    std::size_t carries = i + 1, cond = carries + vars, body = cond + cond_n, nexts = body + body_n;
+    for (std::size_t k = 0; k < vars; ++k)
+      val_[t_.code[carries + k].dst] = mix({8, reg(t_.code[carries + k].a), header});
+    std::uint64_t serial = serial_;
+    Fnv scratch;
+    region(cond, body, scratch);
+    region(body, nexts, scratch);
+    std::vector<std::uint64_t> next_round(vars);
+    for (std::size_t k = 0; k < vars; ++k) next_round[k] = reg(t_.code[nexts + k].a);
+    serial_ = serial;
+    std::vector<std::uint64_t> group;
+    for (std::size_t k = 0; k < vars; ++k) {
+      tape::Reg dst = t_.code[carries + k].dst;
+      val_[dst] = mix({9, reg(t_.code[carries + k].a), next_round[k], header});
+      group.push_back(val_[dst]);
+    }
+    out.pod(header);
+    sorted_into(group, out);
+    region(cond, body, out);
+    out.pod(reg(in.a));
+    region(body, nexts, out);
+    group.clear();
+    for (std::size_t k = 0; k < vars; ++k)
+      group.push_back(mix({10, reg(t_.code[nexts + k].dst), reg(t_.code[nexts + k].a)}));
+    sorted_into(group, out);
+    return nexts + vars;
+  }
+
+  const tape::Tape& t_;
+  std::vector<std::uint64_t> val_;
+  std::uint64_t serial_ = 0;
+};
+
+/// The hash of the compiled shader's four tapes, or of its diagnostics when
+/// it does not compile (the lowering's messages are part of what must stay).
+std::uint64_t compile_hash(const std::string& file, const std::string& source,
+                           const CompileOptions& co) {
+  lang::Diagnostics d;
+  auto sh = compile_shader(file, source, lang::stock_library(), d, co);
+  Fnv h;
+  if (!sh) {
+    h.text(d.to_string());
+    return h.value();
+  }
+  h.pod(sh->kind);
+  h.text(sh->name);
+  h.pod(sh->uses_derivatives);
+  for (const tape::Tape* t : {&sh->full, &sh->bound, &sh->hit, &sh->shade})
+    h.pod(CanonicalHash(*t).run());
+  return h.value();
+}
+
+Matrix4 some_space(double a) {
+  Matrix4 m = identity4();
+  m[0] = 2;
+  m[1] = a;
+  m[3] = 0.25;
+  m[5] = 0.5;
+  m[7] = -1;
+  m[9] = 0.125;
+  m[10] = 3;
+  m[11] = 2;
+  return m;
+}
+
+/// Two lights and a non-identity matrix for every named space.
+CompileOptions rich_options() {
+  CompileOptions co;
+  co.lights = 2;
+  co.to_space["object"] = some_space(0.5);
+  co.to_space["shader"] = some_space(-0.75);
+  co.to_space["camera"] = some_space(1.5);
+  return co;
+}
+
+std::string read_file(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Every built-in and every statement and expression kind, in each form the
+// lowering treats apart (1 and 2 argument log/atan, 2 and 3 argument
+// filterstep, both spline bases, constant and varying comp, noise over 1-3
+// dimensions with float and triple results, transforms between spaces).
+const char* kEveryBuiltin = R"(
+float helper(float x; output float y) { y = x * 2; if (x > 0.5) return x; return -x; }
+void nothing(output point q) { q = q + 1; }
+displacement everything(float amp = 0.1; point centre = point(0.5, 0.5, 0); string sp = "object")
+{
+  float a = sqrt(u) + inversesqrt(v + 1) + pow(u, 2.5) + exp(v) + log(u + 1) + log(u + 2, 3);
+  a += sin(u) + cos(v) + tan(u * 0.5) + asin(u * 0.5) + acos(v * 0.5) + atan(u) + atan(u, v);
+  a -= radians(u) + degrees(v) + abs(u - 0.5) + sign(v - 0.5) + floor(u * 4) + ceil(v * 4);
+  a *= round(u * 3) + mod(u, 0.3) + step(0.5, v) + smoothstep(0.1, 0.9, u) + 1;
+  a /= filterstep(0.5, u) + filterstep(0.5, v, 0.01) + clamp(u, 0.2, 0.8) + mix(u, v, 0.3) + 1;
+  a += min(u, v) + max(u, v, 0.5) + min(u, v, 0.1, 0.2);
+  a += spline(u, 0, 1, 0.5, 0.25, 1) + spline("linear", v, 0, 1, 0.5, 0.25);
+  point q = spline("catmull-rom", u, point(0, 0, 0), point(1, 0, 0), point(1, 1, 0), point(0, 1, 1));
+  q = min(q, point(0.5)) + max(q, point(0.1)) + clamp(q, point(0), point(1)) + mix(q, centre, 0.5);
+  a += xcomp(q) + ycomp(q) + zcomp(q) + comp(q, 1) + comp(q, floor(u * 3));
+  setxcomp(q, a);
+  setycomp(q, u);
+  setzcomp(q, v);
+  setcomp(q, 1, 0.5);
+  vector n = normalize(N);
+  a += dot(n, vector(q)) + length(q) + distance(q, centre) + ptlined(centre, q, P);
+  vector c = cross(n, vector(1, 0, 0)) + reflect(n, vector(0, 0, 1)) + refract(n, vector(0, 0, 1), 0.7);
+  c += faceforward(n, vector(0, 1, 0)) + faceforward(n, vector(0, 1, 0), vector(1, 0, 0));
+  point o = transform(sp, P) + transform("object", "shader", P) + transform("camera", P);
+  vector w = vtransform("object", c) + vtransform("shader", "world", c);
+  normal m = ntransform("object", N) + ntransform("object", "camera", N);
+  a += Du(a) + Dv(a) + area(P) + xcomp(Deriv(q, u)) + xcomp(Du(q));
+  normal cn = calculatenormal(P + n * a);
+  a += noise(u) + noise(u, v) + noise(P) + snoise(u, v) + snoise(u) + snoise(P) + cellnoise(P);
+  a += pnoise(u, 4) + pnoise(u, v, 2, 3) + pnoise(P, point(2, 2, 2)) + cellnoise(u, v);
+  point np = noise(P) + snoise(P) + cellnoise(u) + point pnoise(u, 8);
+  float y = 0;
+  a += helper(a, y) + y;
+  nothing(q);
+  for (float i = 0; i < 4; i += 1) { if (i > u * 4) break; if (i == 1) continue; a += i; }
+  float j = 0;
+  while (j < 3) { j++; --a; a = a > 0 ? a : -a; }
+  if (a != 0 && (u < 0.5 || v >= 0.5) && !(u <= 0.1) && v > 0.01) a = -a; else a = a * 0.5;
+  P += amp * a * n + 0.001 * (o + w + m + cn + np + c + point "object" (1, 2, 3) + vector "world" (0.5));
+  P = P + 0.0 * (point "shader" (u) + normal "object" (0, 0, 1) - q) + 0.0 * comp(color "rgb" (1, 0, 0), 1);
+  N = calculatenormal(P);
+  if (u > 2) return;
+  P -= 0.0 * n;
+}
+)";
+
+const char* kEveryLighting = R"(
+surface lit(float Ka = 1, Kd = 0.5, Ks = 0.5, roughness = 0.1, size = 8)
+{
+  normal Nf = faceforward(normalize(N), I);
+  vector V = -normalize(I);
+  color c = ambient() + diffuse(Nf) + specular(Nf, V, roughness) + phong(Nf, V, size);
+  illuminance(P, Nf, PI / 2) { c += Cl * (normalize(L) . Nf); }
+  illuminance(P) { c += 0.5 * Cl; if (comp(Cl, 0) > 2) c *= 0.5; }
+  for (float i = 0; i < 2; i += 1) { c += diffuse(Nf); if (comp(c, 0) > 3) break; }
+  Oi = Os;
+  Ci = Os * Cs * c;
+}
+)";
+
+const char* kEveryLight = R"(
+light lamp(float intensity = 1; color lightcolor = 1; point from = point(0, 0, 10))
+{
+  illuminate(from) { Cl = intensity * lightcolor / (L . L); }
+  solar(vector(0, 0, -1), 0.1) { Cl += 0.5 * lightcolor; }
+  solar() Cl += 0.25;
+}
+)";
+
+/// Lowering errors: their messages are part of the contract.
+const char* kLoweringErrors[] = {
+    "displacement d() { P += pnoise(u, v, u, 2); }",
+    "displacement d() { point q = P; setcomp(q, floor(u), 1); P = q; }",
+    "displacement d() { P += 0.1 * noise(P * 3) * normalize(N); }",
+    "surface s() { Ci = color \"hsv\" (0.5, 1, 1); }",
+    "displacement d(point c = 0) { P += c; }",
+    "displacement d() { P += noise(P, u); }",
+};
+
+std::map<std::string, std::uint64_t> all_hashes() {
+  std::map<std::string, std::uint64_t> out;
+  const CompileOptions plain, rich = rich_options();
+  auto both = [&](const std::string& name, const std::string& file, const std::string& src) {
+    out[name] = compile_hash(file, src, plain);
+    out[name + "+rich"] = compile_hash(file, src, rich);
+  };
+  for (const auto& [file, src] : lang::stock_shaders()) both("lib/" + file, file, src);
+  both("every-builtin", "every.sl", kEveryBuiltin);
+  both("every-lighting", "lit.sl", kEveryLighting);
+  both("every-light", "lamp.sl", kEveryLight);
+  for (std::size_t i = 0; i < std::size(kLoweringErrors); ++i)
+    both("lowering-error-" + std::to_string(i), "err.sl", kLoweringErrors[i]);
+  {
+    CompileOptions given = rich;
+    given.params["c"] = ParamValue{{1, 2}, ""};
+    out["lowering-error-params"] = compile_hash("err.sl", kLoweringErrors[4], given);
+    CompileOptions small;
+    small.max_instructions = 5;
+    out["lowering-error-budget"] = compile_hash("err.sl", kLoweringErrors[2], small);
+  }
+  const std::filesystem::path root = RELIEF_SOURCE_DIR;
+  for (const auto& entry : std::filesystem::directory_iterator(root / "tests/fuzz/lang")) {
+    both("fuzz/" + entry.path().filename().string(), entry.path().filename().string(),
+         read_file(entry.path()));
+  }
+  // Every scene's shaders with the scene's parameters and lights.
+  for (const char* dir : {"scenes", "scenes/stress"}) {
+    for (const auto& entry : std::filesystem::directory_iterator(root / dir)) {
+      if (entry.path().extension() != ".json") continue;
+      std::vector<scene::Error> errors;
+      auto s = scene::load_scene(entry.path().string(), errors);
+      EXPECT_TRUE(s) << entry.path();
+      if (!s) continue;
+      int lights = 0;
+      for (const scene::Light& l : s->lights) lights += l.type != "ambient";
+      for (std::size_t i = 0; i < s->objects.size(); ++i) {
+        const scene::Object& o = s->objects[i];
+        CompileOptions co;
+        co.lights = lights;
+        Matrix4 to_object = inverse4(o.transform.matrix());
+        co.to_space["object"] = to_object;
+        co.to_space["shader"] = to_object;
+        for (const auto* ref : {&o.displacement, &o.surface}) {
+          if (ref->shader.empty()) continue;
+          CompileOptions with = co;
+          for (const auto& [k, v] : ref->params) with.params[k] = ParamValue{v.v, v.text};
+          const scene::ShaderSource& src = s->shaders.at(ref->shader);
+          std::string name = std::string(dir) + "/" + entry.path().filename().string() + "/" +
+                             std::to_string(i) + "/" + ref->shader;
+          out[name] = compile_hash(src.file, src.source, with);
+        }
+      }
+    }
+  }
+  return out;
+}
+
+// Recorded from the compiler before the lowering was split (see the file
+// comment).
+const std::map<std::string, std::uint64_t> kGolden = {
+    {"every-builtin", 0xde163db06175eb07ull},
+    {"every-builtin+rich", 0x1029c33b089daad9ull},
+    {"every-light", 0x70a885de7d94188full},
+    {"every-light+rich", 0x70a885de7d94188full},
+    {"every-lighting", 0xb888a1b972cdb840ull},
+    {"every-lighting+rich", 0x6533c85efed1efc8ull},
+    {"fuzz/deep-parens.sl", 0x3c8e3dea7a46c212ull},
+    {"fuzz/deep-parens.sl+rich", 0x3c8e3dea7a46c212ull},
+    {"fuzz/include-cycle.sl", 0xa024c2fa96df6c82ull},
+    {"fuzz/include-cycle.sl+rich", 0xa024c2fa96df6c82ull},
+    {"fuzz/light.sl", 0x17ad4c2beeb3075eull},
+    {"fuzz/light.sl+rich", 0x17ad4c2beeb3075eull},
+    {"fuzz/mutual-recursion.sl", 0x6bbca01c7bc030a7ull},
+    {"fuzz/mutual-recursion.sl+rich", 0x6bbca01c7bc030a7ull},
+    {"fuzz/odd-bytes.sl", 0xedd89469b47970c1ull},
+    {"fuzz/odd-bytes.sl+rich", 0xedd89469b47970c1ull},
+    {"fuzz/preprocessor.sl", 0xe5fe73ab9895f926ull},
+    {"fuzz/preprocessor.sl+rich", 0xe5fe73ab9895f926ull},
+    {"fuzz/statements.sl", 0xbe09502d1b40e1feull},
+    {"fuzz/statements.sl+rich", 0xbe09502d1b40e1feull},
+    {"fuzz/stock-dented.sl", 0x40ef85cb8d8ea833ull},
+    {"fuzz/stock-dented.sl+rich", 0x78633b2ddc7cb063ull},
+    {"fuzz/stock-matte.sl", 0xecdf5be36c2a495eull},
+    {"fuzz/stock-matte.sl+rich", 0xea3dadb6e5ce20e2ull},
+    {"fuzz/stock-metal.sl", 0xca33fb00d6057234ull},
+    {"fuzz/stock-metal.sl+rich", 0x811c96f3cd615f88ull},
+    {"fuzz/stock-nail.sl", 0x9ca0f245bf0708f1ull},
+    {"fuzz/stock-nail.sl+rich", 0x9ca0f245bf0708f1ull},
+    {"fuzz/stock-plastic.sl", 0x4507ce451b80b807ull},
+    {"fuzz/stock-plastic.sl+rich", 0x5b9dbfecc4fa5db7ull},
+    {"fuzz/stock-threads.sl", 0xc2b9d616dbc66cd1ull},
+    {"fuzz/stock-threads.sl+rich", 0xc2b9d616dbc66cd1ull},
+    {"fuzz/stock-ufo.sl", 0xb0963631d4548156ull},
+    {"fuzz/stock-ufo.sl+rich", 0xb0963631d4548156ull},
+    {"fuzz/stock-wave.sl", 0x738d22d20f347813ull},
+    {"fuzz/stock-wave.sl+rich", 0x738d22d20f347813ull},
+    {"fuzz/stock-wood.sl", 0x1a8f5518cb5676abull},
+    {"fuzz/stock-wood.sl+rich", 0x061344726b11e973ull},
+    {"fuzz/syntax-errors.sl", 0x9cc5f905938ad0c6ull},
+    {"fuzz/syntax-errors.sl+rich", 0x9cc5f905938ad0c6ull},
+    {"fuzz/type-errors.sl", 0x033f54dfe4d1a595ull},
+    {"fuzz/type-errors.sl+rich", 0x033f54dfe4d1a595ull},
+    {"lib/dented.sl", 0x40ef85cb8d8ea833ull},
+    {"lib/dented.sl+rich", 0x78633b2ddc7cb063ull},
+    {"lib/matte.sl", 0xecdf5be36c2a495eull},
+    {"lib/matte.sl+rich", 0xea3dadb6e5ce20e2ull},
+    {"lib/metal.sl", 0xca33fb00d6057234ull},
+    {"lib/metal.sl+rich", 0x811c96f3cd615f88ull},
+    {"lib/nail.sl", 0x9ca0f245bf0708f1ull},
+    {"lib/nail.sl+rich", 0x9ca0f245bf0708f1ull},
+    {"lib/plastic.sl", 0x4507ce451b80b807ull},
+    {"lib/plastic.sl+rich", 0x5b9dbfecc4fa5db7ull},
+    {"lib/threads.sl", 0xc2b9d616dbc66cd1ull},
+    {"lib/threads.sl+rich", 0xc2b9d616dbc66cd1ull},
+    {"lib/ufo.sl", 0xb0963631d4548156ull},
+    {"lib/ufo.sl+rich", 0xb0963631d4548156ull},
+    {"lib/wave.sl", 0x738d22d20f347813ull},
+    {"lib/wave.sl+rich", 0x738d22d20f347813ull},
+    {"lib/wood.sl", 0x1a8f5518cb5676abull},
+    {"lib/wood.sl+rich", 0x061344726b11e973ull},
+    {"lowering-error-0", 0xeced306253cf8671ull},
+    {"lowering-error-0+rich", 0xeced306253cf8671ull},
+    {"lowering-error-1", 0x00291d0e9c2a990eull},
+    {"lowering-error-1+rich", 0x00291d0e9c2a990eull},
+    {"lowering-error-2", 0xd7601ef0fc8eebd0ull},
+    {"lowering-error-2+rich", 0xd7601ef0fc8eebd0ull},
+    {"lowering-error-3", 0xd645f08633db0d13ull},
+    {"lowering-error-3+rich", 0xd645f08633db0d13ull},
+    {"lowering-error-4", 0x5521f616501b65acull},
+    {"lowering-error-4+rich", 0x5521f616501b65acull},
+    {"lowering-error-5", 0xae02f637b739a996ull},
+    {"lowering-error-5+rich", 0xae02f637b739a996ull},
+    {"lowering-error-budget", 0xed3fdb972c7400cdull},
+    {"lowering-error-params", 0x7883a36270b1e198ull},
+    {"scenes/multi.json/0/matte", 0x2d8976a81fb0a336ull},
+    {"scenes/multi.json/1/dented", 0x970b4aa4f7de5318ull},
+    {"scenes/multi.json/1/plastic", 0x4dcfa95c42b26b93ull},
+    {"scenes/multi.json/2/plastic", 0x4dcfa95c42b26b93ull},
+    {"scenes/multi.json/2/ufo", 0xb0963631d4548156ull},
+    {"scenes/multi.json/3/plastic", 0x4dcfa95c42b26b93ull},
+    {"scenes/multi.json/3/threads", 0x8ac1721f3c1149c0ull},
+    {"scenes/nail.json/0/metal", 0x5e1cbd8a70bce34cull},
+    {"scenes/nail.json/0/nail", 0x9ca0f245bf0708f1ull},
+    {"scenes/spikes.json/0/matte", 0x2d8976a81fb0a336ull},
+    {"scenes/spikes.json/0/spikes", 0x7727eff5c677a093ull},
+    {"scenes/stress/amplitude-1e-7.json/0/d", 0xbdd940f7ad77cfe1ull},
+    {"scenes/stress/amplitude-1e-7.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/amplitude-1e3.json/0/d", 0x92496c87af188120ull},
+    {"scenes/stress/amplitude-1e3.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/cellnoise.json/0/d", 0xcc2968068e81abdfull},
+    {"scenes/stress/cellnoise.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/divide-near-zero.json/0/d", 0x1033223477cae301ull},
+    {"scenes/stress/divide-near-zero.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/exp-overflow-raw.json/0/d", 0xbfae563932cc9570ull},
+    {"scenes/stress/exp-overflow-raw.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/exp-overflow.json/0/d", 0x10bd4322868dd39eull},
+    {"scenes/stress/exp-overflow.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/fractal-12.json/0/d", 0x8165bbc28ed0d278ull},
+    {"scenes/stress/fractal-12.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/frequency-1e3.json/0/d", 0x16fa259b6fd18179ull},
+    {"scenes/stress/frequency-1e3.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/grazing.json/0/d", 0x79a3da2de61b1fedull},
+    {"scenes/stress/grazing.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/if-else.json/0/d", 0xe595989ba8422da3ull},
+    {"scenes/stress/if-else.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/nan.json/0/d", 0xb72731e411e83894ull},
+    {"scenes/stress/nan.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/normalize-zero.json/0/d", 0x3f84fd7552c9a685ull},
+    {"scenes/stress/normalize-zero.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/offset-1e6.json/0/d", 0xfa73e94a7f1ff1f9ull},
+    {"scenes/stress/offset-1e6.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/pow-fractional.json/0/d", 0x770a5e7a6149f030ull},
+    {"scenes/stress/pow-fractional.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/sawtooth.json/0/d", 0xd16284348fb68343ull},
+    {"scenes/stress/sawtooth.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/scale-1e-5.json/0/d", 0xfa73e94a7f1ff1f9ull},
+    {"scenes/stress/scale-1e-5.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/spikes-1e-4.json/0/d", 0x9480807326ce4235ull},
+    {"scenes/stress/spikes-1e-4.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/sqrt-log-near-zero.json/0/d", 0x85375313e84ee408ull},
+    {"scenes/stress/sqrt-log-near-zero.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/stress/step.json/0/d", 0xf5558d541cf0de85ull},
+    {"scenes/stress/step.json/0/matte", 0x30e04f15407c4ad6ull},
+    {"scenes/ufo.json/0/ufo", 0xb0963631d4548156ull},
+    {"scenes/ufo.json/0/wood", 0xc55c2bb963b7f377ull},
+    {"scenes/wave.json/0/matte", 0x6ff95bf35d5232faull},
+    {"scenes/wave.json/0/wave", 0x738d22d20f347813ull},
+};
+
+TEST(TapeGolden, TheCoverageShadersCompile) {
+  for (const char* src : {kEveryBuiltin, kEveryLighting, kEveryLight}) {
+    for (const CompileOptions& co : {CompileOptions{}, rich_options()}) {
+      lang::Diagnostics d;
+      EXPECT_TRUE(compile_shader("every.sl", src, lang::stock_library(), d, co)) << d.to_string();
+    }
+  }
+}
+
+TEST(TapeGolden, TheErrorCasesFailInTheLowering) {
+  const char* kWant[] = {"pnoise periods must be constants",
+                         "setcomp index must be a constant",
+                         "",
+                         "colour space 'hsv' is not supported",
+                         "",
+                         "4-D noise is not supported yet"};
+  static_assert(std::size(kWant) == std::size(kLoweringErrors));
+  for (std::size_t i = 0; i < std::size(kLoweringErrors); ++i) {
+    lang::Diagnostics d;
+    bool ok = compile_shader("err.sl", kLoweringErrors[i], lang::stock_library(), d).has_value();
+    EXPECT_EQ(ok, kWant[i][0] == 0) << kLoweringErrors[i] << "\n" << d.to_string();
+    EXPECT_NE(d.to_string().find(kWant[i]), std::string::npos) << d.to_string();
+  }
+  CompileOptions given;
+  given.params["c"] = ParamValue{{1, 2}, ""};
+  lang::Diagnostics d;
+  EXPECT_FALSE(compile_shader("err.sl", kLoweringErrors[4], lang::stock_library(), d, given));
+  EXPECT_NE(d.to_string().find("parameter 'c' needs 3 values"), std::string::npos) << d.to_string();
+}
+
+TEST(TapeGolden, EveryShaderLowersToTheRecordedTape) {
+  std::map<std::string, std::uint64_t> got = all_hashes();
+  if (const char* p = std::getenv("RELIEF_PRINT_TAPE_HASHES"); p && std::strcmp(p, "1") == 0) {
+    for (const auto& [name, h] : got)
+      std::printf("    {\"%s\", 0x%016llxull},\n", name.c_str(),
+                  static_cast<unsigned long long>(h));
+  }
+  EXPECT_EQ(got.size(), kGolden.size());
+  for (const auto& [name, h] : got) {
+    auto it = kGolden.find(name);
+    if (it == kGolden.end()) {
+      ADD_FAILURE() << name << ": no recorded hash";
+      continue;
+    }
+    EXPECT_EQ(h, it->second) << name << ": the tape differs from the recorded one";
+  }
+}
+
+}  // namespace
+}  // namespace relief::shading
