@@ -1,3 +1,8 @@
+// The scene loader (docs/scene-format.md): one reader per section (camera,
+// render, shaders, lights, objects, outputs), each built on Reader, the
+// typed-field helper that names every error by its JSON path. Errors are
+// collected in document order: the sections in that order, each object's
+// fields as read, and its unknown fields last.
 #include "proto/scene.h"
 
 #include <cmath>
@@ -41,8 +46,11 @@ std::array<double, 16> Transform::matrix() const {
 
 namespace {
 
-/// Reads fields of one JSON object, recording errors under its path, and
-/// flagging keys nobody asked for (a typo must not pass silently).
+/// The typed-field helper every section reader shares: reads the fields of
+/// one JSON object, records errors under its JSON path ("objects[2].shape"),
+/// and, when it goes out of scope, flags the keys nobody asked for (a typo
+/// must not pass silently). Those "unknown field" errors therefore come after
+/// the object's own errors.
 class Reader {
  public:
   Reader(const json& j, std::string path, std::vector<Error>& errors)
@@ -55,10 +63,20 @@ class Reader {
       if (!used_.count(it.key())) error(it.key(), "unknown field");
     }
   }
+  Reader(const Reader&) = delete;
+  Reader& operator=(const Reader&) = delete;
+
+  /// The JSON path of field `key` of this object.
   std::string at(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+  /// Records `msg` against field `key`, or against the object itself for "".
   void error(const std::string& key, const std::string& msg) {
     errors_.push_back({key.empty() ? path_ : at(key), msg});
   }
+  /// Records `msg` against any path (an array element, a nested value).
+  void error_at(const std::string& path, const std::string& msg) { errors_.push_back({path, msg}); }
+  std::vector<Error>& errors() { return errors_; }
+
+  /// The field, or nullptr when it is absent; marks it as known either way.
   const json* get(const std::string& key) {
     used_.insert(key);
     if (!j_.is_object()) return nullptr;
@@ -66,6 +84,27 @@ class Reader {
     return it == j_.end() ? nullptr : &*it;
   }
   bool has(const std::string& key) { return get(key) != nullptr; }
+  void required(const std::string& key) {
+    if (!has(key)) error(key, "is required");
+  }
+  /// The field when it is an array of at most `max_items` (`noun` names them
+  /// in the message); nullptr, with an error, when it is something else.
+  const json* array(const std::string& key, int max_items, const std::string& noun) {
+    const json* v = get(key);
+    if (!v) return nullptr;
+    if (!v->is_array()) {
+      error(key, "must be an array");
+      return nullptr;
+    }
+    if (static_cast<int>(v->size()) > max_items) {
+      error(key, "more than " + std::to_string(max_items) + " " + noun);
+      return nullptr;
+    }
+    return v;
+  }
+
+  // Typed fields: an absent field leaves `out` at its default; a present one
+  // that breaks its rule leaves it too, with an error.
   void number(const std::string& key, double& out, double lo, double hi, bool lo_open = false) {
     const json* v = get(key);
     if (!v) return;
@@ -109,22 +148,20 @@ class Reader {
     const json* v = get(key);
     if (v) vec3_of(*v, at(key), out);
   }
+  /// Three finite numbers at `path`; false, with an error, otherwise.
   bool vec3_of(const json& v, const std::string& path, Vec3& out) {
     if (!v.is_array() || v.size() != 3) {
-      errors_.push_back({path, "must be an array of 3 numbers"});
+      error_at(path, "must be an array of 3 numbers");
       return false;
     }
     for (int i = 0; i < 3; ++i) {
       if (!v[i].is_number() || !std::isfinite(v[i].get<double>())) {
-        errors_.push_back({path + "[" + std::to_string(i) + "]", "must be a finite number"});
+        error_at(path + "[" + std::to_string(i) + "]", "must be a finite number");
         return false;
       }
       out[i] = v[i].get<double>();
     }
     return true;
-  }
-  void required(const std::string& key) {
-    if (!has(key)) error(key, "is required");
   }
 
  private:
@@ -143,38 +180,323 @@ std::string index(const std::string& base, std::size_t i) {
   return base + "[" + std::to_string(i) + "]";
 }
 
+/// Largest magnitude a length or coordinate may have (and the bound on light
+/// intensity): far past any scene, short of overflow in the renderer.
+constexpr double kHuge = 1e30;
+/// Limits of render settings that are not in Limits.
+constexpr double kMaxTolerancePx = 1e6;
+constexpr int kMaxTessellation = 8192;
+/// The widest field of view a pinhole camera can take, in degrees.
+constexpr double kMaxFovDeg = 179;
+/// thetamax sweeps at most a full turn.
+constexpr double kFullTurnDeg = 360;
+
+bool same_point(const Vec3& a, const Vec3& b) {
+  return a[0] == b[0] && a[1] == b[1] && a[2] == b[2];
+}
+
+// ---- camera ----
+
+/// A view the camera cannot be built from: look_at on the eye, or up along
+/// the view direction (their cross product is zero).
+void check_view(Reader& r, const Camera& c) {
+  Vec3 f{c.look_at[0] - c.eye[0], c.look_at[1] - c.eye[1], c.look_at[2] - c.eye[2]};
+  if (f[0] == 0 && f[1] == 0 && f[2] == 0) r.error("look_at", "must differ from eye");
+  const Vec3& u = c.up;
+  double cx = f[1] * u[2] - f[2] * u[1], cy = f[2] * u[0] - f[0] * u[2],
+         cz = f[0] * u[1] - f[1] * u[0];
+  if (cx == 0 && cy == 0 && cz == 0) r.error("up", "must not be parallel to the view direction");
+}
+
+void read_camera(const json& j, Camera& c, std::vector<Error>& errors, const Limits& lim) {
+  Reader r(j, "camera", errors);
+  r.vec3("eye", c.eye);
+  r.vec3("look_at", c.look_at);
+  r.vec3("up", c.up);
+  r.number("fov_deg", c.fov_deg, 0, kMaxFovDeg, true);
+  r.integer("width", c.width, 1, lim.max_resolution);
+  r.integer("height", c.height, 1, lim.max_resolution);
+  r.integer("spp", c.spp, 1, lim.max_spp);
+  if (static_cast<long>(c.width) * c.height > lim.max_pixels) {
+    r.error("width",
+            "width x height is over the limit of " + std::to_string(lim.max_pixels) + " pixels");
+  }
+  check_view(r, c);
+}
+
+// ---- render ----
+
+/// A byte count, or "unlimited" (stored as -1).
+void read_cache_bytes(Reader& r, long long& out) {
+  const json* cb = r.get("cache_bytes");
+  if (!cb) return;
+  if (cb->is_string() && cb->get<std::string>() == "unlimited") {
+    out = -1;
+  } else if (cb->is_number_integer() && cb->get<long long>() >= 0) {
+    out = cb->get<long long>();
+  } else {
+    r.error("cache_bytes", "must be a byte count >= 0 or \"unlimited\"");
+  }
+}
+
+void read_render(const json& j, RenderSettings& s, std::vector<Error>& errors, const Limits& lim) {
+  Reader r(j, "render", errors);
+  r.number("tolerance_px", s.tolerance_px, 0, kMaxTolerancePx, true);
+  r.string("bounds", s.bounds, {"affine", "reduced-affine", "interval"});
+  r.string("geometry", s.geometry, {"direct", "tessellate"});
+  r.integer("tessellation", s.tessellation, 1, kMaxTessellation);
+  read_cache_bytes(r, s.cache_bytes);
+  r.string("cache_policy", s.cache_policy, {"paper", "clock"});
+  r.string("ray_order", s.ray_order, {"scanline", "morton", "hilbert"});
+  r.integer("tile", s.tile, lim.min_tile, lim.max_tile);
+  r.boolean("shadows", s.shadows);
+}
+
+// ---- shaders ----
+
+/// The text of a shader named by `path`, relative to the scene's folder.
+bool read_shader_file(Reader& r, const std::string& base_dir, const std::string& file,
+                      ShaderSource& src, const Limits& lim) {
+  if (base_dir.empty()) {
+    r.error("path", "is not allowed here: a job carries every shader as \"source\"");
+    return false;
+  }
+  std::filesystem::path p = std::filesystem::path(base_dir) / file;
+  std::error_code ec;
+  auto size = std::filesystem::file_size(p, ec);
+  if (ec) {
+    r.error("path", "cannot read '" + p.string() + "'");
+    return false;
+  }
+  if (size > lim.max_shader_bytes) {
+    r.error("path",
+            "shader file is over the limit of " + std::to_string(lim.max_shader_bytes) + " bytes");
+    return false;
+  }
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  src.source = ss.str();
+  src.file = p.string();
+  return true;
+}
+
+/// One entry of "shaders": exactly one of a file `path` and inline `source`.
+std::optional<ShaderSource> read_shader(const json& j, const std::string& name,
+                                        const std::string& base_dir, std::vector<Error>& errors,
+                                        const Limits& lim) {
+  Reader r(j, "shaders." + name, errors);
+  ShaderSource src;
+  src.name = name;
+  std::string file;
+  r.string("path", file);
+  r.string("source", src.source);
+  bool has_path = r.has("path"), has_source = r.has("source");
+  if (has_path == has_source) {
+    r.error("", "needs exactly one of \"path\" and \"source\"");
+    return std::nullopt;
+  }
+  if (has_path) {
+    if (!read_shader_file(r, base_dir, file, src, lim)) return std::nullopt;
+    return src;
+  }
+  if (src.source.size() > lim.max_shader_bytes) {
+    r.error("source", "is over the limit of " + std::to_string(lim.max_shader_bytes) + " bytes");
+    return std::nullopt;
+  }
+  src.file = name + ".sl";
+  return src;
+}
+
+void read_shaders(Reader& top, const std::string& base_dir, Scene& s, const Limits& lim) {
+  const json* sh = top.get("shaders");
+  if (!sh) return;
+  if (!sh->is_object()) return top.error("shaders", "must be an object");
+  for (auto it = sh->begin(); it != sh->end(); ++it) {
+    if (auto src = read_shader(*it, it.key(), base_dir, top.errors(), lim))
+      s.shaders[src->name] = *src;
+  }
+}
+
+// ---- lights ----
+
+Light read_light(const json& j, const std::string& path, std::vector<Error>& errors) {
+  Reader r(j, path, errors);
+  Light l;
+  r.required("type");
+  r.string("type", l.type, {"distant", "point", "ambient"});
+  r.vec3("from", l.from);
+  r.vec3("to", l.to);
+  r.number("intensity", l.intensity, 0, kHuge);
+  r.vec3("color", l.color);
+  if (l.type == "distant" && same_point(l.from, l.to)) r.error("to", "must differ from from");
+  return l;
+}
+
+void read_lights(Reader& top, Scene& s, const Limits& lim) {
+  const json* lj = top.array("lights", lim.max_lights, "lights");
+  if (!lj) return;
+  for (std::size_t i = 0; i < lj->size(); ++i)
+    s.lights.push_back(read_light((*lj)[i], index("lights", i), top.errors()));
+}
+
+// ---- objects ----
+
+/// A patch's 4 corners, in the order (0,0) (1,0) (0,1) (1,1).
+void read_patch_corners(Reader& r, Shape& shape) {
+  r.required("P");
+  const json* pj = r.get("P");
+  if (!pj) return;
+  if (!pj->is_array() || pj->size() != 4) {
+    return r.error("P", "must be an array of 4 points, in the order (0,0) (1,0) (0,1) (1,1)");
+  }
+  for (int k = 0; k < 4; ++k) r.vec3_of((*pj)[k], index(r.at("P"), k), shape.P[k]);
+}
+
+/// Radius and sweep of the quadrics, and the z range of those with one.
+void read_quadric(Reader& r, Shape& shape) {
+  const std::string& t = shape.type;
+  if (t == "sphere" || t == "disk" || t == "cylinder") {
+    r.number("radius", shape.radius, 0, kHuge, true);
+    r.number("thetamax", shape.thetamax, 0, kFullTurnDeg, true);
+  }
+  if (t == "sphere" || t == "cylinder") {
+    shape.zmin = -shape.radius;
+    shape.zmax = shape.radius;
+    r.number("zmin", shape.zmin, -kHuge, kHuge);
+    r.number("zmax", shape.zmax, -kHuge, kHuge);
+    if (!(shape.zmin < shape.zmax)) r.error("zmax", "must be > zmin");
+  }
+  if (t == "disk") r.number("height", shape.height, -kHuge, kHuge);
+}
+
+void read_shape(const json& j, const std::string& path, Shape& shape, std::vector<Error>& errors) {
+  Reader r(j, path, errors);
+  r.required("type");
+  r.string("type", shape.type, {"patch", "sphere", "disk", "cylinder"});
+  if (shape.type == "patch") read_patch_corners(r, shape);
+  read_quadric(r, shape);
+}
+
+/// [degrees, axis x, axis y, axis z]; a bad element leaves the rest unread.
+void read_rotation(Reader& r, std::array<double, 4>& rotate) {
+  const json* rot = r.get("rotate");
+  if (!rot) return;
+  const char* kForm = "must be [degrees, axis x, axis y, axis z]";
+  if (!rot->is_array() || rot->size() != 4) return r.error("rotate", kForm);
+  for (int k = 0; k < 4; ++k) {
+    if (!(*rot)[k].is_number()) return r.error("rotate", kForm);
+    rotate[k] = (*rot)[k].get<double>();
+  }
+}
+
+void read_transform(const json& j, const std::string& path, Transform& t,
+                    std::vector<Error>& errors) {
+  Reader r(j, path, errors);
+  r.vec3("translate", t.translate);
+  r.vec3("scale", t.scale);
+  for (int k = 0; k < 3; ++k) {
+    if (t.scale[k] == 0) r.error("scale", "must not be 0");
+  }
+  read_rotation(r, t.rotate);
+}
+
+/// A parameter value at `path`: a number, a string or 3 numbers.
+bool read_param(Reader& r, const json& j, const std::string& path, Param& out) {
+  if (j.is_number()) {
+    out.v = {j.get<double>()};
+  } else if (j.is_string()) {
+    out.text = j.get<std::string>();
+  } else if (j.is_array() && j.size() == 3) {
+    Vec3 x;
+    if (!r.vec3_of(j, path, x)) return false;
+    out.v = {x[0], x[1], x[2]};
+  } else {
+    r.error_at(path, "must be a number, a string or an array of 3 numbers");
+    return false;
+  }
+  if (!out.v.empty() && !std::isfinite(out.v[0])) {
+    r.error_at(path, "must be finite");
+    return false;
+  }
+  return true;
+}
+
 void read_shader_ref(const json& j, const std::string& path, ShaderRef& ref,
                      std::vector<Error>& errors) {
   Reader r(j, path, errors);
   r.required("shader");
   r.string("shader", ref.shader);
-  if (const json* p = r.get("params")) {
-    if (!p->is_object()) {
-      errors.push_back({r.at("params"), "must be an object"});
-      return;
-    }
-    for (auto it = p->begin(); it != p->end(); ++it) {
-      Param v;
-      std::string pp = r.at("params") + "." + it.key();
-      if (it->is_number()) {
-        v.v = {it->get<double>()};
-      } else if (it->is_string()) {
-        v.text = it->get<std::string>();
-      } else if (it->is_array() && it->size() == 3) {
-        Vec3 x;
-        if (!r.vec3_of(*it, pp, x)) continue;
-        v.v = {x[0], x[1], x[2]};
-      } else {
-        errors.push_back({pp, "must be a number, a string or an array of 3 numbers"});
-        continue;
-      }
-      if (!v.v.empty() && !std::isfinite(v.v[0])) {
-        errors.push_back({pp, "must be finite"});
-        continue;
-      }
-      ref.params[it.key()] = v;
+  const json* p = r.get("params");
+  if (!p) return;
+  if (!p->is_object()) return r.error("params", "must be an object");
+  for (auto it = p->begin(); it != p->end(); ++it) {
+    Param v;
+    if (read_param(r, *it, r.at("params") + "." + it.key(), v)) ref.params[it.key()] = v;
+  }
+}
+
+Object read_object(const json& j, const std::string& path, const Scene& s,
+                   std::vector<Error>& errors) {
+  Reader r(j, path, errors);
+  Object o;
+  r.string("name", o.name);
+  r.required("shape");
+  if (const json* sj = r.get("shape")) read_shape(*sj, path + ".shape", o.shape, errors);
+  if (const json* tj = r.get("transform")) {
+    read_transform(*tj, path + ".transform", o.transform, errors);
+  }
+  for (const char* kind : {"displacement", "surface"}) {
+    const json* dj = r.get(kind);
+    if (!dj) continue;
+    ShaderRef& ref = std::string(kind) == "surface" ? o.surface : o.displacement;
+    read_shader_ref(*dj, path + "." + kind, ref, errors);
+    if (!ref.shader.empty() && !s.shaders.count(ref.shader)) {
+      r.error_at(path + "." + kind + ".shader",
+                 "unknown shader '" + ref.shader + "' (not in \"shaders\")");
     }
   }
+  return o;
+}
+
+void read_objects(Reader& top, Scene& s, const Limits& lim) {
+  const json* oj = top.array("objects", lim.max_objects, "objects");
+  if (!oj) return;
+  for (std::size_t i = 0; i < oj->size(); ++i)
+    s.objects.push_back(read_object((*oj)[i], index("objects", i), s, top.errors()));
+}
+
+// ---- outputs ----
+
+void read_outputs(Reader& top, Scene& s) {
+  static const std::set<std::string> kOutputs = {"rgba", "z", "n", "cost"};
+  const json* outj = top.get("outputs");
+  if (!outj) return;
+  if (!outj->is_array()) return top.error("outputs", "must be an array");
+  s.outputs.clear();
+  for (std::size_t i = 0; i < outj->size(); ++i) {
+    const json& v = (*outj)[i];
+    if (!v.is_string() || !kOutputs.count(v.get<std::string>())) {
+      top.error_at(index("outputs", i), "must be one of rgba, z, n, cost");
+      continue;
+    }
+    s.outputs.push_back(v.get<std::string>());
+  }
+}
+
+/// Every section in order; the top-level unknown fields are reported when
+/// `top` leaves scope, after them all.
+void read_sections(const json& j, const std::string& base_dir, Scene& s, std::vector<Error>& errors,
+                   const Limits& lim) {
+  Reader top(j, "", errors);
+  top.required("camera");
+  top.required("objects");
+  if (const json* c = top.get("camera")) read_camera(*c, s.camera, errors, lim);
+  if (const json* r = top.get("render")) read_render(*r, s.render, errors, lim);
+  read_shaders(top, base_dir, s, lim);
+  read_lights(top, s, lim);
+  read_objects(top, s, lim);
+  read_outputs(top, s);
 }
 
 }  // namespace
@@ -190,217 +512,7 @@ std::optional<Scene> parse_scene(const std::string& text, const std::string& bas
   }
   Scene s;
   std::size_t before = errors.size();
-  {
-    Reader top(j, "", errors);
-    top.required("camera");
-    top.required("objects");
-    if (const json* c = top.get("camera")) {
-      Reader r(*c, "camera", errors);
-      r.vec3("eye", s.camera.eye);
-      r.vec3("look_at", s.camera.look_at);
-      r.vec3("up", s.camera.up);
-      r.number("fov_deg", s.camera.fov_deg, 0, 179, true);
-      r.integer("width", s.camera.width, 1, lim.max_resolution);
-      r.integer("height", s.camera.height, 1, lim.max_resolution);
-      r.integer("spp", s.camera.spp, 1, lim.max_spp);
-      if (static_cast<long>(s.camera.width) * s.camera.height > lim.max_pixels) {
-        r.error("width", "width x height is over the limit of " + std::to_string(lim.max_pixels) +
-                             " pixels");
-      }
-      Vec3 f{s.camera.look_at[0] - s.camera.eye[0], s.camera.look_at[1] - s.camera.eye[1],
-             s.camera.look_at[2] - s.camera.eye[2]};
-      if (f[0] == 0 && f[1] == 0 && f[2] == 0) r.error("look_at", "must differ from eye");
-      Vec3& u = s.camera.up;
-      double cx = f[1] * u[2] - f[2] * u[1], cy = f[2] * u[0] - f[0] * u[2],
-             cz = f[0] * u[1] - f[1] * u[0];
-      if (cx == 0 && cy == 0 && cz == 0)
-        r.error("up", "must not be parallel to the view direction");
-    }
-    if (const json* rj = top.get("render")) {
-      Reader r(*rj, "render", errors);
-      r.number("tolerance_px", s.render.tolerance_px, 0, 1e6, true);
-      r.string("bounds", s.render.bounds, {"affine", "reduced-affine", "interval"});
-      r.string("geometry", s.render.geometry, {"direct", "tessellate"});
-      r.integer("tessellation", s.render.tessellation, 1, 8192);
-      if (const json* cb = r.get("cache_bytes")) {
-        if (cb->is_string() && cb->get<std::string>() == "unlimited") {
-          s.render.cache_bytes = -1;
-        } else if (cb->is_number_integer() && cb->get<long long>() >= 0) {
-          s.render.cache_bytes = cb->get<long long>();
-        } else {
-          r.error("cache_bytes", "must be a byte count >= 0 or \"unlimited\"");
-        }
-      }
-      r.string("cache_policy", s.render.cache_policy, {"paper", "clock"});
-      r.string("ray_order", s.render.ray_order, {"scanline", "morton", "hilbert"});
-      r.integer("tile", s.render.tile, lim.min_tile, lim.max_tile);
-      r.boolean("shadows", s.render.shadows);
-    }
-    if (const json* sh = top.get("shaders")) {
-      if (!sh->is_object()) {
-        errors.push_back({"shaders", "must be an object"});
-      } else {
-        for (auto it = sh->begin(); it != sh->end(); ++it) {
-          std::string path = "shaders." + it.key();
-          Reader r(*it, path, errors);
-          ShaderSource src;
-          src.name = it.key();
-          std::string file;
-          r.string("path", file);
-          r.string("source", src.source);
-          bool has_path = r.has("path"), has_source = r.has("source");
-          if (has_path == has_source) {
-            r.error("", "needs exactly one of \"path\" and \"source\"");
-            continue;
-          }
-          if (has_path) {
-            if (base_dir.empty()) {
-              r.error("path", "is not allowed here: a job carries every shader as \"source\"");
-              continue;
-            }
-            std::filesystem::path p = std::filesystem::path(base_dir) / file;
-            std::error_code ec;
-            auto size = std::filesystem::file_size(p, ec);
-            if (ec) {
-              r.error("path", "cannot read '" + p.string() + "'");
-              continue;
-            }
-            if (size > lim.max_shader_bytes) {
-              r.error("path", "shader file is over the limit of " +
-                                  std::to_string(lim.max_shader_bytes) + " bytes");
-              continue;
-            }
-            std::ifstream in(p, std::ios::binary);
-            std::ostringstream ss;
-            ss << in.rdbuf();
-            src.source = ss.str();
-            src.file = p.string();
-          } else {
-            if (src.source.size() > lim.max_shader_bytes) {
-              r.error("source",
-                      "is over the limit of " + std::to_string(lim.max_shader_bytes) + " bytes");
-              continue;
-            }
-            src.file = it.key() + ".sl";
-          }
-          s.shaders[src.name] = src;
-        }
-      }
-    }
-    if (const json* lj = top.get("lights")) {
-      if (!lj->is_array()) {
-        errors.push_back({"lights", "must be an array"});
-      } else if (static_cast<int>(lj->size()) > lim.max_lights) {
-        errors.push_back({"lights", "more than " + std::to_string(lim.max_lights) + " lights"});
-      } else {
-        for (std::size_t i = 0; i < lj->size(); ++i) {
-          Reader r((*lj)[i], index("lights", i), errors);
-          Light l;
-          r.required("type");
-          r.string("type", l.type, {"distant", "point", "ambient"});
-          r.vec3("from", l.from);
-          r.vec3("to", l.to);
-          r.number("intensity", l.intensity, 0, 1e30);
-          r.vec3("color", l.color);
-          if (l.type == "distant" && l.from == l.to) r.error("to", "must differ from from");
-          s.lights.push_back(l);
-        }
-      }
-    }
-    if (const json* oj = top.get("objects")) {
-      if (!oj->is_array()) {
-        errors.push_back({"objects", "must be an array"});
-      } else if (static_cast<int>(oj->size()) > lim.max_objects) {
-        errors.push_back({"objects", "more than " + std::to_string(lim.max_objects) + " objects"});
-      } else {
-        for (std::size_t i = 0; i < oj->size(); ++i) {
-          std::string op = index("objects", i);
-          Reader r((*oj)[i], op, errors);
-          Object o;
-          r.string("name", o.name);
-          r.required("shape");
-          if (const json* sj = r.get("shape")) {
-            Reader sr(*sj, op + ".shape", errors);
-            sr.required("type");
-            sr.string("type", o.shape.type, {"patch", "sphere", "disk", "cylinder"});
-            const std::string& t = o.shape.type;
-            if (t == "patch") {
-              sr.required("P");
-              if (const json* pj = sr.get("P")) {
-                if (!pj->is_array() || pj->size() != 4) {
-                  sr.error("P",
-                           "must be an array of 4 points, in the order (0,0) (1,0) (0,1) (1,1)");
-                } else {
-                  for (int k = 0; k < 4; ++k)
-                    sr.vec3_of((*pj)[k], index(sr.at("P"), k), o.shape.P[k]);
-                }
-              }
-            }
-            if (t == "sphere" || t == "disk" || t == "cylinder") {
-              sr.number("radius", o.shape.radius, 0, 1e30, true);
-              sr.number("thetamax", o.shape.thetamax, 0, 360, true);
-            }
-            if (t == "sphere" || t == "cylinder") {
-              o.shape.zmin = -o.shape.radius;
-              o.shape.zmax = o.shape.radius;
-              sr.number("zmin", o.shape.zmin, -1e30, 1e30);
-              sr.number("zmax", o.shape.zmax, -1e30, 1e30);
-              if (!(o.shape.zmin < o.shape.zmax)) sr.error("zmax", "must be > zmin");
-            }
-            if (t == "disk") sr.number("height", o.shape.height, -1e30, 1e30);
-          }
-          if (const json* tj = r.get("transform")) {
-            Reader tr(*tj, op + ".transform", errors);
-            tr.vec3("translate", o.transform.translate);
-            tr.vec3("scale", o.transform.scale);
-            for (double c : o.transform.scale) {
-              if (c == 0) tr.error("scale", "must not be 0");
-            }
-            if (const json* rot = tr.get("rotate")) {
-              if (!rot->is_array() || rot->size() != 4) {
-                tr.error("rotate", "must be [degrees, axis x, axis y, axis z]");
-              } else {
-                for (int k = 0; k < 4; ++k) {
-                  if (!(*rot)[k].is_number()) {
-                    tr.error("rotate", "must be [degrees, axis x, axis y, axis z]");
-                    break;
-                  }
-                  o.transform.rotate[k] = (*rot)[k].get<double>();
-                }
-              }
-            }
-          }
-          for (const char* kind : {"displacement", "surface"}) {
-            if (const json* dj = r.get(kind)) {
-              ShaderRef& ref = std::string(kind) == "surface" ? o.surface : o.displacement;
-              read_shader_ref(*dj, op + "." + kind, ref, errors);
-              if (!ref.shader.empty() && !s.shaders.count(ref.shader)) {
-                errors.push_back({op + "." + kind + ".shader",
-                                  "unknown shader '" + ref.shader + "' (not in \"shaders\")"});
-              }
-            }
-          }
-          s.objects.push_back(o);
-        }
-      }
-    }
-    if (const json* outj = top.get("outputs")) {
-      static const std::set<std::string> kOut = {"rgba", "z", "n", "cost"};
-      if (!outj->is_array()) {
-        errors.push_back({"outputs", "must be an array"});
-      } else {
-        s.outputs.clear();
-        for (std::size_t i = 0; i < outj->size(); ++i) {
-          const json& v = (*outj)[i];
-          if (!v.is_string() || !kOut.count(v.get<std::string>())) {
-            errors.push_back({index("outputs", i), "must be one of rgba, z, n, cost"});
-            continue;
-          }
-          s.outputs.push_back(v.get<std::string>());
-        }
-      }
-    }
-  }
+  read_sections(j, base_dir, s, errors, lim);
   if (errors.size() != before) return std::nullopt;
   return s;
 }
