@@ -39,6 +39,9 @@ add_library(relief_shaders
   tape/tape.cpp
   tape/eval.cpp
   compile/compile.cpp
+  compile/lower_builtins.cpp
+  compile/lower_lighting.cpp
+  compile/lower_noise.cpp
   ${RELIEF_LANG_SOURCES}
   ${RELIEF_STOCK_CPP}
 )
@@ -84,6 +87,7 @@ if(RELIEF_FUZZ)
   # The whole compiler and evaluator, with a soundness oracle.
   add_executable(compile_fuzz compile/compile_fuzz.cpp range/interval.cpp range/linear_approx.cpp
                  range/noise_core.cpp range/transform.cpp tape/tape.cpp tape/eval.cpp compile/compile.cpp
+                 compile/lower_builtins.cpp compile/lower_lighting.cpp compile/lower_noise.cpp
                  ${RELIEF_LANG_SOURCES} ${RELIEF_STOCK_CPP})
   target_include_directories(compile_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
   target_compile_options(compile_fuzz PRIVATE ${RELIEF_FUZZ_FLAGS})

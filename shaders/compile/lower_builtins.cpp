@@ -1,0 +1,345 @@
+// Lowering of built-in calls (see lowerer.h). Most built-ins are one opcode
+// applied component by component: those are a table. The rest (several forms,
+// several opcodes, derivatives) each have a named function here, and the noise
+// and lighting families have files of their own.
+#include <algorithm>
+#include <array>
+
+#include "shaders/compile/lowerer.h"
+
+namespace relief::shading::detail {
+namespace {
+
+/// A built-in that is one opcode applied component by component to its
+/// operands; the opcode's arity (tape::arity) is the built-in's.
+struct OneToOne {
+  BuiltinId id;
+  Op op;
+  bool derivative;  ///< needs the Dual evaluation (CompiledShader::uses_derivatives)
+};
+
+constexpr std::array kOneToOne = {
+    OneToOne{BuiltinId::kSqrt, Op::kSqrt, false},
+    OneToOne{BuiltinId::kInverseSqrt, Op::kInverseSqrt, false},
+    OneToOne{BuiltinId::kExp, Op::kExp, false},
+    OneToOne{BuiltinId::kSin, Op::kSin, false},
+    OneToOne{BuiltinId::kCos, Op::kCos, false},
+    OneToOne{BuiltinId::kTan, Op::kTan, false},
+    OneToOne{BuiltinId::kAsin, Op::kAsin, false},
+    OneToOne{BuiltinId::kAcos, Op::kAcos, false},
+    OneToOne{BuiltinId::kRadians, Op::kRadians, false},
+    OneToOne{BuiltinId::kDegrees, Op::kDegrees, false},
+    OneToOne{BuiltinId::kAbs, Op::kAbs, false},
+    OneToOne{BuiltinId::kSign, Op::kSign, false},
+    OneToOne{BuiltinId::kFloor, Op::kFloor, false},
+    OneToOne{BuiltinId::kCeil, Op::kCeil, false},
+    OneToOne{BuiltinId::kRound, Op::kRound, false},
+    OneToOne{BuiltinId::kPow, Op::kPow, false},
+    OneToOne{BuiltinId::kMod, Op::kMod, false},
+    OneToOne{BuiltinId::kStep, Op::kStep, false},
+    OneToOne{BuiltinId::kSmoothstep, Op::kSmoothstep, false},
+    OneToOne{BuiltinId::kClamp, Op::kClamp, false},
+    OneToOne{BuiltinId::kMix, Op::kMix, false},
+    OneToOne{BuiltinId::kDu, Op::kDu, true},
+    OneToOne{BuiltinId::kDv, Op::kDv, true},
+};
+
+const OneToOne* one_to_one_of(BuiltinId id) {
+  auto it = std::find_if(kOneToOne.begin(), kOneToOne.end(),
+                         [&](const OneToOne& d) { return d.id == id; });
+  return it == kOneToOne.end() ? nullptr : &*it;
+}
+
+}  // namespace
+
+Value Lowerer::call(const Expr& e) {
+  if (const OneToOne* d = one_to_one_of(e.builtin)) {
+    std::vector<Value> a = lower_args(e);
+    if (d->derivative) derivs_ = true;
+    return one_to_one(d->op, a);
+  }
+  if (BuiltinLowering lower = special_lowering(e.builtin)) return (this->*lower)(e, lower_args(e));
+  throw LowerError{e.loc, "built-in '" + std::string(lang::builtin(e.builtin).name) +
+                              "' is not supported by the lowering"};
+}
+
+Lowerer::BuiltinLowering Lowerer::special_lowering(BuiltinId id) {
+  struct Special {
+    BuiltinId id;
+    BuiltinLowering lower;
+  };
+  static const std::array kSpecial = {
+      Special{BuiltinId::kLog, &Lowerer::log_call},
+      Special{BuiltinId::kAtan, &Lowerer::atan_call},
+      Special{BuiltinId::kMin, &Lowerer::min_max},
+      Special{BuiltinId::kMax, &Lowerer::min_max},
+      Special{BuiltinId::kFilterstep, &Lowerer::filterstep},
+      Special{BuiltinId::kSpline, &Lowerer::spline},
+      Special{BuiltinId::kXcomp, &Lowerer::component},
+      Special{BuiltinId::kYcomp, &Lowerer::component},
+      Special{BuiltinId::kZcomp, &Lowerer::component},
+      Special{BuiltinId::kComp, &Lowerer::component},
+      Special{BuiltinId::kSetxcomp, &Lowerer::set_component},
+      Special{BuiltinId::kSetycomp, &Lowerer::set_component},
+      Special{BuiltinId::kSetzcomp, &Lowerer::set_component},
+      Special{BuiltinId::kSetcomp, &Lowerer::set_component},
+      Special{BuiltinId::kDot, &Lowerer::dot_call},
+      Special{BuiltinId::kCross, &Lowerer::cross_call},
+      Special{BuiltinId::kLength, &Lowerer::length_call},
+      Special{BuiltinId::kNormalize, &Lowerer::normalize_call},
+      Special{BuiltinId::kDistance, &Lowerer::distance},
+      Special{BuiltinId::kFaceforward, &Lowerer::faceforward},
+      Special{BuiltinId::kReflect, &Lowerer::reflect},
+      Special{BuiltinId::kRefract, &Lowerer::refract},
+      Special{BuiltinId::kPtlined, &Lowerer::ptlined},
+      Special{BuiltinId::kTransform, &Lowerer::transform_call},
+      Special{BuiltinId::kVtransform, &Lowerer::transform_call},
+      Special{BuiltinId::kNtransform, &Lowerer::transform_call},
+      Special{BuiltinId::kDeriv, &Lowerer::deriv},
+      Special{BuiltinId::kCalculatenormal, &Lowerer::calculatenormal},
+      Special{BuiltinId::kArea, &Lowerer::area},
+      Special{BuiltinId::kNoise, &Lowerer::noise_call},
+      Special{BuiltinId::kSnoise, &Lowerer::noise_call},
+      Special{BuiltinId::kPnoise, &Lowerer::noise_call},
+      Special{BuiltinId::kCellnoise, &Lowerer::noise_call},
+      Special{BuiltinId::kAmbient, &Lowerer::lighting},
+      Special{BuiltinId::kDiffuse, &Lowerer::lighting},
+      Special{BuiltinId::kSpecular, &Lowerer::lighting},
+      Special{BuiltinId::kPhong, &Lowerer::lighting},
+  };
+  for (const Special& s : kSpecial)
+    if (s.id == id) return s.lower;
+  return nullptr;
+}
+
+std::vector<Value> Lowerer::lower_args(const Expr& e) {
+  std::vector<Value> a;
+  for (const auto& o : e.operands) a.push_back(expr(*o));
+  return a;
+}
+
+Value Lowerer::one_to_one(Op o, const std::vector<Value>& a) {
+  switch (tape::arity(o)) {
+    case 1:
+      return map1(o, a[0]);
+    case 2:
+      return map2(o, a[0], a[1]);
+    default:
+      return map3(o, a[0], a[1], a[2]);
+  }
+}
+
+// ---- math ----
+
+/// log(x), or log(x, base) as log x / log base.
+Value Lowerer::log_call(const Expr&, const std::vector<Value>& a) {
+  if (a.size() == 2) return scalar(op(Op::kDiv, op(Op::kLog, a[0][0]), op(Op::kLog, a[1][0])));
+  return map1(Op::kLog, a[0]);
+}
+
+/// atan(y_over_x), or atan(y, x).
+Value Lowerer::atan_call(const Expr&, const std::vector<Value>& a) {
+  if (a.size() == 2) return scalar(op(Op::kAtan2, a[0][0], a[1][0]));
+  return map1(Op::kAtan, a[0]);
+}
+
+/// min and max of two or more: folded from the left.
+Value Lowerer::min_max(const Expr& e, const std::vector<Value>& a) {
+  Value r = a[0];
+  for (std::size_t i = 1; i < a.size(); ++i)
+    r = map2(e.builtin == BuiltinId::kMin ? Op::kMin : Op::kMax, r, a[i]);
+  return r;
+}
+
+/// Box-filtered step over the filter width (given, or from derivatives).
+Value Lowerer::filterstep(const Expr& e, const std::vector<Value>& a) {
+  Reg w;
+  if (a.size() > 2) {
+    w = a[2][0];
+  } else {
+    derivs_ = true;
+    Reg du = read(global(GlobalId::kDu), e.loc)[0], dv = read(global(GlobalId::kDv), e.loc)[0];
+    w = op(Op::kAdd, op(Op::kAbs, op(Op::kMul, op(Op::kDu, a[1][0]), du)),
+           op(Op::kAbs, op(Op::kMul, op(Op::kDv, a[1][0]), dv)));
+  }
+  Reg t = op(Op::kAdd, op(Op::kDiv, op(Op::kSub, a[1][0], a[0][0]), w), k(0.5));
+  return scalar(op(Op::kClamp, t, k(0.0), k(1.0)));
+}
+
+/// One Catmull-Rom segment through knots[segment .. segment + 3] at local
+/// parameter x in [0, 1]:
+/// 0.5 * (2p1 + (-p0+p2)x + (2p0-5p1+4p2-p3)x^2 + (-p0+3p1-3p2+p3)x^3).
+Value Lowerer::catmull_rom(const std::vector<Value>& kn, std::size_t sidx, Reg x) {
+  Value seg;
+  const Value &p0 = kn[sidx], &p1 = kn[sidx + 1], &p2 = kn[sidx + 2], &p3 = kn[sidx + 3];
+  Reg x2 = op(Op::kSqr, x), x3 = op(Op::kMul, x2, x);
+  for (std::size_t c = 0; c < p1.r.size(); ++c) {
+    Reg c1 = op(Op::kSub, p2[c], p0[c]);
+    Reg c2 = op(Op::kAdd, op(Op::kSub, op(Op::kMul, p0[c], k(2.0)), op(Op::kMul, p1[c], k(5.0))),
+                op(Op::kSub, op(Op::kMul, p2[c], k(4.0)), p3[c]));
+    Reg c3 = op(Op::kAdd, op(Op::kSub, op(Op::kMul, p1[c], k(3.0)), p0[c]),
+                op(Op::kSub, p3[c], op(Op::kMul, p2[c], k(3.0))));
+    Reg v = op(Op::kAdd, op(Op::kMul, p1[c], k(2.0)), op(Op::kMul, c1, x));
+    v = op(Op::kAdd, v, op(Op::kAdd, op(Op::kMul, c2, x2), op(Op::kMul, c3, x3)));
+    seg.r.push_back(op(Op::kMul, v, k(0.5)));
+  }
+  return seg;
+}
+
+/// spline([basis,] t, knots...): every segment is evaluated, and selects
+/// keep the one t falls in (segment i from t * segments >= i on).
+Value Lowerer::spline(const Expr& e, const std::vector<Value>& a) {
+  std::size_t first = a[0].r.empty() ? 1 : 0;  // a string basis comes first
+  std::string basis = first ? a[0].text : "catmull-rom";
+  Reg t = op(Op::kClamp, a[first][0], k(0.0), k(1.0));
+  std::vector<Value> kn(a.begin() + first + 1, a.end());
+  bool linear = basis == "linear";
+  std::size_t nseg = linear ? kn.size() - 1 : (kn.size() >= 4 ? kn.size() - 3 : 1);
+  if (!linear && kn.size() < 4) throw LowerError{e.loc, "catmull-rom spline needs 4 knots"};
+  Reg ts = op(Op::kMul, t, k(double(nseg)));
+  Value r;
+  for (std::size_t sidx = 0; sidx < nseg; ++sidx) {
+    Reg x = op(Op::kSub, ts, k(double(sidx)));  // local parameter in [0,1]
+    Value seg =
+        linear ? map3(Op::kMix, kn[sidx], kn[sidx + 1], scalar(x)) : catmull_rom(kn, sidx, x);
+    if (sidx == 0) {
+      r = seg;
+      continue;
+    }
+    Reg in = op(Op::kLe, k(double(sidx)), ts);
+    Value sel;
+    for (std::size_t c = 0; c < seg.r.size(); ++c)
+      sel.r.push_back(op(Op::kSelect, in, seg[c], r[c]));
+    r = sel;
+  }
+  return r;
+}
+
+// ---- components ----
+
+/// xcomp, ycomp, zcomp, and comp (a varying index selects among the three).
+Value Lowerer::component(const Expr& e, const std::vector<Value>& a) {
+  switch (e.builtin) {
+    case BuiltinId::kXcomp:
+      return scalar(a[0][0]);
+    case BuiltinId::kYcomp:
+      return scalar(a[0][1]);
+    case BuiltinId::kZcomp:
+      return scalar(a[0][2]);
+    default:
+      break;
+  }
+  Reg i = a[1][0];
+  if (!b_.is_constant(i)) {
+    return scalar(op(Op::kSelect, op(Op::kEq, i, k(0.0)), a[0][0],
+                     op(Op::kSelect, op(Op::kEq, i, k(1.0)), a[0][1], a[0][2])));
+  }
+  int c = static_cast<int>(b_.constant_value(i));
+  return scalar(a[0][std::clamp(c, 0, 2)]);
+}
+
+/// setxcomp & co.: the variable gets the triple with one component replaced.
+Value Lowerer::set_component(const Expr& e, const std::vector<Value>& a) {
+  Value v = a[0];
+  v.r.resize(3, v.r.empty() ? k(0.0) : v.r[0]);
+  if (e.builtin == BuiltinId::kSetcomp) {
+    Reg i = a[1][0];
+    if (!b_.is_constant(i)) throw LowerError{e.loc, "setcomp index must be a constant"};
+    v.r[std::clamp(static_cast<int>(b_.constant_value(i)), 0, 2)] = a[2][0];
+  } else {
+    int c = e.builtin == BuiltinId::kSetxcomp ? 0 : e.builtin == BuiltinId::kSetycomp ? 1 : 2;
+    v.r[c] = a[1][0];
+  }
+  assign(*e.operands[0], v);
+  return Value{};
+}
+
+// ---- geometry ----
+
+Value Lowerer::dot_call(const Expr&, const std::vector<Value>& a) {
+  return scalar(dot(a[0], a[1]));
+}
+
+Value Lowerer::cross_call(const Expr&, const std::vector<Value>& a) { return cross(a[0], a[1]); }
+
+Value Lowerer::length_call(const Expr&, const std::vector<Value>& a) {
+  return scalar(op(Op::kSqrt, length_sq(a[0])));
+}
+
+Value Lowerer::normalize_call(const Expr&, const std::vector<Value>& a) { return normalize(a[0]); }
+
+Value Lowerer::distance(const Expr&, const std::vector<Value>& a) {
+  return scalar(op(Op::kSqrt, length_sq(map2(Op::kSub, a[0], a[1]))));
+}
+
+/// N flipped to face against I (against Nref when given).
+Value Lowerer::faceforward(const Expr&, const std::vector<Value>& a) {
+  const Value& nref = a.size() > 2 ? a[2] : a[0];
+  Reg front = op(Op::kLt, dot(a[1], nref), k(0.0));
+  Value r;
+  for (int c = 0; c < 3; ++c) r.r.push_back(op(Op::kSelect, front, a[0][c], op(Op::kNeg, a[0][c])));
+  return r;
+}
+
+Value Lowerer::reflect(const Expr&, const std::vector<Value>& a) {
+  Reg d = dot(a[0], a[1]);
+  return map2(Op::kSub, a[0], scale(a[1], op(Op::kAdd, d, d)));
+}
+
+/// eta^2 (1 - (I.N)^2) past 1 is total internal reflection: 0.
+Value Lowerer::refract(const Expr&, const std::vector<Value>& a) {
+  Reg in = dot(a[0], a[1]), eta = a[2][0];
+  Reg kk =
+      op(Op::kSub, k(1.0), op(Op::kMul, op(Op::kSqr, eta), op(Op::kSub, k(1.0), op(Op::kSqr, in))));
+  Reg ok = op(Op::kLe, k(0.0), kk);
+  Reg f = op(Op::kAdd, op(Op::kMul, eta, in), op(Op::kSqrt, op(Op::kMax, kk, k(0.0))));
+  Value r = map2(Op::kSub, scale(a[0], eta), scale(a[1], f));
+  for (Reg& c : r.r) c = op(Op::kSelect, ok, c, k(0.0));
+  return r;
+}
+
+/// Distance from point Q to the segment P0-P1.
+Value Lowerer::ptlined(const Expr&, const std::vector<Value>& a) {
+  Value d = map2(Op::kSub, a[1], a[0]), w = map2(Op::kSub, a[2], a[0]);
+  Reg t = op(Op::kClamp, op(Op::kDiv, dot(w, d), length_sq(d)), k(0.0), k(1.0));
+  Value q = map2(Op::kSub, w, scale(d, t));
+  return scalar(op(Op::kSqrt, length_sq(q)));
+}
+
+/// transform, vtransform, ntransform: ([from,] to, value).
+Value Lowerer::transform_call(const Expr& e, const std::vector<Value>& a) {
+  Type t = e.builtin == BuiltinId::kTransform    ? Type::kPoint
+           : e.builtin == BuiltinId::kVtransform ? Type::kVector
+                                                 : Type::kNormal;
+  if (a.size() == 2) return transform("current", a[0].text, a[1], t);
+  return transform(a[0].text, a[1].text, a[2], t);
+}
+
+// ---- derivatives ----
+
+/// d num / d den along u and v, summed.
+Value Lowerer::deriv(const Expr&, const std::vector<Value>& a) {
+  derivs_ = true;
+  Value r;
+  for (std::size_t c = 0; c < a[0].r.size(); ++c) {
+    Reg du = op(Op::kDiv, op(Op::kDu, a[0][c]), op(Op::kDu, a[1][0]));
+    Reg dv = op(Op::kDiv, op(Op::kDv, a[0][c]), op(Op::kDv, a[1][0]));
+    r.r.push_back(op(Op::kAdd, du, dv));
+  }
+  return r;
+}
+
+Value Lowerer::calculatenormal(const Expr&, const std::vector<Value>& a) {
+  derivs_ = true;
+  return cross(map1(Op::kDu, a[0]), map1(Op::kDv, a[0]));
+}
+
+/// The area of the micropolygon: |dP/du du x dP/dv dv|.
+Value Lowerer::area(const Expr& e, const std::vector<Value>& a) {
+  derivs_ = true;
+  Reg du = read(global(GlobalId::kDu), e.loc)[0], dv = read(global(GlobalId::kDv), e.loc)[0];
+  Value c = cross(scale(map1(Op::kDu, a[0]), du), scale(map1(Op::kDv, a[0]), dv));
+  return scalar(op(Op::kSqrt, length_sq(c)));
+}
+
+}  // namespace relief::shading::detail

@@ -1,0 +1,63 @@
+// Lowering of the noise family (see lowerer.h): noise, snoise, pnoise and
+// cellnoise over 1 to 3 coordinates, to one opcode per dimension and kind,
+// with float or triple results.
+#include "shaders/compile/lowerer.h"
+
+namespace relief::shading::detail {
+namespace {
+
+/// Offsets of the three channels of triple-valued noise: far apart in
+/// noise space, so that the channels are decorrelated.
+constexpr double kChannelOffset[3][3] = {{0, 0, 0}, {31.416, 47.853, 12.793}, {101.7, 73.1, 59.3}};
+
+}  // namespace
+
+/// The position is the scalar coordinates of the (float | point | point,
+/// float) arguments; pnoise's periods follow them, as many.
+Value Lowerer::noise_call(const Expr& e, const std::vector<Value>& a) {
+  bool periodic = e.builtin == BuiltinId::kPnoise;
+  std::size_t npos = periodic ? a.size() / 2 : a.size();
+  std::vector<Reg> p;
+  for (std::size_t i = 0; i < npos; ++i)
+    for (Reg r : a[i].r) p.push_back(r);
+  if (p.size() > 3) throw LowerError{e.loc, "4-D noise is not supported yet"};
+  std::uint32_t imm = periodic ? noise_periods(e, a, npos) : 0;
+  if (!lang::is_triple(e.type)) return scalar(noise_at(e.builtin, p, imm));
+  Value v;
+  for (int c = 0; c < 3; ++c) {
+    std::vector<Reg> q = p;
+    for (std::size_t j = 0; j < q.size(); ++j) q[j] = op(Op::kAdd, q[j], k(kChannelOffset[c][j]));
+    v.r.push_back(noise_at(e.builtin, q, imm));
+  }
+  return v;
+}
+
+/// pnoise's periods (operands `from` on), which must be constants, as
+/// immediates; returns the index of the first.
+std::uint32_t Lowerer::noise_periods(const Expr& e, const std::vector<Value>& a, std::size_t from) {
+  std::vector<double> per;
+  for (std::size_t i = from; i < a.size(); ++i)
+    for (Reg r : a[i].r) {
+      if (!b_.is_constant(r)) throw LowerError{e.loc, "pnoise periods must be constants"};
+      per.push_back(b_.constant_value(r));
+    }
+  std::uint32_t imm = b_.immediate(per.empty() ? 1.0 : per[0]);
+  for (std::size_t i = 1; i < per.size(); ++i) b_.immediate(per[i]);
+  return imm;
+}
+
+/// One noise value at a position of 1 to 3 coordinates.
+Reg Lowerer::noise_at(BuiltinId id, const std::vector<Reg>& q, std::uint32_t imm) {
+  static const Op kOps[4][3] = {{Op::kNoise1, Op::kNoise2, Op::kNoise3},
+                                {Op::kSnoise1, Op::kSnoise2, Op::kSnoise3},
+                                {Op::kPnoise1, Op::kPnoise2, Op::kPnoise3},
+                                {Op::kCellnoise1, Op::kCellnoise2, Op::kCellnoise3}};
+  int row = id == BuiltinId::kNoise    ? 0
+            : id == BuiltinId::kSnoise ? 1
+            : id == BuiltinId::kPnoise ? 2
+                                       : 3;
+  std::size_t d = q.size();
+  return op(kOps[row][d - 1], q[0], d > 1 ? q[1] : tape::kNoReg, d > 2 ? q[2] : tape::kNoReg, imm);
+}
+
+}  // namespace relief::shading::detail
