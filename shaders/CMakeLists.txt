@@ -29,6 +29,7 @@ set(RELIEF_LANG_SOURCES
   lang/preprocessor.cpp
   lang/source.cpp
   lang/types.cpp
+  lang/verifier.cpp
 )
 
 add_library(relief_shaders

@@ -13,6 +13,8 @@ namespace {
 
 constexpr Type kNoHint = Type::kVoid;
 constexpr std::size_t kMaxOverloads = 64;
+/// Candidates listed in a "no matching overload" message before "and N more".
+constexpr std::size_t kCandidatesShown = 6;
 
 std::string quoted(std::string_view s) { return "'" + std::string(s) + "'"; }
 std::string tname(Type t) { return quoted(type_name(t)); }
@@ -363,79 +365,97 @@ class Checker {
 
   void binary(Expr& e, Type hint) {
     BinaryOp op = e.binary_op;
-    bool arithmetic = op == BinaryOp::kAdd || op == BinaryOp::kSub || op == BinaryOp::kMul ||
-                      op == BinaryOp::kDiv;
     // A triple context flows into + and - (so `P + (0, 0, 1)` and
     // `color c = a + noise(P)` pick triples), but not into * and /, where
     // scaling by a float is the common case.
     Type operand_hint = (op == BinaryOp::kAdd || op == BinaryOp::kSub) ? hint : kNoHint;
-    ExprPtr& a = e.operands[0];
-    ExprPtr& b = e.operands[1];
-    expr(a, operand_hint, &e);
-    expr(b, operand_hint, &e);
-    Type ta = a->type, tb = b->type;
+    expr(e.operands[0], operand_hint, &e);
+    expr(e.operands[1], operand_hint, &e);
+    Type ta = e.operands[0]->type, tb = e.operands[1]->type;
     if (ta == Type::kError || tb == Type::kError) return;
-    std::string spelled(op_spelling(op));
-    auto invalid = [&](std::string why) {
-      error(e.loc, "invalid operands to binary '" + spelled + "' (" + tname(ta) + " and " +
-                       tname(tb) + ")" + why);
-    };
-    if (arithmetic || op == BinaryOp::kEq || op == BinaryOp::kNe) {
-      bool equality = !arithmetic;
-      Type common = unify(ta, tb);
-      if (common == Type::kString && equality) {
-        e.type = Type::kBool;
-        return;
-      }
-      if (common == Type::kError || common == Type::kString || common == Type::kVoid) {
-        invalid(ta == Type::kColor || tb == Type::kColor
-                    ? "; colors do not mix with points, vectors or normals"
-                    : "");
-        return;
-      }
-      coerce(a, common, "an operand");
-      coerce(b, common, "an operand");
-      e.type = equality ? Type::kBool : common;
-      return;
-    }
     switch (op) {
+      case BinaryOp::kAdd:
+      case BinaryOp::kSub:
+      case BinaryOp::kMul:
+      case BinaryOp::kDiv:
+        return same_type_operands(e, ta, tb, false);
+      case BinaryOp::kEq:
+      case BinaryOp::kNe:
+        return same_type_operands(e, ta, tb, true);
       case BinaryOp::kMod:
-        if (!is_scalar(ta) || !is_scalar(tb)) return invalid("; '%' needs floats");
-        coerce(a, Type::kFloat, "an operand");
-        coerce(b, Type::kFloat, "an operand");
-        e.type = Type::kFloat;
-        return;
+        return float_operands(e, ta, tb, "; '%' needs floats", Type::kFloat);
       case BinaryOp::kDot:
-        if (!is_triple(ta) || !is_triple(tb) || (is_spatial(ta) != is_spatial(tb))) {
-          return invalid("; '.' is the dot product of two points, vectors, normals or colors");
-        }
-        e.type = Type::kFloat;
-        return;
+        return dot_product(e, ta, tb);
       case BinaryOp::kCross:
-        if (!is_spatial(ta) || !is_spatial(tb)) {
-          return invalid("; '^' is the cross product of two points, vectors or normals");
-        }
-        e.type = Type::kVector;
-        return;
+        return cross_product(e, ta, tb);
       case BinaryOp::kLt:
       case BinaryOp::kLe:
       case BinaryOp::kGt:
       case BinaryOp::kGe:
-        if (!is_scalar(ta) || !is_scalar(tb)) return invalid("; comparisons need floats");
-        coerce(a, Type::kFloat, "an operand");
-        coerce(b, Type::kFloat, "an operand");
-        e.type = Type::kBool;
-        return;
+        return float_operands(e, ta, tb, "; comparisons need floats", Type::kBool);
       case BinaryOp::kAnd:
       case BinaryOp::kOr:
-        if (!is_scalar(ta) || !is_scalar(tb)) {
-          return invalid("; '" + spelled + "' needs floats or comparisons");
-        }
-        e.type = Type::kBool;
-        return;
-      default:
-        return;
+        return logical(e, ta, tb);
     }
+  }
+
+  void invalid_operands(const Expr& e, Type ta, Type tb, const std::string& why) {
+    error(e.loc, "invalid operands to binary '" + std::string(op_spelling(e.binary_op)) + "' (" +
+                     tname(ta) + " and " + tname(tb) + ")" + why);
+  }
+
+  // + - * / and == !=: both operands converted to their common type
+  // (strings compare, but do not add).
+  void same_type_operands(Expr& e, Type ta, Type tb, bool equality) {
+    Type common = unify(ta, tb);
+    if (common == Type::kString && equality) {
+      e.type = Type::kBool;
+      return;
+    }
+    if (common == Type::kError || common == Type::kString || common == Type::kVoid) {
+      invalid_operands(e, ta, tb,
+                       ta == Type::kColor || tb == Type::kColor
+                           ? "; colors do not mix with points, vectors or normals"
+                           : "");
+      return;
+    }
+    coerce(e.operands[0], common, "an operand");
+    coerce(e.operands[1], common, "an operand");
+    e.type = equality ? Type::kBool : common;
+  }
+
+  void dot_product(Expr& e, Type ta, Type tb) {
+    if (!is_triple(ta) || !is_triple(tb) || (is_spatial(ta) != is_spatial(tb))) {
+      return invalid_operands(e, ta, tb,
+                              "; '.' is the dot product of two points, vectors, normals or colors");
+    }
+    e.type = Type::kFloat;
+  }
+
+  void cross_product(Expr& e, Type ta, Type tb) {
+    if (!is_spatial(ta) || !is_spatial(tb)) {
+      return invalid_operands(e, ta, tb,
+                              "; '^' is the cross product of two points, vectors or normals");
+    }
+    e.type = Type::kVector;
+  }
+
+  // && and ||: floats or comparisons, left as they are.
+  void logical(Expr& e, Type ta, Type tb) {
+    if (!is_scalar(ta) || !is_scalar(tb)) {
+      return invalid_operands(
+          e, ta, tb,
+          "; '" + std::string(op_spelling(e.binary_op)) + "' needs floats or comparisons");
+    }
+    e.type = Type::kBool;
+  }
+
+  // % and the comparisons: floats (or comparisons, converted) on both sides.
+  void float_operands(Expr& e, Type ta, Type tb, const char* why, Type result) {
+    if (!is_scalar(ta) || !is_scalar(tb)) return invalid_operands(e, ta, tb, why);
+    coerce(e.operands[0], Type::kFloat, "an operand");
+    coerce(e.operands[1], Type::kFloat, "an operand");
+    e.type = result;
   }
 
   bool condition(ExprPtr& c, std::string_view what) {
@@ -496,48 +516,72 @@ class Checker {
 
   // --- calls --------------------------------------------------------------------
 
+  // Resolves a call to its cheapest candidate, then checks each argument by
+  // the class of the parameter it binds to.
   void call(Expr& e, Type hint) {
     for (ExprPtr& arg : e.operands) expr(arg, kNoHint);
     e.type = Type::kError;
+    std::vector<Candidate> candidates = candidates_for(e.text);
+    if (candidates.empty()) return unknown_function(e);
+    for (const ExprPtr& arg : e.operands) {
+      if (arg->type == Type::kError) return;  // already reported
+    }
+    bool any_count = false;
+    const Candidate* best = best_candidate(candidates, e, hint, any_count);
+    if (!best) return no_matching_candidate(e, candidates, any_count);
+    const Candidate c = *best;
+    bind_callee(e, c);
+    for (std::size_t i = 0; i < e.operands.size(); ++i) check_argument(e, c, i);
+    e.type = c.result();
+  }
 
+  // The user functions named `name`, then the built-in's overloads.
+  std::vector<Candidate> candidates_for(const std::string& name) const {
     std::vector<Candidate> candidates;
-    if (auto it = functions_.find(e.text); it != functions_.end()) {
+    if (auto it = functions_.find(name); it != functions_.end()) {
       for (FunctionDecl* f : it->second) candidates.push_back(Candidate{f, nullptr, -1});
     }
-    const Builtin* b = find_builtin(e.text);
-    if (b) {
+    if (const Builtin* b = find_builtin(name)) {
       for (std::size_t i = 0; i < b->overloads.size(); ++i) {
         candidates.push_back(Candidate{nullptr, b, static_cast<int>(i)});
       }
     }
-    if (candidates.empty()) {
-      if (lookup(e.text)) {
-        error(e.loc, quoted(e.text) + " is a variable, not a function");
-      } else {
-        error(e.loc, "call to unknown function " + quoted(e.text));
-      }
-      return;
-    }
-    for (const ExprPtr& arg : e.operands) {
-      if (arg->type == Type::kError) return;  // already reported
-    }
+    return candidates;
+  }
 
+  void unknown_function(const Expr& e) {
+    if (lookup(e.text)) {
+      error(e.loc, quoted(e.text) + " is a variable, not a function");
+    } else {
+      error(e.loc, "call to unknown function " + quoted(e.text));
+    }
+  }
+
+  // The summed conversion cost of passing e's arguments to `c`, or -1 when
+  // one cannot be passed (an output argument must match exactly).
+  static int call_cost(const Candidate& c, const Expr& e) {
+    int cost = 0;
+    for (std::size_t i = 0; i < e.operands.size() && cost >= 0; ++i) {
+      Type from = e.operands[i]->type, to = c.param_type(i);
+      int k = c.param_class(i) == ParamClass::kOutput ? (from == to ? 0 : -1)
+                                                      : conversion_cost(from, to);
+      cost = k < 0 ? -1 : cost + k;
+    }
+    return cost;
+  }
+
+  // Lowest cost wins; among equals, the one returning the context's type,
+  // then the first (user functions come before built-ins). `any_count` says
+  // whether any candidate took this many arguments.
+  static const Candidate* best_candidate(const std::vector<Candidate>& candidates, const Expr& e,
+                                         Type hint, bool& any_count) {
     const Candidate* best = nullptr;
     int best_cost = 0;
-    bool any_count = false;
     for (const Candidate& c : candidates) {
       if (!c.accepts_count(e.operands.size())) continue;
       any_count = true;
-      int cost = 0;
-      for (std::size_t i = 0; i < e.operands.size() && cost >= 0; ++i) {
-        Type from = e.operands[i]->type, to = c.param_type(i);
-        int k = c.param_class(i) == ParamClass::kOutput ? (from == to ? 0 : -1)
-                                                        : conversion_cost(from, to);
-        cost = k < 0 ? -1 : cost + k;
-      }
+      int cost = call_cost(c, e);
       if (cost < 0) continue;
-      // Lowest cost wins; among equals, the one returning the context's
-      // type, then the first (user functions come before built-ins).
       bool better = !best || cost < best_cost ||
                     (cost == best_cost && c.result() == hint && best->result() != hint);
       if (better) {
@@ -545,29 +589,34 @@ class Checker {
         best_cost = cost;
       }
     }
-    if (!best) {
-      std::string args;
-      for (std::size_t i = 0; i < e.operands.size(); ++i) {
-        args += (i ? ", " : "") + std::string(type_name(e.operands[i]->type));
-      }
-      std::string msg =
-          any_count ? "no matching overload for call to " + quoted(e.text + "(" + args + ")")
-                    : "wrong number of arguments to " + quoted(e.text) + ": got " +
-                          std::to_string(e.operands.size());
-      msg += "; candidates: ";
-      std::size_t shown = 0;
-      for (const Candidate& c : candidates) {
-        if (shown == 6) {
-          msg += ", and " + std::to_string(candidates.size() - shown) + " more";
-          break;
-        }
-        msg += (shown++ ? ", " : "") + c.signature();
-      }
-      error(e.loc, msg);
-      return;
-    }
+    return best;
+  }
 
-    const Candidate c = *best;
+  void no_matching_candidate(const Expr& e, const std::vector<Candidate>& candidates,
+                             bool any_count) {
+    std::string args;
+    for (std::size_t i = 0; i < e.operands.size(); ++i) {
+      args += (i ? ", " : "") + std::string(type_name(e.operands[i]->type));
+    }
+    std::string msg = any_count
+                          ? "no matching overload for call to " + quoted(e.text + "(" + args + ")")
+                          : "wrong number of arguments to " + quoted(e.text) + ": got " +
+                                std::to_string(e.operands.size());
+    msg += "; candidates: ";
+    std::size_t shown = 0;
+    for (const Candidate& c : candidates) {
+      if (shown == kCandidatesShown) {
+        msg += ", and " + std::to_string(candidates.size() - shown) + " more";
+        break;
+      }
+      msg += (shown++ ? ", " : "") + c.signature();
+    }
+    error(e.loc, msg);
+  }
+
+  // Records what the call resolved to: the built-in and overload, or the
+  // user function (an edge of the call graph).
+  void bind_callee(Expr& e, const Candidate& c) {
     if (c.builtin) {
       e.builtin = c.builtin->id;
       e.overload = c.overload;
@@ -578,37 +627,36 @@ class Checker {
       e.function = c.function;
       calls_->push_back(FunctionDecl::CallSite{c.function, e.loc});
     }
-    for (std::size_t i = 0; i < e.operands.size(); ++i) {
-      ExprPtr& arg = e.operands[i];
-      switch (c.param_class(i)) {
-        case ParamClass::kOutput:
-          if (arg->kind != ExprKind::kVariable) {
-            error(start_loc(*arg), "argument " + std::to_string(i + 1) + " of " + quoted(e.text) +
-                                       " is an output and needs a variable");
-          } else {
-            lvalue(*arg, "an output argument", true);
-          }
-          break;
-        case ParamClass::kSpace:
-          if (arg->kind == ExprKind::kString) check_space(arg->text, Type::kPoint, arg->loc);
-          coerce(arg, Type::kString, "argument");
-          break;
-        case ParamClass::kBasis:
-          if (arg->kind == ExprKind::kString) {
-            auto bases = spline_bases();
-            if (std::find(bases.begin(), bases.end(), arg->text) == bases.end()) {
-              error(arg->loc,
-                    "unknown spline basis " + quoted(arg->text) + "; expected " + join(bases));
-            }
-          }
-          break;
-        case ParamClass::kValue:
-          coerce(arg, c.param_type(i),
-                 "argument " + std::to_string(i + 1) + " of " + quoted(e.text));
-          break;
-      }
+  }
+
+  void check_argument(Expr& e, const Candidate& c, std::size_t i) {
+    ExprPtr& arg = e.operands[i];
+    switch (c.param_class(i)) {
+      case ParamClass::kOutput:
+        if (arg->kind != ExprKind::kVariable) {
+          error(start_loc(*arg), "argument " + std::to_string(i + 1) + " of " + quoted(e.text) +
+                                     " is an output and needs a variable");
+        } else {
+          lvalue(*arg, "an output argument", true);
+        }
+        break;
+      case ParamClass::kSpace:
+        if (arg->kind == ExprKind::kString) check_space(arg->text, Type::kPoint, arg->loc);
+        coerce(arg, Type::kString, "argument");
+        break;
+      case ParamClass::kBasis:
+        if (arg->kind == ExprKind::kString) check_basis(arg->text, arg->loc);
+        break;
+      case ParamClass::kValue:
+        coerce(arg, c.param_type(i), "argument " + std::to_string(i + 1) + " of " + quoted(e.text));
+        break;
     }
-    e.type = c.result();
+  }
+
+  void check_basis(const std::string& basis, SourceLoc loc) {
+    auto bases = spline_bases();
+    if (std::find(bases.begin(), bases.end(), basis) != bases.end()) return;
+    error(loc, "unknown spline basis " + quoted(basis) + "; expected " + join(bases));
   }
 
   void check_space(const std::string& space, Type type, SourceLoc loc) {
@@ -720,17 +768,9 @@ class Checker {
         scopes_.pop_back();
         return;
       case StmtKind::kDecl:
-        decl(s);
-        return;
-      case StmtKind::kExpr: {
-        expr(s.expr, kNoHint);
-        ExprKind k = s.expr->kind;
-        if (k != ExprKind::kAssign && k != ExprKind::kIncDec && k != ExprKind::kCall &&
-            s.expr->type != Type::kError) {
-          warning(start_loc(*s.expr), "expression result unused");
-        }
-        return;
-      }
+        return decl(s);
+      case StmtKind::kExpr:
+        return expression_statement(s);
       case StmtKind::kIf:
         condition(s.expr, "the condition of 'if'");
         scoped(*s.then_stmt);
@@ -738,37 +778,50 @@ class Checker {
         return;
       case StmtKind::kWhile:
         condition(s.expr, "the condition of 'while'");
-        loop_body(*s.body);
-        return;
+        return loop_body(*s.body);
       case StmtKind::kFor:
-        scopes_.emplace_back();
-        if (s.init) stmt(*s.init);
-        if (s.expr) condition(s.expr, "the condition of 'for'");
-        if (s.step) expr(s.step, kNoHint);
-        loop_body(*s.body);
-        scopes_.pop_back();
-        return;
+        return for_statement(s);
       case StmtKind::kBreak:
       case StmtKind::kContinue:
-        if (loop_depth_ == 0) {
-          std::string word = s.kind == StmtKind::kBreak ? "'break'" : "'continue'";
-          error(s.loc, illuminance_depth_ > 0 ? word + " cannot leave an illuminance block"
-                                              : word + " outside of a loop");
-        }
-        return;
+        return jump(s);
       case StmtKind::kReturn:
-        ret(s);
-        return;
+        return ret(s);
       case StmtKind::kIlluminance:
-        illuminance(s);
-        return;
+        return illuminance(s);
       case StmtKind::kIlluminate:
       case StmtKind::kSolar:
-        light_statement(s);
-        return;
+        return light_statement(s);
       case StmtKind::kEmpty:
         return;
     }
+  }
+
+  // An expression whose value is dropped should do something.
+  void expression_statement(Stmt& s) {
+    expr(s.expr, kNoHint);
+    ExprKind k = s.expr->kind;
+    if (k != ExprKind::kAssign && k != ExprKind::kIncDec && k != ExprKind::kCall &&
+        s.expr->type != Type::kError) {
+      warning(start_loc(*s.expr), "expression result unused");
+    }
+  }
+
+  // The init declaration's scope holds the whole loop.
+  void for_statement(Stmt& s) {
+    scopes_.emplace_back();
+    if (s.init) stmt(*s.init);
+    if (s.expr) condition(s.expr, "the condition of 'for'");
+    if (s.step) expr(s.step, kNoHint);
+    loop_body(*s.body);
+    scopes_.pop_back();
+  }
+
+  // break and continue: inside a loop, and not across an illuminance block.
+  void jump(const Stmt& s) {
+    if (loop_depth_ != 0) return;
+    std::string word = s.kind == StmtKind::kBreak ? "'break'" : "'continue'";
+    error(s.loc, illuminance_depth_ > 0 ? word + " cannot leave an illuminance block"
+                                        : word + " outside of a loop");
   }
 
   void scoped(Stmt& s) {
@@ -1005,17 +1058,41 @@ class Checker {
 
   // Every call that closes a cycle in the call graph is an error: functions
   // are inlined, so recursion has no meaning. A call f -> g closes a cycle
-  // when f and g lie in one strongly connected component (Tarjan's algorithm,
-  // iterative so that a long call chain cannot exhaust the stack).
+  // when f and g lie in one strongly connected component.
   void find_recursion() {
     const std::size_t n = program_.functions.size();
     std::unordered_map<const FunctionDecl*, std::size_t> id;
     for (std::size_t i = 0; i < n; ++i) id[program_.functions[i].get()] = i;
-    auto callee = [&](std::size_t v, std::size_t k) {
-      return id[program_.functions[v]->calls[k].callee];
-    };
+    CallGraph graph{program_, id};
+    std::vector<std::size_t> comp = strongly_connected_components(graph);
+    for (std::size_t f = 0; f < n && !diags_.saturated(); ++f) {
+      const FunctionDecl& fn = *program_.functions[f];
+      for (std::size_t k = 0; k < fn.calls.size(); ++k) {
+        std::size_t g = graph.callee(f, k);
+        if (comp[g] != comp[f]) continue;
+        error(fn.calls[k].loc, "recursive call to " + quoted(program_.functions[g]->name) + " (" +
+                                   call_chain(graph, comp, f, g) +
+                                   "); functions are inlined and cannot recurse");
+      }
+    }
+  }
 
-    constexpr std::size_t kUnset = static_cast<std::size_t>(-1);
+  // The program's functions by index, and their calls as edges.
+  struct CallGraph {
+    const Program& program;
+    std::unordered_map<const FunctionDecl*, std::size_t>& id;
+    std::size_t size() const { return program.functions.size(); }
+    std::size_t edges(std::size_t v) const { return program.functions[v]->calls.size(); }
+    std::size_t callee(std::size_t v, std::size_t k) const {
+      return id[program.functions[v]->calls[k].callee];
+    }
+  };
+  static constexpr std::size_t kUnset = static_cast<std::size_t>(-1);
+
+  // Each function's component (Tarjan's algorithm, iterative so that a long
+  // call chain cannot exhaust the stack).
+  static std::vector<std::size_t> strongly_connected_components(const CallGraph& graph) {
+    const std::size_t n = graph.size();
     std::vector<std::size_t> index(n, kUnset), low(n, 0), comp(n, kUnset);
     std::vector<bool> on_stack(n, false);
     std::vector<std::size_t> stack;
@@ -1031,8 +1108,8 @@ class Checker {
           stack.push_back(v);
           on_stack[v] = true;
         }
-        if (k < program_.functions[v]->calls.size()) {
-          std::size_t w = callee(v, k++);
+        if (k < graph.edges(v)) {
+          std::size_t w = graph.callee(v, k++);
           if (index[w] == kUnset) {
             work.push_back({w, 0});
           } else if (on_stack[w]) {
@@ -1055,36 +1132,34 @@ class Checker {
         }
       }
     }
+    return comp;
+  }
 
-    for (std::size_t f = 0; f < n && !diags_.saturated(); ++f) {
-      const FunctionDecl& fn = *program_.functions[f];
-      for (std::size_t k = 0; k < fn.calls.size(); ++k) {
-        std::size_t g = callee(f, k);
-        if (comp[g] != comp[f]) continue;
-        // The chain g -> ... -> f, by breadth-first search inside the component.
-        std::vector<std::size_t> parent(n, kUnset);
-        std::vector<std::size_t> queue{g};
-        parent[g] = g;
-        for (std::size_t q = 0; q < queue.size() && parent[f] == kUnset; ++q) {
-          std::size_t v = queue[q];
-          for (std::size_t e = 0; e < program_.functions[v]->calls.size(); ++e) {
-            std::size_t w = callee(v, e);
-            if (parent[w] == kUnset && comp[w] == comp[f]) {
-              parent[w] = v;
-              queue.push_back(w);
-            }
-          }
+  // "f -> g -> ... -> f": the chain g -> ... -> f by breadth-first search
+  // inside their component.
+  std::string call_chain(const CallGraph& graph, const std::vector<std::size_t>& comp,
+                         std::size_t f, std::size_t g) const {
+    const std::size_t n = graph.size();
+    std::vector<std::size_t> parent(n, kUnset);
+    std::vector<std::size_t> queue{g};
+    parent[g] = g;
+    for (std::size_t q = 0; q < queue.size() && parent[f] == kUnset; ++q) {
+      std::size_t v = queue[q];
+      for (std::size_t e = 0; e < graph.edges(v); ++e) {
+        std::size_t w = graph.callee(v, e);
+        if (parent[w] == kUnset && comp[w] == comp[f]) {
+          parent[w] = v;
+          queue.push_back(w);
         }
-        std::vector<std::size_t> path;
-        for (std::size_t v = f; v != g && parent[v] != kUnset; v = parent[v]) path.push_back(v);
-        std::string chain = fn.name + " -> " + program_.functions[g]->name;
-        for (auto it = path.rbegin(); it != path.rend(); ++it) {
-          chain += " -> " + program_.functions[*it]->name;
-        }
-        error(fn.calls[k].loc, "recursive call to " + quoted(program_.functions[g]->name) + " (" +
-                                   chain + "); functions are inlined and cannot recurse");
       }
     }
+    std::vector<std::size_t> path;
+    for (std::size_t v = f; v != g && parent[v] != kUnset; v = parent[v]) path.push_back(v);
+    std::string chain = program_.functions[f]->name + " -> " + program_.functions[g]->name;
+    for (auto it = path.rbegin(); it != path.rend(); ++it) {
+      chain += " -> " + program_.functions[*it]->name;
+    }
+    return chain;
   }
 
   Program& program_;
@@ -1136,279 +1211,5 @@ bool check(Program& program, const SourceManager& sources, std::uint32_t main_fi
            Diagnostics& diags) {
   return Checker(program, sources, main_file, diags).run();
 }
-
-}  // namespace relief::lang
-
-namespace relief::lang {
-namespace {
-
-class Verifier {
- public:
-  std::string run(const Program& program) {
-    for (const auto& fn : program.functions) {
-      function_ = fn.get();
-      for (const ParamDecl& p : fn->params) {
-        if (!p.symbol || p.symbol->kind != SymbolKind::kFuncParam)
-          fail("function parameter symbol");
-      }
-      stmt(*fn->body);
-    }
-    function_ = nullptr;
-    if (!program.shader) return "no shader";
-    for (const ParamDecl& p : program.shader->params) {
-      if (!p.symbol || p.symbol->kind != SymbolKind::kParam) fail("shader parameter symbol");
-      if (!p.default_value) {
-        fail("shader parameter without default");
-      } else {
-        expr(*p.default_value);
-        same(p.default_value->type, p.type, "parameter default");
-      }
-    }
-    stmt(*program.shader->body);
-    return problem_;
-  }
-
- private:
-  void fail(const std::string& what) {
-    if (problem_.empty()) problem_ = what;
-  }
-  void same(Type a, Type b, const char* what) {
-    if (a != b) {
-      fail(std::string(what) + ": " + std::string(type_name(a)) + " vs " +
-           std::string(type_name(b)));
-    }
-  }
-  void scalar(const Expr& e, const char* what) {
-    if (!is_scalar(e.type)) fail(std::string(what) + " is not scalar");
-  }
-
-  void expr(const Expr& e) {
-    if (!problem_.empty()) return;
-    for (const ExprPtr& o : e.operands) {
-      if (!o) return fail("null operand");
-      expr(*o);
-    }
-    if (e.type == Type::kError) return fail("unresolved type in " + dump(e));
-    auto op = [&](std::size_t i) -> const Expr& { return *e.operands[i]; };
-    auto arity = [&](std::size_t n) {
-      if (e.operands.size() != n) fail("wrong operand count in " + dump(e));
-      return e.operands.size() == n;
-    };
-    switch (e.kind) {
-      case ExprKind::kNumber:
-        same(e.type, Type::kFloat, "number");
-        return;
-      case ExprKind::kString:
-        same(e.type, Type::kString, "string");
-        return;
-      case ExprKind::kVariable:
-        if (!e.symbol) return fail("unresolved variable " + e.text);
-        same(e.type, e.symbol->type, "variable");
-        return;
-      case ExprKind::kUnary:
-        if (!arity(1)) return;
-        if (e.unary_op == UnaryOp::kNeg) {
-          same(e.type, op(0).type, "negation");
-        } else {
-          scalar(op(0), "operand of !");
-          same(e.type, Type::kBool, "!");
-        }
-        return;
-      case ExprKind::kIncDec:
-        if (!arity(1)) return;
-        if (op(0).kind != ExprKind::kVariable) fail("++ of a non-variable");
-        same(op(0).type, Type::kFloat, "++ operand");
-        return;
-      case ExprKind::kBinary: {
-        if (!arity(2)) return;
-        Type a = op(0).type, b = op(1).type;
-        switch (e.binary_op) {
-          case BinaryOp::kAdd:
-          case BinaryOp::kSub:
-          case BinaryOp::kMul:
-          case BinaryOp::kDiv:
-            same(a, b, "arithmetic operands");
-            same(e.type, a, "arithmetic result");
-            if (a != Type::kFloat && !is_triple(a))
-              fail("arithmetic on " + std::string(type_name(a)));
-            return;
-          case BinaryOp::kMod:
-            same(a, Type::kFloat, "% operand");
-            same(b, Type::kFloat, "% operand");
-            return;
-          case BinaryOp::kDot:
-            if (!is_triple(a) || !is_triple(b)) fail("dot of non-triples");
-            same(e.type, Type::kFloat, "dot result");
-            return;
-          case BinaryOp::kCross:
-            if (!is_spatial(a) || !is_spatial(b)) fail("cross of non-spatial triples");
-            same(e.type, Type::kVector, "cross result");
-            return;
-          case BinaryOp::kEq:
-          case BinaryOp::kNe:
-            same(a, b, "equality operands");
-            same(e.type, Type::kBool, "equality result");
-            return;
-          case BinaryOp::kLt:
-          case BinaryOp::kLe:
-          case BinaryOp::kGt:
-          case BinaryOp::kGe:
-            same(a, Type::kFloat, "comparison operand");
-            same(b, Type::kFloat, "comparison operand");
-            same(e.type, Type::kBool, "comparison result");
-            return;
-          case BinaryOp::kAnd:
-          case BinaryOp::kOr:
-            scalar(op(0), "logical operand");
-            scalar(op(1), "logical operand");
-            same(e.type, Type::kBool, "logical result");
-            return;
-        }
-        return;
-      }
-      case ExprKind::kTernary:
-        if (!arity(3)) return;
-        scalar(op(0), "?: condition");
-        same(op(1).type, e.type, "?: branch");
-        same(op(2).type, e.type, "?: branch");
-        return;
-      case ExprKind::kAssign:
-        if (!arity(2)) return;
-        if (op(0).kind != ExprKind::kVariable) fail("assignment to a non-variable");
-        same(op(1).type, op(0).type, "assigned value");
-        same(e.type, op(0).type, "assignment result");
-        if (op(0).symbol && !op(0).symbol->writable) fail("assignment to read-only " + op(0).text);
-        return;
-      case ExprKind::kCall:
-        call(e);
-        return;
-      case ExprKind::kConstruct:
-        if (!is_triple(e.type) || e.target != e.type) fail("construct of a non-triple");
-        if (e.operands.size() != 1 && e.operands.size() != 3) fail("construct operand count");
-        for (const ExprPtr& o : e.operands) same(o->type, Type::kFloat, "construct component");
-        return;
-      case ExprKind::kConvert:
-        if (!arity(1)) return;
-        if (op(0).type == e.type || conversion_cost(op(0).type, e.type) < 0) {
-          fail("bad conversion " + dump(e));
-        }
-        return;
-      case ExprKind::kTuple:
-      case ExprKind::kCast:
-        fail("parser-only node left in " + dump(e));
-        return;
-    }
-  }
-
-  void call(const Expr& e) {
-    if (e.function) {
-      if (e.function->params.size() != e.operands.size()) return fail("user call arity");
-      for (std::size_t i = 0; i < e.operands.size(); ++i) {
-        same(e.operands[i]->type, e.function->params[i].type, "user call argument");
-        if (e.function->params[i].is_output && e.operands[i]->kind != ExprKind::kVariable) {
-          fail("output argument is not a variable");
-        }
-      }
-      same(e.type, e.function->return_type, "user call result");
-      return;
-    }
-    if (e.builtin == BuiltinId::kCount) return fail("unresolved call " + e.text);
-    const Builtin& b = builtin(e.builtin);
-    if (e.overload < 0 || static_cast<std::size_t>(e.overload) >= b.overloads.size()) {
-      return fail("bad overload index");
-    }
-    const BuiltinOverload& o = b.overloads[e.overload];
-    std::size_t n = e.operands.size();
-    if (n < o.min_args || (!o.variadic && n > o.params.size())) return fail("built-in arity");
-    for (std::size_t i = 0; i < n; ++i) {
-      const BuiltinParam& p = o.params[std::min(i, o.params.size() - 1)];
-      same(e.operands[i]->type, p.type, "built-in argument");
-      if (p.cls == ParamClass::kOutput && e.operands[i]->kind != ExprKind::kVariable) {
-        fail("output argument is not a variable");
-      }
-    }
-    same(e.type, o.result, "built-in result");
-  }
-
-  void stmt(const Stmt& s) {
-    if (!problem_.empty()) return;
-    switch (s.kind) {
-      case StmtKind::kBlock:
-        for (const StmtPtr& st : s.stmts) stmt(*st);
-        return;
-      case StmtKind::kDecl:
-        for (const Declarator& d : s.declarators) {
-          if (!d.symbol) fail("unresolved declarator " + d.name);
-          if (d.init) {
-            expr(*d.init);
-            same(d.init->type, s.decl_type, "initializer");
-          }
-        }
-        return;
-      case StmtKind::kExpr:
-        expr(*s.expr);
-        return;
-      case StmtKind::kIf:
-        expr(*s.expr);
-        scalar(*s.expr, "if condition");
-        stmt(*s.then_stmt);
-        if (s.else_stmt) stmt(*s.else_stmt);
-        return;
-      case StmtKind::kWhile:
-        expr(*s.expr);
-        scalar(*s.expr, "while condition");
-        stmt(*s.body);
-        return;
-      case StmtKind::kFor:
-        if (s.init) stmt(*s.init);
-        if (s.expr) {
-          expr(*s.expr);
-          scalar(*s.expr, "for condition");
-        }
-        if (s.step) expr(*s.step);
-        stmt(*s.body);
-        return;
-      case StmtKind::kReturn:
-        if (s.expr) {
-          expr(*s.expr);
-          if (!function_) return fail("shader returns a value");
-          same(s.expr->type, function_->return_type, "return value");
-        }
-        return;
-      case StmtKind::kIlluminance:
-      case StmtKind::kIlluminate:
-      case StmtKind::kSolar:
-        if (!s.args.empty()) fail("unconsumed illuminance arguments");
-        if (s.position) {
-          expr(*s.position);
-          same(s.position->type, Type::kPoint, "position");
-        }
-        if (s.axis) {
-          expr(*s.axis);
-          same(s.axis->type, Type::kVector, "axis");
-        }
-        if (s.angle) {
-          expr(*s.angle);
-          same(s.angle->type, Type::kFloat, "angle");
-        }
-        if (s.kind == StmtKind::kIlluminance && (!s.position || !s.light_L || !s.light_Cl)) {
-          fail("incomplete illuminance");
-        }
-        stmt(*s.body);
-        return;
-      case StmtKind::kBreak:
-      case StmtKind::kContinue:
-      case StmtKind::kEmpty:
-        return;
-    }
-  }
-
-  const FunctionDecl* function_ = nullptr;
-  std::string problem_;
-};
-
-}  // namespace
-
-std::string verify_checked(const Program& program) { return Verifier().run(program); }
 
 }  // namespace relief::lang

@@ -1,7 +1,7 @@
 // Type checker: resolves names and calls, types every expression, inserts the
 // implicit conversions and rewrites tuples and casts (see ast.h for the
-// canonical form it leaves), and enforces the language rules: writability,
-// shader-kind globals, loops, returns, recursion.
+// canonical form it leaves, which verifier.h checks), and enforces the
+// language rules: writability, shader-kind globals, loops, returns, recursion.
 #pragma once
 
 #include "shaders/lang/ast.h"
@@ -12,12 +12,6 @@ namespace relief::lang {
 /// Checks `program` in place. Returns true if it found no error.
 bool check(Program& program, const SourceManager& sources, std::uint32_t main_file,
            Diagnostics& diags);
-
-/// Checks that a successfully checked program is in the canonical form ast.h
-/// promises (every type resolved, conversions explicit, operand types equal,
-/// calls resolved, no tuples or casts left). Returns "" or the first
-/// violation. For tests, the fuzzer, and as an assertion in later passes.
-std::string verify_checked(const Program& program);
 
 /// The position of the leftmost token of `e` (where a caret for the whole
 /// expression belongs).

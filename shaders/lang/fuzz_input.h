@@ -15,6 +15,7 @@
 #include "shaders/lang/const_eval.h"
 #include "shaders/lang/frontend.h"
 #include "shaders/lang/stock_library.h"
+#include "shaders/lang/verifier.h"
 
 namespace relief::lang {
 

@@ -14,6 +14,7 @@
 #include "shaders/lang/parser.h"
 #include "shaders/lang/preprocessor.h"
 #include "shaders/lang/stock_library.h"
+#include "shaders/lang/verifier.h"
 
 namespace relief::lang::testing {
 
