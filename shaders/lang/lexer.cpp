@@ -45,6 +45,32 @@ constexpr std::array kKeywords = {
     Keyword{"imager", Tok::kImager},
 };
 
+struct Operator {
+  std::string_view text;
+  Tok kind;
+};
+
+// Two-character operators come first, so that the longest match wins.
+constexpr std::array kOperators = {
+    Operator{"+=", Tok::kPlusAssign},  Operator{"++", Tok::kPlusPlus},
+    Operator{"-=", Tok::kMinusAssign}, Operator{"--", Tok::kMinusMinus},
+    Operator{"*=", Tok::kStarAssign},  Operator{"/=", Tok::kSlashAssign},
+    Operator{"!=", Tok::kNe},          Operator{"==", Tok::kEq},
+    Operator{"<=", Tok::kLe},          Operator{">=", Tok::kGe},
+    Operator{"&&", Tok::kAndAnd},      Operator{"||", Tok::kOrOr},
+    Operator{"(", Tok::kLParen},       Operator{")", Tok::kRParen},
+    Operator{"{", Tok::kLBrace},       Operator{"}", Tok::kRBrace},
+    Operator{"[", Tok::kLBracket},     Operator{"]", Tok::kRBracket},
+    Operator{";", Tok::kSemicolon},    Operator{",", Tok::kComma},
+    Operator{".", Tok::kDot},          Operator{"?", Tok::kQuestion},
+    Operator{":", Tok::kColon},        Operator{"^", Tok::kCaret},
+    Operator{"%", Tok::kPercent},      Operator{"#", Tok::kHash},
+    Operator{"+", Tok::kPlus},         Operator{"-", Tok::kMinus},
+    Operator{"*", Tok::kStar},         Operator{"/", Tok::kSlash},
+    Operator{"!", Tok::kBang},         Operator{"=", Tok::kAssign},
+    Operator{"<", Tok::kLt},           Operator{">", Tok::kGt},
+};
+
 bool is_ident_start(char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; }
 bool is_digit(char c) { return c >= '0' && c <= '9'; }
 bool is_ident_char(char c) { return is_ident_start(c) || is_digit(c); }
@@ -114,30 +140,35 @@ class Lexer {
         while (pos_ < text_.size() && text_[pos_] != '\n') ++pos_;
         space_ = true;
       } else if (c == '/' && peek(1) == '*') {
-        std::size_t start = pos_;
-        SourceLoc start_loc = loc_at(start);
-        pos_ += 2;
-        bool closed = false;
-        while (pos_ < text_.size()) {
-          if (text_[pos_] == '*' && peek(1) == '/') {
-            pos_ += 2;
-            closed = true;
-            break;
-          }
-          if (text_[pos_] == '\n') {
-            ++pos_;
-            newline();
-            at_line_start_ = true;
-          } else {
-            ++pos_;
-          }
-        }
-        if (!closed) diags_.error(sources_, start_loc, "unterminated comment");
-        space_ = true;
+        skip_block_comment();
       } else {
         return;
       }
     }
+  }
+
+  // /* ... */, which may span lines; unterminated, it runs to the end.
+  void skip_block_comment() {
+    std::size_t start = pos_;
+    SourceLoc start_loc = loc_at(start);
+    pos_ += 2;
+    bool closed = false;
+    while (pos_ < text_.size()) {
+      if (text_[pos_] == '*' && peek(1) == '/') {
+        pos_ += 2;
+        closed = true;
+        break;
+      }
+      if (text_[pos_] == '\n') {
+        ++pos_;
+        newline();
+        at_line_start_ = true;
+      } else {
+        ++pos_;
+      }
+    }
+    if (!closed) diags_.error(sources_, start_loc, "unterminated comment");
+    space_ = true;
   }
 
   Token& push(Tok kind, std::size_t start) {
@@ -156,122 +187,38 @@ class Lexer {
   void lex_token() {
     std::size_t start = pos_;
     char c = text_[pos_];
-    if (is_ident_start(c)) {
-      while (pos_ < text_.size() && is_ident_char(text_[pos_])) ++pos_;
-      std::string_view word = text_.substr(start, pos_ - start);
-      Tok kind = Tok::kIdentifier;
-      for (const Keyword& k : kKeywords) {
-        if (k.text == word) kind = k.kind;
-      }
-      push(kind, start);
-      return;
-    }
-    if (is_digit(c) || (c == '.' && is_digit(peek(1)))) {
-      lex_number(start);
-      return;
-    }
-    if (c == '"') {
-      lex_string(start);
-      return;
-    }
+    if (is_ident_start(c)) return lex_word(start);
+    if (is_digit(c) || (c == '.' && is_digit(peek(1)))) return lex_number(start);
+    if (c == '"') return lex_string(start);
+    if (lex_operator(start)) return;
     ++pos_;
-    char n = peek();
-    auto two = [&](Tok kind) {
-      ++pos_;
-      push(kind, start);
-    };
-    switch (c) {
-      case '(':
-        push(Tok::kLParen, start);
-        return;
-      case ')':
-        push(Tok::kRParen, start);
-        return;
-      case '{':
-        push(Tok::kLBrace, start);
-        return;
-      case '}':
-        push(Tok::kRBrace, start);
-        return;
-      case '[':
-        push(Tok::kLBracket, start);
-        return;
-      case ']':
-        push(Tok::kRBracket, start);
-        return;
-      case ';':
-        push(Tok::kSemicolon, start);
-        return;
-      case ',':
-        push(Tok::kComma, start);
-        return;
-      case '.':
-        push(Tok::kDot, start);
-        return;
-      case '?':
-        push(Tok::kQuestion, start);
-        return;
-      case ':':
-        push(Tok::kColon, start);
-        return;
-      case '^':
-        push(Tok::kCaret, start);
-        return;
-      case '%':
-        push(Tok::kPercent, start);
-        return;
-      case '#':
-        push(Tok::kHash, start);
-        return;
-      case '+':
-        if (n == '=') return two(Tok::kPlusAssign);
-        if (n == '+') return two(Tok::kPlusPlus);
-        push(Tok::kPlus, start);
-        return;
-      case '-':
-        if (n == '=') return two(Tok::kMinusAssign);
-        if (n == '-') return two(Tok::kMinusMinus);
-        push(Tok::kMinus, start);
-        return;
-      case '*':
-        if (n == '=') return two(Tok::kStarAssign);
-        push(Tok::kStar, start);
-        return;
-      case '/':
-        if (n == '=') return two(Tok::kSlashAssign);
-        push(Tok::kSlash, start);
-        return;
-      case '!':
-        if (n == '=') return two(Tok::kNe);
-        push(Tok::kBang, start);
-        return;
-      case '=':
-        if (n == '=') return two(Tok::kEq);
-        push(Tok::kAssign, start);
-        return;
-      case '<':
-        if (n == '=') return two(Tok::kLe);
-        push(Tok::kLt, start);
-        return;
-      case '>':
-        if (n == '=') return two(Tok::kGe);
-        push(Tok::kGt, start);
-        return;
-      case '&':
-        if (n == '&') return two(Tok::kAndAnd);
-        break;
-      case '|':
-        if (n == '|') return two(Tok::kOrOr);
-        break;
-      default:
-        break;
-    }
     if (c == '\\') {
       error(start, "stray '\\' in program");
     } else {
       error(start, "unexpected character " + describe_char(c));
     }
     space_ = true;
+  }
+
+  void lex_word(std::size_t start) {
+    while (pos_ < text_.size() && is_ident_char(text_[pos_])) ++pos_;
+    std::string_view word = text_.substr(start, pos_ - start);
+    Tok kind = Tok::kIdentifier;
+    for (const Keyword& k : kKeywords) {
+      if (k.text == word) kind = k.kind;
+    }
+    push(kind, start);
+  }
+
+  /// Punctuation and operators, longest match first; false when none starts here.
+  bool lex_operator(std::size_t start) {
+    for (const Operator& o : kOperators) {
+      if (text_.substr(pos_, o.text.size()) != o.text) continue;
+      pos_ += o.text.size();
+      push(o.kind, start);
+      return true;
+    }
+    return false;
   }
 
   void lex_number(std::size_t start) {
