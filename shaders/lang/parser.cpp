@@ -492,86 +492,116 @@ class Parser {
       case Tok::kSemicolon:
         advance();
         return make_stmt(StmtKind::kEmpty, t.loc);
-      case Tok::kIf: {
-        advance();
-        StmtPtr s = make_stmt(StmtKind::kIf, t.loc);
-        expect(Tok::kLParen);
-        s->expr = expression();
-        expect(Tok::kRParen);
-        s->then_stmt = statement();
-        if (accept(Tok::kElse)) s->else_stmt = statement();
-        return s;
-      }
-      case Tok::kWhile: {
-        advance();
-        StmtPtr s = make_stmt(StmtKind::kWhile, t.loc);
-        expect(Tok::kLParen);
-        s->expr = expression();
-        expect(Tok::kRParen);
-        s->body = statement();
-        return s;
-      }
-      case Tok::kFor: {
-        advance();
-        StmtPtr s = make_stmt(StmtKind::kFor, t.loc);
-        expect(Tok::kLParen);
-        if (!accept(Tok::kSemicolon)) {
-          if (starts_declaration()) {
-            s->init = declaration();
-          } else {
-            StmtPtr init = make_stmt(StmtKind::kExpr, cur().loc);
-            init->expr = expression();
-            expect(Tok::kSemicolon);
-            s->init = std::move(init);
-          }
-        }
-        if (!at(Tok::kSemicolon)) s->expr = expression();
-        expect(Tok::kSemicolon);
-        if (!at(Tok::kRParen)) s->step = expression();
-        expect(Tok::kRParen);
-        s->body = statement();
-        return s;
-      }
+      case Tok::kIf:
+        return if_statement(t);
+      case Tok::kWhile:
+        return while_statement(t);
+      case Tok::kFor:
+        return for_statement(t);
       case Tok::kDo:
         fail(t.loc, "'do' loops are not supported; use 'while'");
       case Tok::kBreak:
-      case Tok::kContinue: {
-        advance();
-        if (at(Tok::kNumber)) fail(cur().loc, "'break n' and 'continue n' are not supported");
-        expect_semicolon(t.kind == Tok::kBreak ? "'break'" : "'continue'");
-        return make_stmt(t.kind == Tok::kBreak ? StmtKind::kBreak : StmtKind::kContinue, t.loc);
-      }
-      case Tok::kReturn: {
-        advance();
-        StmtPtr s = make_stmt(StmtKind::kReturn, t.loc);
-        if (!at(Tok::kSemicolon)) s->expr = expression();
-        expect_semicolon("return statement");
-        return s;
-      }
+      case Tok::kContinue:
+        return jump_statement(t);
+      case Tok::kReturn:
+        return return_statement(t);
       case Tok::kIlluminance:
       case Tok::kIlluminate:
-      case Tok::kSolar: {
-        advance();
-        StmtPtr s = make_stmt(t.kind == Tok::kIlluminance  ? StmtKind::kIlluminance
-                              : t.kind == Tok::kIlluminate ? StmtKind::kIlluminate
-                                                           : StmtKind::kSolar,
-                              t.loc);
-        expect(Tok::kLParen);
-        if (!at(Tok::kRParen)) {
-          do {
-            s->args.push_back(expression());
-          } while (accept(Tok::kComma));
-        }
-        expect(Tok::kRParen);
-        s->body = statement();
-        return s;
-      }
+      case Tok::kSolar:
+        return light_statement(t);
       case Tok::kElse:
         fail(t.loc, "'else' without a previous 'if'");
       default:
         break;
     }
     if (starts_declaration()) return declaration();
+    return expression_statement(t);
+  }
+
+  // if (expr) statement [else statement]
+  StmtPtr if_statement(const Token& t) {
+    advance();
+    StmtPtr s = make_stmt(StmtKind::kIf, t.loc);
+    expect(Tok::kLParen);
+    s->expr = expression();
+    expect(Tok::kRParen);
+    s->then_stmt = statement();
+    if (accept(Tok::kElse)) s->else_stmt = statement();
+    return s;
+  }
+
+  // while (expr) statement
+  StmtPtr while_statement(const Token& t) {
+    advance();
+    StmtPtr s = make_stmt(StmtKind::kWhile, t.loc);
+    expect(Tok::kLParen);
+    s->expr = expression();
+    expect(Tok::kRParen);
+    s->body = statement();
+    return s;
+  }
+
+  // for ([init]; [expr]; [step]) statement, where init is a declaration or
+  // an expression.
+  StmtPtr for_statement(const Token& t) {
+    advance();
+    StmtPtr s = make_stmt(StmtKind::kFor, t.loc);
+    expect(Tok::kLParen);
+    if (!accept(Tok::kSemicolon)) s->init = for_init();
+    if (!at(Tok::kSemicolon)) s->expr = expression();
+    expect(Tok::kSemicolon);
+    if (!at(Tok::kRParen)) s->step = expression();
+    expect(Tok::kRParen);
+    s->body = statement();
+    return s;
+  }
+
+  StmtPtr for_init() {
+    if (starts_declaration()) return declaration();
+    StmtPtr init = make_stmt(StmtKind::kExpr, cur().loc);
+    init->expr = expression();
+    expect(Tok::kSemicolon);
+    return init;
+  }
+
+  // break; continue;
+  StmtPtr jump_statement(const Token& t) {
+    advance();
+    if (at(Tok::kNumber)) fail(cur().loc, "'break n' and 'continue n' are not supported");
+    expect_semicolon(t.kind == Tok::kBreak ? "'break'" : "'continue'");
+    return make_stmt(t.kind == Tok::kBreak ? StmtKind::kBreak : StmtKind::kContinue, t.loc);
+  }
+
+  // return [expr];
+  StmtPtr return_statement(const Token& t) {
+    advance();
+    StmtPtr s = make_stmt(StmtKind::kReturn, t.loc);
+    if (!at(Tok::kSemicolon)) s->expr = expression();
+    expect_semicolon("return statement");
+    return s;
+  }
+
+  // illuminance|illuminate|solar (args) statement; the checker sorts out the
+  // arguments.
+  StmtPtr light_statement(const Token& t) {
+    advance();
+    StmtPtr s = make_stmt(t.kind == Tok::kIlluminance  ? StmtKind::kIlluminance
+                          : t.kind == Tok::kIlluminate ? StmtKind::kIlluminate
+                                                       : StmtKind::kSolar,
+                          t.loc);
+    expect(Tok::kLParen);
+    if (!at(Tok::kRParen)) {
+      do {
+        s->args.push_back(expression());
+      } while (accept(Tok::kComma));
+    }
+    expect(Tok::kRParen);
+    s->body = statement();
+    return s;
+  }
+
+  // expr; (with a hint when it looks like a declaration of an unknown type)
+  StmtPtr expression_statement(const Token& t) {
     if (t.kind == Tok::kIdentifier && peek().kind == Tok::kIdentifier) {
       fail(t.loc, "unknown type name '" + std::string(t.text) +
                       "'; types are float, point, vector, normal, color and string");
