@@ -29,6 +29,7 @@ set(RELIEF_LANG_SOURCES
   lang/preprocessor.cpp
   lang/source.cpp
   lang/types.cpp
+  lang/verifier.cpp
 )
 
 add_library(relief_shaders
@@ -39,6 +40,9 @@ add_library(relief_shaders
   tape/tape.cpp
   tape/eval.cpp
   compile/compile.cpp
+  compile/lower_builtins.cpp
+  compile/lower_lighting.cpp
+  compile/lower_noise.cpp
   ${RELIEF_LANG_SOURCES}
   ${RELIEF_STOCK_CPP}
 )
@@ -57,8 +61,9 @@ if(RELIEF_BUILD_TESTS)
   relief_add_test(tape_test SOURCES tape/tape_test.cpp LIBS relief::shaders LABELS tape)
   relief_add_test(noise_core_test SOURCES range/noise_core_test.cpp LIBS relief::shaders
     LABELS range)
-  relief_add_test(compile_test SOURCES compile/compile_test.cpp
+  relief_add_test(compile_test SOURCES compile/compile_test.cpp compile/tape_golden_test.cpp
     LIBS relief::shaders relief::render LABELS compile)
+  target_compile_definitions(compile_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   relief_add_test(lang_test
     SOURCES lang/lexer_test.cpp lang/preprocessor_test.cpp lang/parser_test.cpp
             lang/checker_test.cpp lang/diagnostics_test.cpp lang/builtins_test.cpp
@@ -83,6 +88,7 @@ if(RELIEF_FUZZ)
   # The whole compiler and evaluator, with a soundness oracle.
   add_executable(compile_fuzz compile/compile_fuzz.cpp range/interval.cpp range/linear_approx.cpp
                  range/noise_core.cpp range/transform.cpp tape/tape.cpp tape/eval.cpp compile/compile.cpp
+                 compile/lower_builtins.cpp compile/lower_lighting.cpp compile/lower_noise.cpp
                  ${RELIEF_LANG_SOURCES} ${RELIEF_STOCK_CPP})
   target_include_directories(compile_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
   target_compile_options(compile_fuzz PRIVATE ${RELIEF_FUZZ_FLAGS})
