@@ -1,6 +1,6 @@
 # relief: direct ray tracing of procedural displacement, as a render farm.
 # Top level: options, dependencies shared by every folder, one add_subdirectory
-# per folder of DESIGN.md section 8.
+# per folder (docs/architecture.md, "Folders and targets").
 cmake_minimum_required(VERSION 3.25)
 project(relief VERSION 0.1.0 LANGUAGES CXX)
 

@@ -1,6 +1,6 @@
 // Compiler diagnostics: a collector of errors and warnings with structured
 // access (file, line, column, message) for the HTTP API, and the text
-// rendering of DESIGN.md section 3 (contract):
+// rendering that is a contract (docs/shading-language.md, "Diagnostics"):
 //
 //   file:line:col: error: message
 //   <the source line>

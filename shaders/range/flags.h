@@ -12,7 +12,7 @@ enum RangeFlag : std::uint8_t {
   kNoFlags = 0,
   /// A discontinuous function (step, floor, mod, cellnoise, a comparison, a
   /// merged branch) has a jump inside this range. The intersector reports a
-  /// hit on a flagged box that stops shrinking (DESIGN.md section 1.5).
+  /// hit on a flagged box that stops shrinking (docs/render.md, the wall rule).
   kDiscontinuous = 1,
   /// Some point of the input range may produce NaN (sqrt or log of a negative,
   /// 0/0, inf-inf, asin outside [-1,1]). The bound covers the real-valued
