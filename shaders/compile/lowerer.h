@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <deque>
+#include <map>
 #include <string>
 #include <unordered_map>
 #include <utility>
@@ -65,7 +66,23 @@ class Lowerer {
   using BuiltinLowering = Value (Lowerer::*)(const Expr& e, const std::vector<Value>& a);
 
  private:
-  using Env = std::unordered_map<const Symbol*, Value>;
+  /// Variables in a fixed order: the program's symbols by id, then the
+  /// lowering's own (flags, globals) in the order they were made. branch()
+  /// and loop() walk the environment to emit phis and loop carries; an order
+  /// by address (an unordered_map over pointers) made the tape depend on the
+  /// heap, so two workers could compile one shader into two tapes.
+  struct BySymbolId {
+    bool operator()(const Symbol* a, const Symbol* b) const { return a->id < b->id; }
+  };
+  using Env = std::map<const Symbol*, Value, BySymbolId>;
+  /// Ids of the lowering's own symbols start here, past any program's.
+  static constexpr std::uint32_t kFirstSyntheticId = 1u << 31;
+  Symbol* new_synthetic() {
+    synthetic_.emplace_back();
+    Symbol* s = &synthetic_.back();
+    s->id = kFirstSyntheticId + static_cast<std::uint32_t>(synthetic_.size() - 1);
+    return s;
+  }
 
   // ---- emission helpers ----
   Reg k(double v) { return b_.constant(v); }
@@ -162,8 +179,7 @@ class Lowerer {
   }
   void write(const Symbol* s, Value v) { env_[s] = std::move(v); }
   Symbol* flag(const std::string& name) {
-    synthetic_.emplace_back();
-    Symbol* s = &synthetic_.back();
+    Symbol* s = new_synthetic();
     s->name = name;
     s->type = Type::kFloat;
     return s;
@@ -336,8 +352,7 @@ class Lowerer {
     if (it != global_syms_.end()) return it->second;
     for (const lang::GlobalInfo& g : lang::all_globals()) {
       if (g.id != id) continue;
-      synthetic_.emplace_back();
-      Symbol* sym = &synthetic_.back();
+      Symbol* sym = new_synthetic();
       sym->kind = SymbolKind::kGlobal;
       sym->name = std::string(g.name);
       sym->type = g.type;

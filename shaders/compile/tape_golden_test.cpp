@@ -15,8 +15,10 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "proto/scene.h"
 #include "shaders/compile/compile.h"
@@ -60,11 +62,11 @@ std::uint64_t bits(double d) {
 }
 
 /// A tape's structure, independent of the order of the phis after an if and
-/// of the carried variables of a loop. That order follows the lowering's
-/// variable map, an unordered_map over symbol addresses, so it changes with
-/// the heap's layout (the same code compiled after other allocations gives
-/// another order and other register numbers, so other operand orders of the
-/// commutative operations, with the same values). Every
+/// of the carried variables of a loop. The hashes were recorded when that
+/// order followed an unordered_map over symbol addresses, so it changed with
+/// the heap's layout (other register numbers, so other operand orders of the
+/// commutative operations, with the same values); it is now fixed by symbol
+/// id (TheTapeDoesNotDependOnTheHeap below), which reordered them. Every
 /// register is named by a hash of how it is computed (value numbering);
 /// everything else is hashed in order, each phi or carry group sorted.
 class CanonicalHash {
@@ -559,6 +561,61 @@ TEST(TapeGolden, EveryShaderLowersToTheRecordedTape) {
       continue;
     }
     EXPECT_EQ(h, it->second) << name << ": the tape differs from the recorded one";
+  }
+}
+
+}  // namespace
+}  // namespace relief::shading
+
+namespace relief::shading {
+namespace {
+
+/// Every field of a tape, in order: two tapes that differ anywhere differ here.
+std::string exact_dump(const tape::Tape& t) {
+  std::ostringstream o;
+  for (const tape::Constant& c : t.constants) o << bits(c.d) << ' ';
+  o << '|';
+  for (const std::string& n : t.input_names) o << n << ' ';
+  o << '|';
+  for (const tape::Instr& i : t.code)
+    o << static_cast<int>(i.op) << ',' << i.dst << ',' << i.a << ',' << i.b << ',' << i.c << ','
+      << i.imm << ' ';
+  o << '|' << t.num_regs;
+  for (const auto& [name, regs] : t.outputs) {
+    o << name;
+    for (tape::Reg r : regs) o << ' ' << r;
+  }
+  return o.str();
+}
+
+std::string compile_exact(const std::string& source) {
+  lang::Diagnostics d;
+  auto sh = compile_shader("heap.sl", source, lang::stock_library(), d);
+  EXPECT_TRUE(sh) << d.to_string();
+  if (!sh) return {};
+  return exact_dump(sh->full) + exact_dump(sh->bound) + exact_dump(sh->hit) + exact_dump(sh->shade);
+}
+
+// Workers compile each job's shaders themselves; the same source must give the
+// same tape in every process, whatever the heap looked like before. Many
+// variables live across branches and loops, so their phis and carries would
+// come out in another order if the lowering walked them by address.
+TEST(TapeGolden, TheTapeDoesNotDependOnTheHeap) {
+  const std::string src = R"(
+    displacement heap(float Km = 0.1) {
+      float a = u, b = v, c = u * v, d = u + v, e = u - v, f = 2 * u, g = 3 * v;
+      if (u > 0.5) { a = b + 1; c = d * 2; e = f - g; } else { b = a - 1; d = c * 3; g = e + f; }
+      for (float i = 0; i < 3; i += 1) { a += b; c += d; e += f; g += a; }
+      P += Km * (a + b + c + d + e + f + g) * normalize(N);
+    })";
+  const std::string first = compile_exact(src);
+  for (int round = 0; round < 8; ++round) {
+    // Allocations of assorted sizes between compilations move where the next
+    // compilation's symbols land.
+    std::vector<std::unique_ptr<char[]>> ballast;
+    for (int i = 0; i < 200 * (round + 1); ++i)
+      ballast.push_back(std::make_unique<char[]>(static_cast<std::size_t>(16 + (i * 37) % 300)));
+    EXPECT_EQ(compile_exact(src), first) << "round " << round;
   }
 }
 
