@@ -49,7 +49,7 @@ target_link_libraries(relief_shaders PRIVATE relief::warnings)
 if(RELIEF_BUILD_TESTS)
   relief_add_test(range_test
     SOURCES range/interval_test.cpp range/affine_test.cpp range/containment_test.cpp
-            range/noise_test.cpp range/dual_test.cpp
+            range/noise_test.cpp range/dual_test.cpp range/fp_test.cpp
     LIBS relief::shaders LABELS range)
   # Replaces the global operator new, so it is a binary of its own.
   relief_add_test(range_alloc_test SOURCES range/alloc_test.cpp LIBS relief::shaders

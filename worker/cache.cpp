@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "shaders/range/fp.h"
+
 namespace relief::render {
 
 bool parse_cache_policy(const std::string& s, CachePolicy& p) {
@@ -70,26 +72,12 @@ void tile_order(RayOrder order, int w, int h, std::vector<std::pair<int, int>>& 
   }
 }
 
-namespace {
-constexpr float kFloatInf = std::numeric_limits<float>::infinity();
-float round_down(double x) {
-  if (std::isnan(x)) return -kFloatInf;
-  float f = static_cast<float>(x);
-  return static_cast<double>(f) > x ? std::nextafter(f, -kFloatInf) : f;
-}
-float round_up(double x) {
-  if (std::isnan(x)) return kFloatInf;
-  float f = static_cast<float>(x);
-  return static_cast<double>(f) < x ? std::nextafter(f, kFloatInf) : f;
-}
-}  // namespace
-
 CacheNode cache_node(const double lo[3], const double hi[3], bool discontinuous, bool split_u,
                      bool maybe_nan) {
   CacheNode n;
   for (int k = 0; k < 3; ++k) {
-    n.lo[k] = round_down(lo[k]);
-    n.hi[k] = round_up(hi[k]);
+    n.lo[k] = fp::to_float_down(lo[k]);
+    n.hi[k] = fp::to_float_up(hi[k]);
   }
   n.word = (discontinuous ? CacheNode::kDiscontinuous : 0u) | (split_u ? CacheNode::kSplitU : 0u) |
            (maybe_nan ? CacheNode::kMaybeNaN : 0u);

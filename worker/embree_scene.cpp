@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "shaders/range/fp.h"
+
 namespace relief::render {
 
 namespace {
@@ -23,16 +25,6 @@ struct Context {
   bool hit;
 };
 
-float up(double x) {
-  float f = static_cast<float>(x);
-  return static_cast<double>(f) < x ? std::nextafter(f, std::numeric_limits<float>::infinity()) : f;
-}
-float down(double x) {
-  float f = static_cast<float>(x);
-  return static_cast<double>(f) > x ? std::nextafter(f, -std::numeric_limits<float>::infinity())
-                                    : f;
-}
-
 struct Geo {
   std::array<double, 6> box;
   unsigned id;
@@ -45,14 +37,12 @@ void bounds_fn(const RTCBoundsFunctionArguments* args) {
   const Geo* g = static_cast<const Geo*>(args->geometryUserPtr);
   RTCBounds* b = args->bounds_o;
   // Only boxes within kHuge reach the BVH (see EmbreeScene::Impl::always).
-  auto lo = [](double x) { return down(x); };
-  auto hi = [](double x) { return up(x); };
-  b->lower_x = lo(g->box[0]);
-  b->lower_y = lo(g->box[1]);
-  b->lower_z = lo(g->box[2]);
-  b->upper_x = hi(g->box[3]);
-  b->upper_y = hi(g->box[4]);
-  b->upper_z = hi(g->box[5]);
+  b->lower_x = fp::to_float_down(g->box[0]);
+  b->lower_y = fp::to_float_down(g->box[1]);
+  b->lower_z = fp::to_float_down(g->box[2]);
+  b->upper_x = fp::to_float_up(g->box[3]);
+  b->upper_y = fp::to_float_up(g->box[4]);
+  b->upper_z = fp::to_float_up(g->box[5]);
 }
 
 void intersect_fn(const RTCIntersectFunctionNArguments* args) {
@@ -68,7 +58,7 @@ void intersect_fn(const RTCIntersectFunctionNArguments* args) {
     ctx->best_t = *t;
     ctx->best_id = g->id;
     ctx->hit = true;
-    rh->ray.tfar = up(*t);  // culls only boxes that start beyond the hit
+    rh->ray.tfar = fp::to_float_up(*t);  // culls only boxes that start beyond the hit
     rh->hit.geomID = g->id;
     rh->hit.primID = 0;
   }
@@ -177,8 +167,8 @@ void setup_ray(RTCRay& r, const std::array<double, 3>& o, const std::array<doubl
   r.dir_z = static_cast<float>(d[2]);
   // The float ray only selects candidate boxes: widen its range so that its
   // rounding cannot drop one (relief intersects in double).
-  r.tnear = std::max(0.0f, down(tmin) * 0.999f);
-  r.tfar = tmax >= 3e38 ? std::numeric_limits<float>::infinity() : up(tmax) * 1.001f;
+  r.tnear = std::max(0.0f, fp::to_float_down(tmin) * 0.999f);
+  r.tfar = tmax >= 3e38 ? std::numeric_limits<float>::infinity() : fp::to_float_up(tmax) * 1.001f;
   r.time = 0;
   r.mask = 0xffffffffu;
   r.id = 0;

@@ -118,6 +118,22 @@ inline double sum_hi(double a, double b) {
   return e <= 0.0 ? s : add_up(s);
 }
 
+/// The largest float <= x and the smallest float >= x: a double bound
+/// rounded outward to float (the box cache's nodes, Embree's boxes and ray
+/// ranges). A NaN widens to the whole line: -inf below, +inf above.
+inline float to_float_down(double x) {
+  constexpr float kFloatInf = std::numeric_limits<float>::infinity();
+  if (std::isnan(x)) return -kFloatInf;
+  float f = static_cast<float>(x);
+  return static_cast<double>(f) > x ? std::nextafter(f, -kFloatInf) : f;
+}
+inline float to_float_up(double x) {
+  constexpr float kFloatInf = std::numeric_limits<float>::infinity();
+  if (std::isnan(x)) return kFloatInf;
+  float f = static_cast<float>(x);
+  return static_cast<double>(f) < x ? std::nextafter(f, kFloatInf) : f;
+}
+
 /// Guard for a scope of range evaluation: turns flush-to-zero and
 /// denormals-are-zero off, and restores the caller's mode on exit. Render
 /// threads run with FTZ/DAZ on (Embree asks for it); bounds need gradual
