@@ -109,9 +109,7 @@ Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const shading:
   auto sp = geo::evaluate(shape, u, v);
   geo::bind_globals(ev, in, sp, u, v, u1 - u0, v1 - v0, {0, 0, 0});
   Box b;
-  try {
-    ev.run();
-  } catch (const tape::EvalError&) {
+  if (ev.try_run() != tape::EvalStatus::kOk) {
     for (int k = 0; k < 3; ++k) {
       b.lo[k] = -fp::kInf;
       b.hi[k] = fp::kInf;
@@ -167,14 +165,31 @@ Box Intersector::bound(double u0, double u1, double v0, double v1, std::array<do
   }
 }
 
-std::array<double, 3> Intersector::point(double u, double v, double du_width, double dv_width) {
+tape::Evaluator<Dual>& Intersector::bind_point(double u, double v, double du_width,
+                                               double dv_width) {
   tape::Evaluator<Dual>& ev = impl_->dual;
   Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
   auto sp = geo::evaluate(s_.shape, du, dv);
   geo::bind_globals(ev, impl_->dual_in, sp, du, dv, du_width, dv_width, {0, 0, 0});
-  ev.run();
+  return ev;
+}
+
+std::array<double, 3> Intersector::point_of(const tape::Evaluator<Dual>& ev) const {
   const auto& P = *impl_->dual_P;
   return {ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v};
+}
+
+std::optional<std::array<double, 3>> Intersector::try_point(double u, double v, double du_width,
+                                                            double dv_width) {
+  tape::Evaluator<Dual>& ev = bind_point(u, v, du_width, dv_width);
+  if (ev.try_run() != tape::EvalStatus::kOk) return std::nullopt;
+  return point_of(ev);
+}
+
+std::array<double, 3> Intersector::point(double u, double v, double du_width, double dv_width) {
+  tape::Evaluator<Dual>& ev = bind_point(u, v, du_width, dv_width);
+  ev.run();
+  return point_of(ev);
 }
 
 std::optional<std::array<double, 3>> Intersector::wall_normal(double u0, double u1, double v0,
@@ -189,17 +204,15 @@ std::optional<std::array<double, 3>> Intersector::wall_normal(double u0, double 
   auto uv = [&](int i, int j) {
     return std::array<double, 2>{u0 + (u1 - u0) * i / (kN - 1), v0 + (v1 - v0) * j / (kN - 1)};
   };
-  try {
-    for (int j = 0; j < kN; ++j)
-      for (int i = 0; i < kN; ++i) {
-        auto q = uv(i, j);
-        p[j * kN + i] = point(q[0], q[1], u1 - u0, v1 - v0);
-        for (double x : p[j * kN + i])
-          if (!std::isfinite(x)) return std::nullopt;
-      }
-  } catch (const tape::EvalError&) {
-    return std::nullopt;
-  }
+  for (int j = 0; j < kN; ++j)
+    for (int i = 0; i < kN; ++i) {
+      auto q = uv(i, j);
+      auto sample = try_point(q[0], q[1], u1 - u0, v1 - v0);
+      if (!sample) return std::nullopt;
+      p[j * kN + i] = *sample;
+      for (double x : p[j * kN + i])
+        if (!std::isfinite(x)) return std::nullopt;
+    }
   auto dist2 = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
     double s = 0;
     for (int k = 0; k < 3; ++k) s += (a[k] - b[k]) * (a[k] - b[k]);
@@ -275,13 +288,10 @@ std::optional<std::array<double, 3>> Intersector::wall_normal(double u0, double 
 }
 
 bool Intersector::nan_at(double u0, double u1, double v0, double v1) {
-  try {
-    // At the centre, with the cell's widths as du and dv, as Newton binds them.
-    auto p = point(0.5 * (u0 + u1), 0.5 * (v0 + v1), u1 - u0, v1 - v0);
-    return std::isnan(p[0]) || std::isnan(p[1]) || std::isnan(p[2]);
-  } catch (const tape::EvalError&) {
-    return false;  // a budget overrun says nothing of NaN: keep the hit
-  }
+  // At the centre, with the cell's widths as du and dv, as Newton binds them.
+  auto p = try_point(0.5 * (u0 + u1), 0.5 * (v0 + v1), u1 - u0, v1 - v0);
+  if (!p) return false;  // a budget overrun says nothing of NaN: keep the hit
+  return std::isnan((*p)[0]) || std::isnan((*p)[1]) || std::isnan((*p)[2]);
 }
 
 bool Intersector::jump_seen(double u0, double u1, double v0, double v1, double box_size,
@@ -291,16 +301,13 @@ bool Intersector::jump_seen(double u0, double u1, double v0, double v1, double b
   std::array<double, 3> lo{fp::kInf, fp::kInf, fp::kInf}, hi{-fp::kInf, -fp::kInf, -fp::kInf};
   for (int j = 0; j < kN; ++j)
     for (int i = 0; i < kN; ++i) {
-      std::array<double, 3> p;
-      try {
-        p = point(u0 + (u1 - u0) * i / (kN - 1), v0 + (v1 - v0) * j / (kN - 1), u1 - u0, v1 - v0);
-      } catch (const tape::EvalError&) {
-        return true;  // cannot tell: keep the wall
-      }
+      auto p =
+          try_point(u0 + (u1 - u0) * i / (kN - 1), v0 + (v1 - v0) * j / (kN - 1), u1 - u0, v1 - v0);
+      if (!p) return true;  // over budget, cannot tell: keep the wall
       for (int k = 0; k < 3; ++k) {
-        if (!std::isfinite(p[k])) return true;
-        lo[k] = std::min(lo[k], p[k]);
-        hi[k] = std::max(hi[k], p[k]);
+        if (!std::isfinite((*p)[k])) return true;
+        lo[k] = std::min(lo[k], (*p)[k]);
+        hi[k] = std::max(hi[k], (*p)[k]);
       }
     }
   double spread = 0.0;
@@ -320,11 +327,7 @@ bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double
     Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
     auto sp = geo::evaluate(s_.shape, du, dv);
     geo::bind_globals(ev, impl_->dual_in, sp, du, dv, u1 - u0, v1 - v0, {0, 0, 0});
-    try {
-      ev.run();
-    } catch (const tape::EvalError&) {
-      return false;
-    }
+    if (ev.try_run() != tape::EvalStatus::kOk) return false;
     double f[3], j[3][3];
     double scale = 0.0;
     for (int k = 0; k < 3; ++k) {

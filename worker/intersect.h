@@ -99,7 +99,11 @@ class Intersector {
   /// Any hit in (tmin, tmax): for shadow rays.
   bool occluded(const Ray& ray, IntersectStats& stats);
   /// The displaced point at (u, v): the bounding tape in Dual, with du and
-  /// dv (the shader's filter widths) bound to the given widths.
+  /// dv (the shader's filter widths) bound to the given widths; nullopt when
+  /// the shader ran past its instruction budget.
+  std::optional<std::array<double, 3>> try_point(double u, double v, double du_width = 0.0,
+                                                 double dv_width = 0.0);
+  /// The same, throwing tape::EvalError past the budget.
   std::array<double, 3> point(double u, double v, double du_width = 0.0, double dv_width = 0.0);
   /// Whether the displaced point at the cell's centre is NaN.
   bool nan_at(double u0, double u1, double v0, double v1);
@@ -118,6 +122,10 @@ class Intersector {
   struct Impl;
   Impl* impl_;
   std::optional<Hit> traverse(const Ray& ray, IntersectStats& stats, bool any);
+  /// The Dual evaluator with the globals of (u, v) bound, ready to run.
+  tape::Evaluator<Dual>& bind_point(double u, double v, double du_width, double dv_width);
+  /// P from the Dual evaluator after a run.
+  std::array<double, 3> point_of(const tape::Evaluator<Dual>& ev) const;
   bool refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h);
   const DisplacedSurface& s_;
 };

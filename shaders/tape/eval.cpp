@@ -51,36 +51,40 @@ void Evaluator<T>::set_input(std::string_view name, const T& value) {
 }
 
 template <class T>
-[[gnu::noinline, gnu::cold]] void Evaluator<T>::over_budget() const {
-  {
-    throw EvalError(opt_.shader_name + ": instruction budget of " +
-                    std::to_string(opt_.instruction_budget) + " exceeded (a runaway loop?)");
+[[gnu::noinline, gnu::cold]] void Evaluator<T>::throw_over_budget() const {
+  throw EvalError(opt_.shader_name + ": instruction budget of " +
+                  std::to_string(opt_.instruction_budget) + " exceeded (a runaway loop?)");
+}
+
+template <class T>
+EvalStatus Evaluator<T>::try_run() {
+  if constexpr (is_range_domain_v<T>) {
+    fp::RangeEvalScope scope;  // bounds need gradual underflow
+    return run_all();
+  } else {
+    return run_all();
   }
 }
 
 template <class T>
 void Evaluator<T>::run() {
-  if constexpr (is_range_domain_v<T>) {
-    fp::RangeEvalScope scope;  // bounds need gradual underflow
-    run_all();
-  } else {
-    run_all();
-  }
+  if (try_run() != EvalStatus::kOk) [[unlikely]]
+    throw_over_budget();
 }
 
 template <class T>
-void Evaluator<T>::run_all() {
+EvalStatus Evaluator<T>::run_all() {
   if constexpr (is_affine_form<T>::value && !std::is_same_v<T, ReducedAffine>) {
     AffineSymbols::reset();
     load_constants();  // non-point constants carry fresh symbols
   }
   ops_ = 0;
   acc_top_ = 0;
-  run_region(0, tape_.code.size());
+  return run_region(0, tape_.code.size()) ? EvalStatus::kOk : EvalStatus::kOverBudget;
 }
 
 template <class T>
-void Evaluator<T>::run_region(std::size_t pc, std::size_t end) {
+bool Evaluator<T>::run_region(std::size_t pc, std::size_t end) {
   const Instr* code = tape_.code.data();
   const double* imm = tape_.immediates.data();
   T* regs = regs_.data();
@@ -89,9 +93,13 @@ void Evaluator<T>::run_region(std::size_t pc, std::size_t end) {
     switch (in.op) {
       case Op::kIf:
         pc = run_if(pc);
+        if (pc == kStopped) [[unlikely]]
+          return false;
         continue;
       case Op::kLoop:
         pc = run_loop(pc);
+        if (pc == kStopped) [[unlikely]]
+          return false;
         continue;
       default:
         break;
@@ -105,16 +113,18 @@ void Evaluator<T>::run_region(std::size_t pc, std::size_t end) {
         compute<T>(in.op, regs[in.a], regs[in.b], regs[in.c], imm ? imm + in.imm : nullptr);
     ++pc;
   }
+  return true;
 }
 
 template <class T>
 std::size_t Evaluator<T>::run_if(std::size_t pc) {
   const Instr& h = tape_.code[pc];
-  charge(1);
+  if (!charge(1)) [[unlikely]]
+    return kStopped;
   std::size_t t0 = pc + 1, e0 = t0 + h.imm, p0 = e0 + h.b, end = p0 + h.c;
   Truth t = truth(regs_[h.a]);
-  if (t != Truth::kFalse) run_region(t0, e0);
-  if (t != Truth::kTrue) run_region(e0, p0);
+  if (t != Truth::kFalse && !run_region(t0, e0)) return kStopped;
+  if (t != Truth::kTrue && !run_region(e0, p0)) return kStopped;
   RangeFlags cf = flags_of(regs_[h.a]);
   for (std::size_t i = p0; i < end; ++i) {
     const Instr& p = tape_.code[i];
@@ -145,9 +155,11 @@ std::size_t Evaluator<T>::run_loop(std::size_t pc) {
   acc_top_ += nvars;
   bool have_exit = false;
   int undecided = 0;
+  // A stop past the budget leaves acc_top_ raised: the next run resets it.
   for (;;) {
-    charge(1);
-    run_region(cond0, body0);
+    if (!charge(1)) [[unlikely]]
+      return kStopped;
+    if (!run_region(cond0, body0)) return kStopped;
     Truth t = truth(regs_[h.a]);
     if (t != Truth::kTrue) {
       // Some (or all) executions leave the loop here: merge their state.
@@ -162,7 +174,7 @@ std::size_t Evaluator<T>::run_loop(std::size_t pc) {
         break;
       }
     }
-    run_region(body0, next0);
+    if (!run_region(body0, next0)) return kStopped;
     for (std::size_t i = 0; i < nvars; ++i) tmp[i] = regs_[tape_.code[next0 + i].a];
     for (std::size_t i = 0; i < nvars; ++i) regs_[tape_.code[next0 + i].dst] = tmp[i];
   }

@@ -6,7 +6,9 @@
 // is undecided keeps iterating and merges the state at every undecided test
 // into its exit state; past `loop_merge_cap` undecided iterations the loop
 // variables become unbounded (and flagged), so it never hangs. Every
-// evaluation has an instruction budget; running past it is an EvalError.
+// evaluation has an instruction budget; running past it is a status
+// (try_run) where callers branch on it, or an EvalError (run) where they
+// report it.
 #pragma once
 
 #include <cstdint>
@@ -29,6 +31,10 @@ class EvalError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// How a run ended: kOverBudget when it stopped past the instruction budget
+/// (its outputs then mean nothing).
+enum class EvalStatus { kOk, kOverBudget };
+
 template <class T>
 class Evaluator {
  public:
@@ -40,24 +46,33 @@ class Evaluator {
   void set_input(std::string_view name, const T& value);
 
   /// Runs the tape. For Affine this resets the fresh-symbol counter first
-  /// (inputs must use input symbols, ids below kFirstFreshSymbol).
+  /// (inputs must use input symbols, ids below kFirstFreshSymbol). Past the
+  /// instruction budget it stops and returns kOverBudget.
+  [[nodiscard]] EvalStatus try_run();
+  /// The same, throwing an EvalError that names the shader and the budget
+  /// past it.
   void run();
   const Tape& tape() const { return tape_; }
   /// Instructions executed by the last run().
   std::uint64_t ops() const { return ops_; }
 
  private:
+  /// What run_if and run_loop return instead of the next pc once the
+  /// budget is spent: every enclosing region stops at once.
+  static constexpr std::size_t kStopped = static_cast<std::size_t>(-1);
+
   void load_constants();
-  void run_all();
-  void run_region(std::size_t begin, std::size_t end);
+  EvalStatus run_all();
+  /// False when it stopped past the budget.
+  bool run_region(std::size_t begin, std::size_t end);
   std::size_t run_if(std::size_t pc);
   std::size_t run_loop(std::size_t pc);
-  void charge(std::uint64_t n) {
+  /// Counts n instructions; false once past the budget.
+  bool charge(std::uint64_t n) {
     ops_ += n;
-    if (ops_ > opt_.instruction_budget) [[unlikely]]
-      over_budget();
+    return ops_ <= opt_.instruction_budget;
   }
-  [[noreturn]] void over_budget() const;
+  [[noreturn]] void throw_over_budget() const;
 
   const Tape& tape_;
   EvalOptions opt_;

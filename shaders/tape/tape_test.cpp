@@ -162,6 +162,40 @@ TEST(Tape, RunawayLoopExceedsTheBudget) {
   }
 }
 
+/// A loop that never ends, nested in an if, with a small budget.
+Tape runaway_tape() {
+  Builder b;
+  Reg y = b.input("y");
+  b.begin_if(b.emit(Op::kLt, b.constant(0.0), y));
+  std::vector<Reg> w = b.begin_loop({y});
+  b.loop_condition(b.emit(Op::kLt, b.constant(0.0), w[0]));
+  b.end_loop({b.emit(Op::kAdd, w[0], b.constant(1.0))});
+  b.begin_else();
+  Reg out = b.end_if({{w[0], y}})[0];
+  b.set_output("y", {out});
+  return b.finish();
+}
+
+TEST(Tape, TryRunReportsTheBudgetAsAStatus) {
+  Tape t = runaway_tape();
+  EvalOptions opt;
+  opt.instruction_budget = 10000;
+  Evaluator<double> status_ev(t, opt), throwing_ev(t, opt);
+  status_ev.set_input("y", 1.0);
+  throwing_ev.set_input("y", 1.0);
+  EXPECT_EQ(status_ev.try_run(), EvalStatus::kOverBudget);
+  EXPECT_THROW(throwing_ev.run(), EvalError);
+  // Both stop at the same instruction.
+  EXPECT_EQ(status_ev.ops(), throwing_ev.ops());
+  EXPECT_EQ(status_ev.ops(), opt.instruction_budget + 1);
+  // The evaluator stays usable: a run that ends is kOk.
+  status_ev.set_input("y", -1.0);
+  EXPECT_EQ(status_ev.try_run(), EvalStatus::kOk);
+  Evaluator<Interval> range_ev(t, opt);
+  range_ev.set_input("y", Interval(1.0, 2.0));
+  EXPECT_EQ(range_ev.try_run(), EvalStatus::kOverBudget);
+}
+
 /// Every computing opcode, every domain: the range domains hold the double
 /// value at sampled points, and the point domains agree with double.
 template <class T>
