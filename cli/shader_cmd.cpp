@@ -1,3 +1,5 @@
+// `relief shader check|eval|bounds`: a shader compiled on its own, evaluated
+// at a point of a base shape (Dual) or bounded over a range of it.
 #include "cli/shader_cmd.h"
 
 #include <filesystem>
@@ -147,6 +149,11 @@ nlohmann::json bounds_in(const shading::CompiledShader& sh, const geo::ShapePara
           {"ops", ev.ops()}};
 }
 
+/// A triple output's value after a Dual run.
+Vec3<double> value_of(const tape::Evaluator<Dual>& ev, const std::vector<tape::Reg>& regs) {
+  return {ev.reg(regs[0]).v, ev.reg(regs[1]).v, ev.reg(regs[2]).v};
+}
+
 std::string fmt_vec(const nlohmann::json& a) {
   std::ostringstream s;
   s.precision(17);
@@ -188,15 +195,11 @@ int shader_eval(const ShaderToolOptions& o, std::ostream& out, std::ostream& err
     geo::SurfacePoint<Dual> sp = geo::evaluate(shape, du, dv);
     geo::bind_globals(ev, sp, du, dv, 1.0 / 64, 1.0 / 64, {0, 0, 0});
     ev.run();
-    const auto& P = *sh->hit.find_output("P");
-    const auto& N = *sh->hit.find_output("N");
-    double n[3] = {ev.reg(N[0]).v, ev.reg(N[1]).v, ev.reg(N[2]).v};
-    double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    if (len > 0) {
-      for (double& c : n) c /= len;
-    }
-    nlohmann::json j = {{"P", {ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v}},
-                        {"N", {n[0], n[1], n[2]}}};
+    Vec3<double> p = value_of(ev, *sh->hit.find_output("P"));
+    Vec3<double> n = value_of(ev, *sh->hit.find_output("N"));
+    double len = length(n);
+    if (len > 0) n = n / len;
+    nlohmann::json j = {{"P", {p.x, p.y, p.z}}, {"N", {n.x, n.y, n.z}}};
     if (o.json) {
       out << j.dump() << "\n";
     } else {

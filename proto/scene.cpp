@@ -353,8 +353,8 @@ std::optional<Scene> parse_scene(const std::string& text, const std::string& bas
             Reader tr(*tj, op + ".transform", errors);
             tr.vec3("translate", o.transform.translate);
             tr.vec3("scale", o.transform.scale);
-            for (double c : o.transform.scale) {
-              if (c == 0) tr.error("scale", "must not be 0");
+            for (int k = 0; k < 3; ++k) {
+              if (o.transform.scale[k] == 0) tr.error("scale", "must not be 0");
             }
             if (const json* rot = tr.get("rotate")) {
               if (!rot->is_array() || rot->size() != 4) {

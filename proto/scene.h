@@ -11,9 +11,13 @@
 #include <string>
 #include <vector>
 
+#include "shaders/range/transform.h"
+#include "shaders/range/vec3.h"
+
 namespace relief::scene {
 
-using Vec3 = std::array<double, 3>;
+/// Points, directions, scales and colors: the renderer's Vec3 in double.
+using Vec3 = relief::Vec3<double>;
 
 /// Hard limits: past them a scene is refused, not rendered slowly.
 struct Limits {
@@ -73,7 +77,7 @@ struct Transform {
   std::array<double, 4> rotate{0, 0, 0, 1};  ///< degrees, axis
   Vec3 scale{1, 1, 1};
   /// object-to-world, row-major 4x4: scale, then rotate, then translate
-  std::array<double, 16> matrix() const;
+  Matrix4 matrix() const;
 };
 
 struct Shape {

@@ -1,3 +1,5 @@
+// The box cache (cache.h): ray orders, the node encoding, and the pool's
+// allocation and eviction.
 #include "worker/cache.h"
 
 #include <algorithm>
@@ -72,8 +74,8 @@ void tile_order(RayOrder order, int w, int h, std::vector<std::pair<int, int>>& 
   }
 }
 
-CacheNode cache_node(const double lo[3], const double hi[3], bool discontinuous, bool split_u,
-                     bool maybe_nan) {
+CacheNode cache_node(const Vec3<double>& lo, const Vec3<double>& hi, bool discontinuous,
+                     bool split_u, bool maybe_nan) {
   CacheNode n;
   for (int k = 0; k < 3; ++k) {
     n.lo[k] = fp::to_float_down(lo[k]);

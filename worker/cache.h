@@ -21,6 +21,8 @@
 #include <utility>
 #include <vector>
 
+#include "shaders/range/vec3.h"
+
 namespace relief::render {
 
 enum class CachePolicy {
@@ -62,8 +64,8 @@ static_assert(sizeof(CacheNode) == 28, "a cache node is 28 bytes");
 
 /// A cell's node from its double bound: each end rounded outward to float
 /// (NaN widens to the whole line), with the flags; no children.
-CacheNode cache_node(const double lo[3], const double hi[3], bool discontinuous, bool split_u,
-                     bool maybe_nan = false);
+CacheNode cache_node(const Vec3<double>& lo, const Vec3<double>& hi, bool discontinuous,
+                     bool split_u, bool maybe_nan = false);
 
 struct CacheStats {
   std::uint64_t hits = 0;       ///< cell boxes read from the cache

@@ -26,7 +26,7 @@ TEST(Cache, NodeIsTwentyEightBytesAndRoundsOutward) {
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> uni(-10, 10);
   for (int i = 0; i < 10000; ++i) {
-    double lo[3], hi[3];
+    Vec3<double> lo, hi;
     for (int k = 0; k < 3; ++k) {
       lo[k] = uni(rng);
       hi[k] = lo[k] + std::fabs(uni(rng)) * 1e-6;
@@ -44,7 +44,7 @@ TEST(Cache, NodeIsTwentyEightBytesAndRoundsOutward) {
     EXPECT_EQ(n.maybe_nan(), bool(i & 4));
     EXPECT_EQ(n.word & CacheNode::kChildMask, 0u);
   }
-  double lo[3] = {std::nan(""), 1e300, -1e300}, hi[3] = {std::nan(""), 1e300, -1e300};
+  Vec3<double> lo{std::nan(""), 1e300, -1e300}, hi{std::nan(""), 1e300, -1e300};
   CacheNode n = cache_node(lo, hi, false, false);
   EXPECT_TRUE(std::isinf(n.lo[0]) && n.lo[0] < 0);
   EXPECT_TRUE(std::isinf(n.hi[0]) && n.hi[0] > 0);
@@ -77,7 +77,7 @@ TEST(Cache, TileOrdersVisitEveryPixelOnce) {
 }
 
 CacheNode leaf(float z) {
-  double lo[3] = {0, 0, z}, hi[3] = {1, 1, z};
+  Vec3<double> lo{0, 0, z}, hi{1, 1, z};
   return cache_node(lo, hi, false, true);
 }
 

@@ -1,3 +1,6 @@
+// The Embree adapter (embree_scene.h): user geometries for the objects'
+// boxes, triangle meshes for tessellated ones, and the callbacks that hand
+// each candidate object back to relief in double precision.
 #include "worker/embree_scene.h"
 
 #include <embree3/rtcore.h>
@@ -81,8 +84,6 @@ bool memory_monitor(void*, ssize_t bytes, bool) {
   return true;
 }
 
-}  // namespace
-
 /// Past this magnitude a box stays out of the BVH: Embree's float bounds and
 /// its surface-area sums would overflow (an unbounded box, e.g. from exp()
 /// overflowing or normalize() of a zero vector, would be dropped silently).
@@ -93,6 +94,8 @@ bool huge(const std::array<double, 6>& b) {
     if (!(std::fabs(x) <= kHuge)) return true;
   return false;
 }
+
+}  // namespace
 
 struct EmbreeScene::Impl {
   RTCDevice device = nullptr;
@@ -157,14 +160,13 @@ EmbreeScene::~EmbreeScene() {
 std::size_t EmbreeScene::bvh_bytes() const { return impl_->bytes; }
 
 namespace {
-void setup_ray(RTCRay& r, const std::array<double, 3>& o, const std::array<double, 3>& d,
-               double tmin, double tmax) {
-  r.org_x = static_cast<float>(o[0]);
-  r.org_y = static_cast<float>(o[1]);
-  r.org_z = static_cast<float>(o[2]);
-  r.dir_x = static_cast<float>(d[0]);
-  r.dir_y = static_cast<float>(d[1]);
-  r.dir_z = static_cast<float>(d[2]);
+void setup_ray(RTCRay& r, const Vec3<double>& o, const Vec3<double>& d, double tmin, double tmax) {
+  r.org_x = static_cast<float>(o.x);
+  r.org_y = static_cast<float>(o.y);
+  r.org_z = static_cast<float>(o.z);
+  r.dir_x = static_cast<float>(d.x);
+  r.dir_y = static_cast<float>(d.y);
+  r.dir_z = static_cast<float>(d.z);
   // The float ray only selects candidate boxes: widen its range so that its
   // rounding cannot drop one (relief intersects in double).
   r.tnear = std::max(0.0f, fp::to_float_down(tmin) * 0.999f);
@@ -176,9 +178,8 @@ void setup_ray(RTCRay& r, const std::array<double, 3>& o, const std::array<doubl
 }
 }  // namespace
 
-std::optional<BvhHit> EmbreeScene::intersect(const std::array<double, 3>& o,
-                                             const std::array<double, 3>& d, double tmin,
-                                             double tmax, SceneQuery& q) {
+std::optional<BvhHit> EmbreeScene::intersect(const Vec3<double>& o, const Vec3<double>& d,
+                                             double tmin, double tmax, SceneQuery& q) {
   Context ctx;
   rtcInitIntersectContext(&ctx.base);
   ctx.query = &q;
@@ -223,8 +224,8 @@ std::optional<BvhHit> EmbreeScene::intersect(const std::array<double, 3>& o,
   return h;
 }
 
-bool EmbreeScene::occluded(const std::array<double, 3>& o, const std::array<double, 3>& d,
-                           double tmin, double tmax, SceneQuery& q) {
+bool EmbreeScene::occluded(const Vec3<double>& o, const Vec3<double>& d, double tmin, double tmax,
+                           SceneQuery& q) {
   Context ctx;
   rtcInitIntersectContext(&ctx.base);
   ctx.query = &q;

@@ -4,8 +4,11 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <optional>
 #include <vector>
+
+#include "shaders/range/vec3.h"
 
 namespace relief::render {
 
@@ -46,10 +49,10 @@ class EmbreeScene {
   EmbreeScene& operator=(const EmbreeScene&) = delete;
 
   /// Closest hit along o + t d for t in (tmin, tmax).
-  std::optional<BvhHit> intersect(const std::array<double, 3>& o, const std::array<double, 3>& d,
-                                  double tmin, double tmax, SceneQuery& q);
-  bool occluded(const std::array<double, 3>& o, const std::array<double, 3>& d, double tmin,
-                double tmax, SceneQuery& q);
+  std::optional<BvhHit> intersect(const Vec3<double>& o, const Vec3<double>& d, double tmin,
+                                  double tmax, SceneQuery& q);
+  bool occluded(const Vec3<double>& o, const Vec3<double>& d, double tmin, double tmax,
+                SceneQuery& q);
   /// Bytes of BVH and mesh memory, from Embree's memory monitor.
   std::size_t bvh_bytes() const;
 

@@ -1,12 +1,25 @@
+// Direct intersection of a displaced surface (intersect.h): cell boxes from
+// the bounding tape, the traversal that visits them front to back, Newton
+// refinement of its leaves, and the sampling tests of the discontinuity
+// rule (jump_seen, wall_normal).
 #include "worker/intersect.h"
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <vector>
 
 #include "shaders/range/range.h"
 
 namespace relief::render {
+
+namespace {
+/// slab() widens each end by this much relative to it, so that rounding in
+/// the ray itself cannot lose a grazing box...
+constexpr double kSlabRelativeWidening = 0x1p-40;
+/// ...and by this much absolutely, for ends at or near zero.
+constexpr double kSlabAbsoluteWidening = 0x1p-1000;
+}  // namespace
 
 bool Box::unbounded() const {
   for (int k = 0; k < 3; ++k)
@@ -34,12 +47,12 @@ bool slab(const Ray& r, const Box& b, double& t0, double& t1) {
       if (o < b.lo[k] || o > b.hi[k]) return false;
       continue;
     }
-    // (box - o) / d, each end rounded outward; then widened by a relative
-    // 2^-40 so that rounding in the ray itself cannot lose a grazing box.
+    // (box - o) / d, each end rounded outward; then widened so that rounding
+    // in the ray itself cannot lose a grazing box.
     double a = (b.lo[k] - o) / d, c = (b.hi[k] - o) / d;
     double near = std::min(a, c), far = std::max(a, c);
-    near = near - (std::fabs(near) * 0x1p-40 + 0x1p-1000);
-    far = far + (std::fabs(far) * 0x1p-40 + 0x1p-1000);
+    near = near - (std::fabs(near) * kSlabRelativeWidening + kSlabAbsoluteWidening);
+    far = far + (std::fabs(far) * kSlabRelativeWidening + kSlabAbsoluteWidening);
     lo = std::max(lo, near);
     hi = std::min(hi, far);
     if (lo > hi) return false;
@@ -86,8 +99,9 @@ struct Intersector::Impl {
         dual_P(sh.bound.find_output("P")) {}
 };
 
-Intersector::Intersector(const DisplacedSurface& s) : impl_(new Impl(*s.shader)), s_(s) {}
-Intersector::~Intersector() { delete impl_; }
+Intersector::Intersector(const DisplacedSurface& s)
+    : impl_(std::make_unique<Impl>(*s.shader)), s_(s) {}
+Intersector::~Intersector() = default;
 
 void Intersector::set_cache(BoxCache* cache) {
   impl_->cache = cache && cache->enabled() ? cache : nullptr;
@@ -97,10 +111,21 @@ void Intersector::set_cache(BoxCache* cache) {
 CacheNode Intersector::node(double u0, double u1, double v0, double v1) {
   std::array<double, 2> w{};
   Box b = bound(u0, u1, v0, v1, &w);
-  return cache_node(b.lo.data(), b.hi.data(), b.discontinuous, w[0] >= w[1], b.maybe_nan);
+  return cache_node(b.lo, b.hi, b.discontinuous, w[0] >= w[1], b.maybe_nan);
 }
 
 namespace {
+/// The box of a cell whose evaluation ran past the budget: unbounded and
+/// flagged, split along its longer side.
+Box unbounded_box(double u0, double u1, double v0, double v1, std::array<double, 2>* split) {
+  Box b;
+  b.lo = Vec3<double>(-fp::kInf);
+  b.hi = Vec3<double>(fp::kInf);
+  b.discontinuous = true;
+  if (split) *split = {u1 - u0, v1 - v0};  // the longer side
+  return b;
+}
+
 template <class T>
 Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const shading::CompiledShader& sh,
              const geo::ShapeParams& shape, double u0, double u1, double v0, double v1,
@@ -108,16 +133,8 @@ Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const shading:
   T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
   auto sp = geo::evaluate(shape, u, v);
   geo::bind_globals(ev, in, sp, u, v, u1 - u0, v1 - v0, {0, 0, 0});
+  if (ev.try_run() != tape::EvalStatus::kOk) return unbounded_box(u0, u1, v0, v1, split);
   Box b;
-  if (ev.try_run() != tape::EvalStatus::kOk) {
-    for (int k = 0; k < 3; ++k) {
-      b.lo[k] = -fp::kInf;
-      b.hi[k] = fp::kInf;
-    }
-    b.discontinuous = true;
-    if (split) *split = {u1 - u0, v1 - v0};  // the longer side
-    return b;
-  }
   const auto& P = *sh.bound.find_output("P");
   double wu = 0.0, wv = 0.0;
   for (int k = 0; k < 3; ++k) {
@@ -174,159 +191,230 @@ tape::Evaluator<Dual>& Intersector::bind_point(double u, double v, double du_wid
   return ev;
 }
 
-std::array<double, 3> Intersector::point_of(const tape::Evaluator<Dual>& ev) const {
+Vec3<double> Intersector::point_of(const tape::Evaluator<Dual>& ev) const {
   const auto& P = *impl_->dual_P;
   return {ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v};
 }
 
-std::optional<std::array<double, 3>> Intersector::try_point(double u, double v, double du_width,
-                                                            double dv_width) {
+std::optional<Vec3<double>> Intersector::try_point(double u, double v, double du_width,
+                                                   double dv_width) {
   tape::Evaluator<Dual>& ev = bind_point(u, v, du_width, dv_width);
   if (ev.try_run() != tape::EvalStatus::kOk) return std::nullopt;
   return point_of(ev);
 }
 
-std::array<double, 3> Intersector::point(double u, double v, double du_width, double dv_width) {
+Vec3<double> Intersector::point(double u, double v, double du_width, double dv_width) {
   tape::Evaluator<Dual>& ev = bind_point(u, v, du_width, dv_width);
   ev.run();
   return point_of(ev);
 }
 
-std::optional<std::array<double, 3>> Intersector::wall_normal(double u0, double u1, double v0,
-                                                              double v1) {
-  // 5 x 5 points of the surface over the cell, split in two by 2-means (the
-  // two sides of the jump). The wall joins the sides: it contains the jump J
-  // between their centres and the world tangent T of the curve in parameter
-  // space that separates them (fitted through the midpoints of the sample
-  // pairs that straddle it). Its normal is T x J.
-  constexpr int kN = 5;
-  std::array<std::array<double, 3>, kN * kN> p;
-  auto uv = [&](int i, int j) {
-    return std::array<double, 2>{u0 + (u1 - u0) * i / (kN - 1), v0 + (v1 - v0) * j / (kN - 1)};
-  };
-  for (int j = 0; j < kN; ++j)
-    for (int i = 0; i < kN; ++i) {
-      auto q = uv(i, j);
-      auto sample = try_point(q[0], q[1], u1 - u0, v1 - v0);
-      if (!sample) return std::nullopt;
-      p[j * kN + i] = *sample;
-      for (double x : p[j * kN + i])
-        if (!std::isfinite(x)) return std::nullopt;
+namespace {
+/// The sampling tests (jump_seen, wall_normal) look at kGridSide x
+/// kGridSide points of the surface over the cell, corners included: enough
+/// to put samples on both sides of a jump through it.
+constexpr int kGridSide = 5;
+constexpr int kGridPoints = kGridSide * kGridSide;
+using GridPoints = std::array<Vec3<double>, kGridPoints>;
+/// Which side of the jump each grid point lies on (wall_normal).
+using GridSides = std::array<bool, kGridPoints>;
+
+/// Lloyd iterations of wall_normal's 2-means split: 25 points settle in few.
+constexpr int kTwoMeansIterations = 8;
+/// A wall normal shorter than this fraction of |tangent| |jump| comes from
+/// nearly parallel vectors: no direction.
+constexpr double kDegenerateWallNormal = 1e-9;
+/// jump_seen: a true jump spreads the samples over at least a quarter of
+/// the box (less twice the tolerance).
+constexpr double kJumpBoxPerSpread = 4.0;
+constexpr double kJumpBoxPerTolerance = 2.0;
+
+/// The parameters of grid point (i, j) of the cell.
+std::array<double, 2> grid_uv(double u0, double u1, double v0, double v1, int i, int j) {
+  return {u0 + (u1 - u0) * i / (kGridSide - 1), v0 + (v1 - v0) * j / (kGridSide - 1)};
+}
+
+/// The surface at the cell's grid points (row j, column i at j * kGridSide
+/// + i), with the cell's widths as du and dv; false, at the first one that
+/// runs over budget or is not finite.
+bool sample_grid(Intersector& is, double u0, double u1, double v0, double v1, GridPoints& p) {
+  for (int j = 0; j < kGridSide; ++j)
+    for (int i = 0; i < kGridSide; ++i) {
+      auto q = grid_uv(u0, u1, v0, v1, i, j);
+      auto sample = is.try_point(q[0], q[1], u1 - u0, v1 - v0);
+      if (!sample) return false;
+      for (int k = 0; k < 3; ++k)
+        if (!std::isfinite((*sample)[k])) return false;
+      p[j * kGridSide + i] = *sample;
     }
-  auto dist2 = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
-    double s = 0;
-    for (int k = 0; k < 3; ++k) s += (a[k] - b[k]) * (a[k] - b[k]);
-    return s;
-  };
-  // Seeds: the extremes along the axis of largest spread.
+  return true;
+}
+
+/// Splits the points in two by 2-means (the two sides of a jump), seeded
+/// with the extremes along the axis of largest spread; `centre_a` and
+/// `centre_b` are the sides' centres. False when a side comes out empty.
+bool split_two_means(const GridPoints& p, GridSides& side, Vec3<double>& centre_a,
+                     Vec3<double>& centre_b) {
   int axis = 0;
   double best = -1;
   std::array<int, 3> lo_i{}, hi_i{};
   for (int k = 0; k < 3; ++k) {
-    for (int n = 0; n < kN * kN; ++n) {
+    for (int n = 0; n < kGridPoints; ++n) {
       if (p[n][k] < p[lo_i[k]][k]) lo_i[k] = n;
       if (p[n][k] > p[hi_i[k]][k]) hi_i[k] = n;
     }
-    double e = p[hi_i[k]][k] - p[lo_i[k]][k];
-    if (e > best) best = e, axis = k;
+    double extent = p[hi_i[k]][k] - p[lo_i[k]][k];
+    if (extent > best) best = extent, axis = k;
   }
-  std::array<double, 3> ca = p[lo_i[axis]], cb = p[hi_i[axis]];
-  std::array<bool, kN * kN> side{};
-  for (int it = 0; it < 8; ++it) {
-    std::array<double, 3> sa{}, sb{};
-    int na = 0, nb = 0;
-    for (int n = 0; n < kN * kN; ++n) {
-      side[n] = dist2(p[n], cb) < dist2(p[n], ca);
-      for (int k = 0; k < 3; ++k) (side[n] ? sb : sa)[k] += p[n][k];
-      (side[n] ? nb : na)++;
+  centre_a = p[lo_i[axis]];
+  centre_b = p[hi_i[axis]];
+  for (int it = 0; it < kTwoMeansIterations; ++it) {
+    Vec3<double> sum_a, sum_b;
+    int count_a = 0, count_b = 0;
+    for (int n = 0; n < kGridPoints; ++n) {
+      side[n] = length_squared(p[n] - centre_b) < length_squared(p[n] - centre_a);
+      if (side[n]) {
+        sum_b = sum_b + p[n];
+        ++count_b;
+      } else {
+        sum_a = sum_a + p[n];
+        ++count_a;
+      }
     }
-    if (na == 0 || nb == 0) return std::nullopt;
-    for (int k = 0; k < 3; ++k) ca[k] = sa[k] / na, cb[k] = sb[k] / nb;
+    if (count_a == 0 || count_b == 0) return false;
+    centre_a = sum_a / double(count_a);
+    centre_b = sum_b / double(count_b);
   }
-  std::array<double, 3> J{cb[0] - ca[0], cb[1] - ca[1], cb[2] - ca[2]};
+  return true;
+}
+
+/// The direction, as an angle in the plane of (u lu, v lv), of the curve
+/// that separates the two sides: the principal direction of the midpoints
+/// of the grid neighbours on different sides. False with fewer than two.
+bool separating_angle(const GridSides& side, double u0, double u1, double v0, double v1, double lu,
+                      double lv, double& theta) {
+  std::array<std::array<double, 2>, 2 * kGridSide*(kGridSide - 1)> mid;
+  int mids = 0;
+  auto straddle = [&](int i0, int j0, int i1, int j1) {
+    if (side[j0 * kGridSide + i0] == side[j1 * kGridSide + i1]) return;
+    auto a = grid_uv(u0, u1, v0, v1, i0, j0), b = grid_uv(u0, u1, v0, v1, i1, j1);
+    mid[mids++] = {0.5 * (a[0] + b[0]) * lu, 0.5 * (a[1] + b[1]) * lv};
+  };
+  for (int j = 0; j < kGridSide; ++j)
+    for (int i = 0; i < kGridSide; ++i) {
+      if (i + 1 < kGridSide) straddle(i, j, i + 1, j);
+      if (j + 1 < kGridSide) straddle(i, j, i, j + 1);
+    }
+  if (mids < 2) return false;
+  double mean_x = 0, mean_y = 0;
+  for (int k = 0; k < mids; ++k) mean_x += mid[k][0], mean_y += mid[k][1];
+  mean_x /= mids, mean_y /= mids;
+  double sxx = 0, syy = 0, sxy = 0;
+  for (int k = 0; k < mids; ++k) {
+    sxx += (mid[k][0] - mean_x) * (mid[k][0] - mean_x);
+    syy += (mid[k][1] - mean_y) * (mid[k][1] - mean_y);
+    sxy += (mid[k][0] - mean_x) * (mid[k][1] - mean_y);
+  }
+  // Principal eigenvector of [[sxx, sxy], [sxy, syy]].
+  theta = 0.5 * std::atan2(2 * sxy, sxx - syy);
+  return true;
+}
+}  // namespace
+
+std::optional<Vec3<double>> Intersector::wall_normal(double u0, double u1, double v0, double v1) {
+  // The surface over the cell, split in two by 2-means (the two sides of the
+  // jump). The wall joins the sides: it contains the jump between their
+  // centres and the world tangent of the curve in parameter space that
+  // separates them (fitted through the midpoints of the sample pairs that
+  // straddle it). Its normal is tangent x jump.
+  GridPoints p;
+  GridSides side{};
+  Vec3<double> centre_a, centre_b;
+  if (!sample_grid(*this, u0, u1, v0, v1, p)) return std::nullopt;
+  if (!split_two_means(p, side, centre_a, centre_b)) return std::nullopt;
+  Vec3<double> jump = centre_b - centre_a;
   // The base surface's tangents at the centre map parameter directions to
   // world ones; the fit works in their lengths' units.
   auto sp = geo::evaluate(s_.shape, 0.5 * (u0 + u1), 0.5 * (v0 + v1));
-  double lu = std::sqrt(sp.dPdu.x * sp.dPdu.x + sp.dPdu.y * sp.dPdu.y + sp.dPdu.z * sp.dPdu.z);
-  double lv = std::sqrt(sp.dPdv.x * sp.dPdv.x + sp.dPdv.y * sp.dPdv.y + sp.dPdv.z * sp.dPdv.z);
+  double lu = length(sp.dPdu), lv = length(sp.dPdv);
   if (!(lu > 0) || !(lv > 0)) return std::nullopt;
-  // Midpoints of the straddling pairs, then their principal direction.
-  std::array<std::array<double, 2>, 2 * kN*(kN - 1)> m;
-  int nm = 0;
-  auto straddle = [&](int i0, int j0, int i1, int j1) {
-    if (side[j0 * kN + i0] == side[j1 * kN + i1]) return;
-    auto a = uv(i0, j0), b = uv(i1, j1);
-    m[nm++] = {0.5 * (a[0] + b[0]) * lu, 0.5 * (a[1] + b[1]) * lv};
-  };
-  for (int j = 0; j < kN; ++j)
-    for (int i = 0; i < kN; ++i) {
-      if (i + 1 < kN) straddle(i, j, i + 1, j);
-      if (j + 1 < kN) straddle(i, j, i, j + 1);
-    }
-  if (nm < 2) return std::nullopt;
-  double mx = 0, my = 0;
-  for (int k = 0; k < nm; ++k) mx += m[k][0], my += m[k][1];
-  mx /= nm, my /= nm;
-  double sxx = 0, syy = 0, sxy = 0;
-  for (int k = 0; k < nm; ++k) {
-    sxx += (m[k][0] - mx) * (m[k][0] - mx);
-    syy += (m[k][1] - my) * (m[k][1] - my);
-    sxy += (m[k][0] - mx) * (m[k][1] - my);
-  }
-  // Principal eigenvector of [[sxx, sxy], [sxy, syy]].
-  double theta = 0.5 * std::atan2(2 * sxy, sxx - syy);
+  double theta;
+  if (!separating_angle(side, u0, u1, v0, v1, lu, lv, theta)) return std::nullopt;
   double a = std::cos(theta) / lu, b = std::sin(theta) / lv;
-  std::array<double, 3> T{a * sp.dPdu.x + b * sp.dPdv.x, a * sp.dPdu.y + b * sp.dPdv.y,
-                          a * sp.dPdu.z + b * sp.dPdv.z};
-  std::array<double, 3> n{T[1] * J[2] - T[2] * J[1], T[2] * J[0] - T[0] * J[2],
-                          T[0] * J[1] - T[1] * J[0]};
-  double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-  double tl = std::sqrt(T[0] * T[0] + T[1] * T[1] + T[2] * T[2]);
-  double jl = std::sqrt(J[0] * J[0] + J[1] * J[1] + J[2] * J[2]);
-  if (!(len > 1e-9 * tl * jl) || !std::isfinite(len)) return std::nullopt;
-  return std::array<double, 3>{n[0] / len, n[1] / len, n[2] / len};
+  Vec3<double> tangent = a * sp.dPdu + b * sp.dPdv;
+  Vec3<double> n = cross(tangent, jump);
+  double len = length(n);
+  if (!(len > kDegenerateWallNormal * length(tangent) * length(jump)) || !std::isfinite(len))
+    return std::nullopt;
+  return n / len;
 }
 
 bool Intersector::nan_at(double u0, double u1, double v0, double v1) {
   // At the centre, with the cell's widths as du and dv, as Newton binds them.
   auto p = try_point(0.5 * (u0 + u1), 0.5 * (v0 + v1), u1 - u0, v1 - v0);
   if (!p) return false;  // a budget overrun says nothing of NaN: keep the hit
-  return std::isnan((*p)[0]) || std::isnan((*p)[1]) || std::isnan((*p)[2]);
+  return std::isnan(p->x) || std::isnan(p->y) || std::isnan(p->z);
 }
 
 bool Intersector::jump_seen(double u0, double u1, double v0, double v1, double box_size,
                             double tolerance) {
-  // 5 x 5 points of the surface, corners included.
-  constexpr int kN = 5;
-  std::array<double, 3> lo{fp::kInf, fp::kInf, fp::kInf}, hi{-fp::kInf, -fp::kInf, -fp::kInf};
-  for (int j = 0; j < kN; ++j)
-    for (int i = 0; i < kN; ++i) {
-      auto p =
-          try_point(u0 + (u1 - u0) * i / (kN - 1), v0 + (v1 - v0) * j / (kN - 1), u1 - u0, v1 - v0);
-      if (!p) return true;  // over budget, cannot tell: keep the wall
-      for (int k = 0; k < 3; ++k) {
-        if (!std::isfinite((*p)[k])) return true;
-        lo[k] = std::min(lo[k], (*p)[k]);
-        hi[k] = std::max(hi[k], (*p)[k]);
-      }
+  GridPoints p;
+  // Over budget or not finite somewhere: cannot tell, keep the wall.
+  if (!sample_grid(*this, u0, u1, v0, v1, p)) return true;
+  Vec3<double> lo(fp::kInf), hi(-fp::kInf);
+  for (const Vec3<double>& q : p)
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], q[k]);
+      hi[k] = std::max(hi[k], q[k]);
     }
   double spread = 0.0;
   for (int k = 0; k < 3; ++k) spread = std::max(spread, hi[k] - lo[k]);
-  return box_size <= 4.0 * spread + 2.0 * tolerance;
+  return box_size <= kJumpBoxPerSpread * spread + kJumpBoxPerTolerance * tolerance;
 }
+
+namespace {
+/// Newton's iterations before a leaf's hit counts as not converged.
+constexpr int kNewtonIterations = 12;
+/// Converged: the residual |F|_1 within kNewtonResidual (1 + |P|_inf), the
+/// last step in (u, v) below kNewtonStep.
+constexpr double kNewtonResidual = 1e-11;
+constexpr double kNewtonStep = 1e-10;
+/// A converged (u, v) this far outside [0, 1]^2 still counts as inside.
+constexpr double kDomainSlack = 1e-9;
+/// A refined hit's error bound: the last residual, times a safety factor,
+/// plus the rounding of P relative to its size.
+constexpr double kResidualSafety = 4;
+constexpr double kRelativeRounding = 1e-12;
+
+double det3(const double a[3][3]) {
+  return a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
+         a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+         a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+}
+
+/// x = J^-1 f by Cramer's rule; false when J is singular or not finite.
+bool solve3(const double j[3][3], const double f[3], double x[3]) {
+  double det = det3(j);
+  if (!std::isfinite(det) || det == 0.0) return false;
+  for (int c = 0; c < 3; ++c) {
+    double m[3][3];
+    for (int r = 0; r < 3; ++r)
+      for (int q = 0; q < 3; ++q) m[r][q] = q == c ? f[r] : j[r][q];
+    x[c] = det3(m) / det;
+  }
+  return true;
+}
+}  // namespace
 
 /// Newton on F(u, v, t) = P(u, v) - (o + t d) from the cell's centre; the hit
 /// is kept only if it converges inside the (slightly grown) cell.
 bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h) {
-  tape::Evaluator<Dual>& ev = impl_->dual;
   const auto& P = *impl_->dual_P;
   double u = 0.5 * (u0 + u1), v = 0.5 * (v0 + v1), t = h.t;
   bool converged = false;
   double last_residual = 0.0, last_scale = 0.0;
-  for (int it = 0; it < 12; ++it) {
-    Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
-    auto sp = geo::evaluate(s_.shape, du, dv);
-    geo::bind_globals(ev, impl_->dual_in, sp, du, dv, u1 - u0, v1 - v0, {0, 0, 0});
+  for (int it = 0; it < kNewtonIterations; ++it) {
+    tape::Evaluator<Dual>& ev = bind_point(u, v, u1 - u0, v1 - v0);
     if (ev.try_run() != tape::EvalStatus::kOk) return false;
     double f[3], j[3][3];
     double scale = 0.0;
@@ -338,29 +426,17 @@ bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double
       j[k][2] = -ray.d[k];
       scale = std::max(scale, std::fabs(p.v));
     }
-    // Solve J x = f by Cramer's rule.
-    auto det3 = [](double a[3][3]) {
-      return a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
-             a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
-             a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
-    };
-    double det = det3(j);
-    if (!std::isfinite(det) || det == 0.0) return false;
-    double x[3];
-    for (int c = 0; c < 3; ++c) {
-      double m[3][3];
-      for (int r = 0; r < 3; ++r)
-        for (int q = 0; q < 3; ++q) m[r][q] = q == c ? f[r] : j[r][q];
-      x[c] = det3(m) / det;
-    }
-    u -= x[0];
-    v -= x[1];
-    t -= x[2];
+    double step[3];
+    if (!solve3(j, f, step)) return false;
+    u -= step[0];
+    v -= step[1];
+    t -= step[2];
     if (!std::isfinite(u) || !std::isfinite(v) || !std::isfinite(t)) return false;
-    double err = std::fabs(f[0]) + std::fabs(f[1]) + std::fabs(f[2]);
-    last_residual = err;
+    double residual = std::fabs(f[0]) + std::fabs(f[1]) + std::fabs(f[2]);
+    last_residual = residual;
     last_scale = scale;
-    if (err <= 1e-11 * (1.0 + scale) && std::fabs(x[0]) + std::fabs(x[1]) < 1e-10) {
+    if (residual <= kNewtonResidual * (1.0 + scale) &&
+        std::fabs(step[0]) + std::fabs(step[1]) < kNewtonStep) {
       converged = true;
       break;
     }
@@ -370,13 +446,14 @@ bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double
   // on with tmax = t and any closer hit lies in a cell whose box starts
   // before t. Outside the parameter domain it is no hit of this surface.
   if (!converged) return false;
-  if (u < -1e-9 || u > 1 + 1e-9 || v < -1e-9 || v > 1 + 1e-9) return false;
+  if (u < -kDomainSlack || u > 1 + kDomainSlack || v < -kDomainSlack || v > 1 + kDomainSlack)
+    return false;
   if (t < ray.tmin || t > ray.tmax) return false;
   h.u = u;
   h.v = v;
   h.t = t;
   h.refined = true;
-  h.error = 4 * last_residual + 1e-12 * (1.0 + last_scale);
+  h.error = kResidualSafety * last_residual + kRelativeRounding * (1.0 + last_scale);
   return true;
 }
 
@@ -384,6 +461,13 @@ namespace {
 /// 8 binary splits: cells of 1/16 of the domain in each parameter. Deeper,
 /// the cells under an unbounded region multiply by 2 a level for every ray.
 constexpr int kUnboundedDepth = 8;
+/// The wall rule: a flagged box "stopped shrinking" when, two binary splits
+/// (one of each parameter) below its grandparent, its largest extent is
+/// still above this fraction of the grandparent's.
+constexpr double kStillShrinkRatio = 0.9;
+/// An unrefined leaf's error bound: its box's diagonal, at most sqrt(3)
+/// times its largest extent.
+constexpr double kBoxDiagonalPerSize = std::numbers::sqrt3;
 }  // namespace
 
 std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, bool any) {
@@ -394,7 +478,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
   // Every decision below reads the cell's node (float box, flags, split), be
   // it fetched from the cache or just evaluated: the image does not depend
   // on the cache.
-  auto set = [&](Cell& c, double u0, double u1, double v0, double v1, const CacheNode& n) {
+  auto load_cell = [&](Cell& c, double u0, double u1, double v0, double v1, const CacheNode& n) {
     c.u0 = u0;
     c.u1 = u1;
     c.v0 = v0;
@@ -414,18 +498,18 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
   std::optional<Hit> best;
   double best_limit = r.tmax;
   Cell root;
-  CacheNode rn;
+  CacheNode root_node;
   if (cache && impl_->root != kNone) {
-    rn = cache->node(impl_->root);
+    root_node = cache->node(impl_->root);
     ++stats.cache_hits;
   } else {
-    rn = node(0, 1, 0, 1);
+    root_node = node(0, 1, 0, 1);
     ++stats.range_evals;
     ++stats.cache_misses;
-    if (cache) impl_->root = cache->make_root(rn);
+    if (cache) impl_->root = cache->make_root(root_node);
   }
   root.node = cache ? impl_->root : kNone;
-  if (!set(root, 0, 1, 0, 1, rn)) return std::nullopt;
+  if (!load_cell(root, 0, 1, 0, 1, root_node)) return std::nullopt;
   root.parent_size = root.grand_size = fp::kInf;
   root.parent_flagged = false;
   root.depth = 0;
@@ -450,7 +534,8 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     // extent fixed; the others shrink as the cell does, and until they are
     // small the box's entry can lie far in front of the wall (with interval
     // bounds the nail's shaft came out as the square prism of coarse boxes).
-    bool wall = c.box.discontinuous && c.parent_flagged && size > 0.9 * c.grand_size &&
+    bool wall = c.box.discontinuous && c.parent_flagged &&
+                size > kStillShrinkRatio * c.grand_size &&
                 c.box.thickness() <= s_.tolerance_px * footprint;
     // A flag can be spurious: mod() jumps at every period, yet a function of
     // it may be continuous (the spike field's radius), and its bound then
@@ -471,7 +556,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       h.v = 0.5 * (c.v0 + c.v1);
       h.wall = wall && !small;
       if (h.wall) h.cell = {c.u0, c.u1, c.v0, c.v1};
-      h.error = std::sqrt(3.0) * size;  // until Newton refines it
+      h.error = kBoxDiagonalPerSize * size;  // until Newton refines it
       if (!h.wall) refine(r, c.u0, c.u1, c.v0, c.v1, h);
       if (spurious && !h.refined) {
         ++stats.spurious_walls;
@@ -509,18 +594,19 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     }
     // Split along the parameter whose coefficients widen the box most.
     bool split_u = c.split_u;
-    double mu = 0.5 * (c.u0 + c.u1), mv = 0.5 * (c.v0 + c.v1);
-    double au1 = split_u ? mu : c.u1, av1 = split_u ? c.v1 : mv;  // first child: low half
-    double du0 = split_u ? mu : c.u0, dv0 = split_u ? c.v0 : mv;  // second: high half
-    CacheNode na, nd;
-    std::uint32_t first = c.node != kNone ? cache->children(c.node) : kNone;
-    if (first != kNone) {
-      na = cache->node(first);
-      nd = cache->node(first + 1);
+    double mid_u = 0.5 * (c.u0 + c.u1), mid_v = 0.5 * (c.v0 + c.v1);
+    // The first child is the low half, the second the high half.
+    double low_u1 = split_u ? mid_u : c.u1, low_v1 = split_u ? c.v1 : mid_v;
+    double high_u0 = split_u ? mid_u : c.u0, high_v0 = split_u ? c.v0 : mid_v;
+    CacheNode low_node, high_node;
+    std::uint32_t children = c.node != kNone ? cache->children(c.node) : kNone;
+    if (children != kNone) {
+      low_node = cache->node(children);
+      high_node = cache->node(children + 1);
       stats.cache_hits += 2;
     } else {
-      na = node(c.u0, au1, c.v0, av1);
-      nd = node(du0, c.u1, dv0, c.v1);
+      low_node = node(c.u0, low_u1, c.v0, low_v1);
+      high_node = node(high_u0, c.u1, high_v0, c.v1);
       stats.range_evals += 2;
       stats.cache_misses += 2;
       // A cell within a few leaf sizes of its leaves is seldom shared by the
@@ -529,36 +615,36 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
         // The current ray's blocks are never evicted, so the handles on the
         // stack stay valid; checked all the same.
         if (cache->make_room()) {
-          for (Cell& s : stack)
-            if (s.node != kNone && !cache->live(s.node)) s.node = kNone;
+          for (Cell& pending : stack)
+            if (pending.node != kNone && !cache->live(pending.node)) pending.node = kNone;
           if (!cache->live(c.node)) c.node = kNone;
         }
-        if (c.node != kNone) first = cache->attach(c.node, na, nd);
+        if (c.node != kNone) children = cache->attach(c.node, low_node, high_node);
       }
     }
-    Cell a, d;
-    bool ha = set(a, c.u0, au1, c.v0, av1, na);
-    bool hd = set(d, du0, c.u1, dv0, c.v1, nd);
-    a.node = first;
-    d.node = first == kNone ? kNone : first + 1;
-    for (Cell* k : {&a, &d}) {
-      k->parent_size = size;
-      k->grand_size = c.parent_size;
-      k->parent_flagged = c.box.discontinuous;
-      k->depth = c.depth + 1;
+    Cell low, high;
+    bool ray_meets_low = load_cell(low, c.u0, low_u1, c.v0, low_v1, low_node);
+    bool ray_meets_high = load_cell(high, high_u0, c.u1, high_v0, c.v1, high_node);
+    low.node = children;
+    high.node = children == kNone ? kNone : children + 1;
+    for (Cell* child : {&low, &high}) {
+      child->parent_size = size;
+      child->grand_size = c.parent_size;
+      child->parent_flagged = c.box.discontinuous;
+      child->depth = c.depth + 1;
     }
-    if (ha && hd) {
-      if (a.t0 <= d.t0) {
-        stack.push_back(d);
-        stack.push_back(a);
+    if (ray_meets_low && ray_meets_high) {
+      if (low.t0 <= high.t0) {
+        stack.push_back(high);
+        stack.push_back(low);
       } else {
-        stack.push_back(a);
-        stack.push_back(d);
+        stack.push_back(low);
+        stack.push_back(high);
       }
-    } else if (ha) {
-      stack.push_back(a);
-    } else if (hd) {
-      stack.push_back(d);
+    } else if (ray_meets_low) {
+      stack.push_back(low);
+    } else if (ray_meets_high) {
+      stack.push_back(high);
     }
   }
   return best;

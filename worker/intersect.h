@@ -7,9 +7,11 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <optional>
 
 #include "shaders/compile/compile.h"
+#include "shaders/range/vec3.h"
 #include "shaders/tape/eval.h"
 #include "worker/cache.h"
 #include "worker/shape.h"
@@ -19,7 +21,7 @@ namespace relief::render {
 enum class BoundsDomain { kReducedAffine, kAffine, kInterval };
 
 struct Ray {
-  std::array<double, 3> o{}, d{};  ///< origin and direction (need not be unit)
+  Vec3<double> o, d;  ///< origin and direction (need not be unit)
   double tmin = 0.0, tmax = 1e300;
   /// World-space width of one pixel footprint at parameter t: f0 + f1 * t.
   /// Secondary rays carry the footprint of the primary ray that spawned them.
@@ -68,7 +70,7 @@ struct DisplacedSurface {
 
 /// An axis-aligned box, rounded outward, with the range flags of its cell.
 struct Box {
-  std::array<double, 3> lo{}, hi{};
+  Vec3<double> lo, hi;
   bool discontinuous = false;
   bool maybe_nan = false;  ///< the shader may be NaN somewhere in the cell
   bool unbounded() const;
@@ -101,10 +103,10 @@ class Intersector {
   /// The displaced point at (u, v): the bounding tape in Dual, with du and
   /// dv (the shader's filter widths) bound to the given widths; nullopt when
   /// the shader ran past its instruction budget.
-  std::optional<std::array<double, 3>> try_point(double u, double v, double du_width = 0.0,
-                                                 double dv_width = 0.0);
+  std::optional<Vec3<double>> try_point(double u, double v, double du_width = 0.0,
+                                        double dv_width = 0.0);
   /// The same, throwing tape::EvalError past the budget.
-  std::array<double, 3> point(double u, double v, double du_width = 0.0, double dv_width = 0.0);
+  Vec3<double> point(double u, double v, double du_width = 0.0, double dv_width = 0.0);
   /// Whether the displaced point at the cell's centre is NaN.
   bool nan_at(double u0, double u1, double v0, double v1);
   /// Whether points of the surface sampled in the cell spread over enough
@@ -113,19 +115,19 @@ class Intersector {
   /// The normal (object space, either orientation) of the wall a jump makes
   /// across the cell, from surface samples on its two sides; none when the
   /// samples show no clear jump.
-  std::optional<std::array<double, 3>> wall_normal(double u0, double u1, double v0, double v1);
+  std::optional<Vec3<double>> wall_normal(double u0, double u1, double v0, double v1);
   /// The cell's cache node: its bound rounded outward to float, with the
   /// discontinuity flag and the split direction (one range evaluation).
   CacheNode node(double u0, double u1, double v0, double v1);
 
  private:
   struct Impl;
-  Impl* impl_;
+  std::unique_ptr<Impl> impl_;
   std::optional<Hit> traverse(const Ray& ray, IntersectStats& stats, bool any);
   /// The Dual evaluator with the globals of (u, v) bound, ready to run.
   tape::Evaluator<Dual>& bind_point(double u, double v, double du_width, double dv_width);
   /// P from the Dual evaluator after a run.
-  std::array<double, 3> point_of(const tape::Evaluator<Dual>& ev) const;
+  Vec3<double> point_of(const tape::Evaluator<Dual>& ev) const;
   bool refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h);
   const DisplacedSurface& s_;
 };

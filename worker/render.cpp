@@ -22,7 +22,7 @@
 namespace relief::render {
 namespace {
 
-using V3 = std::array<double, 3>;
+using V3 = Vec3<double>;
 V3 sub(V3 a, V3 b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
 V3 add(V3 a, V3 b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
 V3 mul(V3 a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
@@ -153,7 +153,7 @@ struct ThreadState final : SceneQuery {
   IntersectStats stats;
   // The current ray, in world space, and the objects' data.
   const std::vector<ObjectData>* objs = nullptr;
-  std::array<double, 3> o{}, d{};
+  V3 o, d;
   double tmin = 1e-9, f0 = 0, f1 = 0;
   std::vector<Hit> last;                   ///< per object: its last hit
   std::vector<std::pair<int, int>> order;  ///< scratch: a tile's pixels in ray order
@@ -369,7 +369,7 @@ Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
         std::string where;
         for (int j = 0; j <= 16 && where.empty(); ++j)
           for (int k = 0; k <= 16 && where.empty(); ++k) {
-            std::array<double, 3> p{};
+            V3 p;
             try {
               p = ts->isect[i]->point(k / 16.0, j / 16.0, 1 / 16.0, 1 / 16.0);
             } catch (const tape::EvalError&) {

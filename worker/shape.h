@@ -17,7 +17,7 @@ struct ShapeParams {
   enum class Type { kPatch, kSphere, kDisk, kCylinder };
   Type type = Type::kPatch;
   /// patch corners in the order (0,0) (1,0) (0,1) (1,1)
-  std::array<std::array<double, 3>, 4> corners{{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}}};
+  std::array<Vec3<double>, 4> corners{{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}}};
   double radius = 1.0;
   double zmin = -1.0, zmax = 1.0;  ///< sphere and cylinder
   double height = 0.0;             ///< disk
@@ -30,8 +30,8 @@ struct SurfacePoint {
 };
 
 template <class T>
-Vec3<T> vconst(const std::array<double, 3>& a) {
-  return Vec3<T>(T(a[0]), T(a[1]), T(a[2]));
+Vec3<T> vconst(const Vec3<double>& a) {
+  return Vec3<T>(T(a.x), T(a.y), T(a.z));
 }
 
 /// The base surface at (u, v); N is normalize(dPdu x dPdv), except on the
@@ -134,7 +134,7 @@ struct GlobalInputs {
 /// I = P - E.
 template <class T>
 void bind_globals(tape::Evaluator<T>& ev, const GlobalInputs& in, const SurfacePoint<T>& sp,
-                  const T& u, const T& v, double du, double dv, const std::array<double, 3>& eye) {
+                  const T& u, const T& v, double du, double dv, const Vec3<double>& eye) {
   auto set = [&](tape::Reg r, const T& x) {
     if (r != tape::kNoReg) ev.reg(r) = x;
   };
@@ -160,7 +160,7 @@ void bind_globals(tape::Evaluator<T>& ev, const GlobalInputs& in, const SurfaceP
 /// The same, resolving the registers on the spot (for cold paths).
 template <class T>
 void bind_globals(tape::Evaluator<T>& ev, const SurfacePoint<T>& sp, const T& u, const T& v,
-                  double du, double dv, const std::array<double, 3>& eye) {
+                  double du, double dv, const Vec3<double>& eye) {
   bind_globals(ev, GlobalInputs(ev.tape()), sp, u, v, du, dv, eye);
 }
 

@@ -146,7 +146,7 @@ std::optional<ConstValue> fold_constant(const Expr& e) {
       if (!a) return std::nullopt;
       if (e.unary_op == UnaryOp::kNeg) {
         ConstValue r = *a;
-        for (double& c : r.v) c = -c;
+        r.v = -r.v;
         result = r;
       } else {
         result = scalar(a->v[0] == 0 ? 1.0 : 0.0, Type::kBool);
@@ -162,9 +162,12 @@ std::optional<ConstValue> fold_constant(const Expr& e) {
       Opt b = fold_constant(*e.operands[1]);
       if (!b) return std::nullopt;
       auto cmp = [&](bool v) { return scalar(v ? 1.0 : 0.0, Type::kBool); };
-      bool equal = a->type == Type::kString
-                       ? a->text == b->text
-                       : std::equal(a->v.begin(), a->v.begin() + width(a->type), b->v.begin());
+      auto same_components = [&] {
+        for (int i = 0; i < width(a->type); ++i)
+          if (a->v[i] != b->v[i]) return false;
+        return true;
+      };
+      bool equal = a->type == Type::kString ? a->text == b->text : same_components();
       switch (e.binary_op) {
         case BinaryOp::kAdd:
           result = componentwise(e.type, *a, *b, [](double p, double q) { return p + q; });
@@ -186,13 +189,12 @@ std::optional<ConstValue> fold_constant(const Expr& e) {
           result = scalar(rsl_mod(a->v[0], b->v[0]));
           break;
         case BinaryOp::kDot:
-          result = scalar(a->v[0] * b->v[0] + a->v[1] * b->v[1] + a->v[2] * b->v[2]);
+          result = scalar(dot(a->v, b->v));
           break;
         case BinaryOp::kCross: {
           ConstValue r;
           r.type = Type::kVector;
-          r.v = {a->v[1] * b->v[2] - a->v[2] * b->v[1], a->v[2] * b->v[0] - a->v[0] * b->v[2],
-                 a->v[0] * b->v[1] - a->v[1] * b->v[0]};
+          r.v = cross(a->v, b->v);
           result = r;
           break;
         }

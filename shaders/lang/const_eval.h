@@ -2,18 +2,18 @@
 // defaults for ShaderInfo, and a reference for the lowering's folder.
 #pragma once
 
-#include <array>
 #include <optional>
 #include <string>
 
 #include "shaders/lang/ast.h"
+#include "shaders/range/vec3.h"
 
 namespace relief::lang {
 
 /// A compile-time value: a float or bool (v[0]), a triple (v), or a string.
 struct ConstValue {
   Type type = Type::kFloat;
-  std::array<double, 3> v{};
+  Vec3<double> v;
   std::string text;
 
   bool operator==(const ConstValue&) const = default;

@@ -15,6 +15,8 @@ struct Vec3 {
   constexpr explicit Vec3(T s) : x(s), y(s), z(s) {}
   T& operator[](int i) { return i == 0 ? x : (i == 1 ? y : z); }
   const T& operator[](int i) const { return i == 0 ? x : (i == 1 ? y : z); }
+  /// Exact component-wise equality (point domains: constants, tests).
+  bool operator==(const Vec3&) const = default;
 };
 
 template <class T>
