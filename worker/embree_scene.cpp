@@ -105,11 +105,19 @@ struct EmbreeScene::Impl {
   /// the BVH, so that none is lost.
   std::vector<unsigned> always;
   std::size_t bytes = 0;
+
+  Impl() = default;
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
+  ~Impl() {
+    if (scene) rtcReleaseScene(scene);
+    if (device) rtcReleaseDevice(device);
+  }
 };
 
 EmbreeScene::EmbreeScene(const std::vector<std::array<double, 6>>& boxes,
                          const std::vector<const Mesh*>& meshes)
-    : impl_(new Impl) {
+    : impl_(std::make_unique<Impl>()) {
   impl_->device = rtcNewDevice(nullptr);
   if (!impl_->device) throw std::runtime_error("Embree: cannot create a device");
   std::size_t before = g_bytes.load();
@@ -151,11 +159,7 @@ EmbreeScene::EmbreeScene(const std::vector<std::array<double, 6>>& boxes,
   impl_->bytes = g_bytes.load() - before;
 }
 
-EmbreeScene::~EmbreeScene() {
-  if (impl_->scene) rtcReleaseScene(impl_->scene);
-  if (impl_->device) rtcReleaseDevice(impl_->device);
-  delete impl_;
-}
+EmbreeScene::~EmbreeScene() = default;
 
 std::size_t EmbreeScene::bvh_bytes() const { return impl_->bytes; }
 

@@ -58,7 +58,7 @@ class EmbreeScene {
 
  private:
   struct Impl;
-  Impl* impl_;
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace relief::render
