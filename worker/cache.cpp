@@ -188,6 +188,11 @@ bool BoxCache::is_protected(std::uint32_t block) const {
 
 void BoxCache::evict() {
   ++stats_.sweeps;
+  protect_recent_blocks();
+  drop_blocks(policy_ == CachePolicy::kClock ? clock_cut() : 0);
+}
+
+void BoxCache::protect_recent_blocks() {
   // The current ray's blocks are kept (its traversal stands on them), and
   // the previous ray's (the paper's policy; the next ray mostly retraces
   // it). Both sets are closed under ancestors: a ray reaches a block only
@@ -196,46 +201,49 @@ void BoxCache::evict() {
   keep_.insert(keep_.end(), prev_.begin(), prev_.end());
   std::sort(keep_.begin(), keep_.end());
   keep_.erase(std::unique(keep_.begin(), keep_.end()), keep_.end());
+}
 
-  // kClock: blocks not referenced since the last sweep go, then the deepest
+long long BoxCache::clock_cut() {
+  // Blocks not referenced since the last sweep go, then the deepest
   // referenced ones, until half the pool is free (so that sweeps, each
   // O(pool), are amortized over many allocations). Unreferenced, deeper
   // than D and unprotected are each inherited by a block's descendants, so
   // dropping a block with its subtree drops only blocks that qualify.
   std::uint32_t deepest = 0;
   std::uint64_t unreferenced = 0;
-  if (policy_ == CachePolicy::kClock) {
-    depth_count_.clear();
-    walk_.clear();
-    for (std::uint32_t r : roots_) walk_.push_back({r, 0});
-    while (!walk_.empty()) {
-      auto [b, d] = walk_.back();
-      walk_.pop_back();
-      for (int s = 0; s < 2; ++s) {
-        std::uint32_t c = blocks_[b].n[s].word & CacheNode::kChildMask;
-        if (!c) continue;
-        --c;
-        if (!is_protected(c)) {
-          if (!(blocks_[c].n[0].word & CacheNode::kReferenced)) {
-            ++unreferenced;
-            continue;  // its subtree is unreferenced too
-          }
-          if (depth_count_.size() <= d + 1) depth_count_.resize(d + 2, 0);
-          ++depth_count_[d + 1];
-          deepest = std::max(deepest, d + 1);
+  depth_count_.clear();
+  walk_.clear();
+  for (std::uint32_t r : roots_) walk_.push_back({r, 0});
+  while (!walk_.empty()) {
+    auto [b, d] = walk_.back();
+    walk_.pop_back();
+    for (int s = 0; s < 2; ++s) {
+      std::uint32_t c = blocks_[b].n[s].word & CacheNode::kChildMask;
+      if (!c) continue;
+      --c;
+      if (!is_protected(c)) {
+        if (!(blocks_[c].n[0].word & CacheNode::kReferenced)) {
+          ++unreferenced;
+          continue;  // its subtree is unreferenced too
         }
-        walk_.push_back({c, d + 1});
+        if (depth_count_.size() <= d + 1) depth_count_.resize(d + 2, 0);
+        ++depth_count_[d + 1];
+        deepest = std::max(deepest, d + 1);
       }
+      walk_.push_back({c, d + 1});
     }
   }
   std::uint64_t target = used_ > capacity_ / 2 ? used_ - capacity_ / 2 : 1;
   long long cut = deepest;  // referenced blocks deeper than this go
   std::uint64_t freed = unreferenced;
-  while (policy_ == CachePolicy::kClock && freed < target && cut > 0) {
+  while (freed < target && cut > 0) {
     freed += depth_count_[cut];
     --cut;
   }
+  return cut;
+}
 
+void BoxCache::drop_blocks(long long cut) {
   walk_.clear();
   for (std::uint32_t r : roots_) walk_.push_back({r, 0});
   while (!walk_.empty()) {

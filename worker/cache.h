@@ -120,7 +120,17 @@ class BoxCache {
   };
   std::uint32_t alloc();
   void release_subtree(std::uint32_t block);
+  /// One eviction pass: protect the recent rays' blocks, then drop.
   void evict();
+  /// keep_ := the blocks the current and the previous ray touched, sorted.
+  void protect_recent_blocks();
+  /// kClock: the depth past which referenced blocks go, so that with the
+  /// unreferenced ones about half the pool is freed.
+  long long clock_cut();
+  /// Drops every unprotected block (kClock: unreferenced, or referenced and
+  /// deeper than `cut`) with its subtree, and clears the reference bits of
+  /// the blocks that stay.
+  void drop_blocks(long long cut);
   bool is_protected(std::uint32_t block) const;
 
   long long limit_;
