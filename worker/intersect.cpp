@@ -21,42 +21,46 @@ constexpr double kSlabRelativeWidening = 0x1p-40;
 constexpr double kSlabAbsoluteWidening = 0x1p-1000;
 }  // namespace
 
+// Box and slab name the axes rather than loop over Vec3::operator[]: a
+// loop of three with a variable index does not unroll, and these run for
+// every box the traversal tests.
 bool Box::unbounded() const {
-  for (int k = 0; k < 3; ++k)
-    if (!std::isfinite(lo[k]) || !std::isfinite(hi[k])) return true;
-  return false;
+  return !std::isfinite(lo.x) || !std::isfinite(hi.x) || !std::isfinite(lo.y) ||
+         !std::isfinite(hi.y) || !std::isfinite(lo.z) || !std::isfinite(hi.z);
 }
 
 double Box::size() const {
-  double s = 0.0;
-  for (int k = 0; k < 3; ++k) s = std::max(s, hi[k] - lo[k]);
-  return s;
+  return std::max(std::max(std::max(0.0, hi.x - lo.x), hi.y - lo.y), hi.z - lo.z);
 }
 
 double Box::thickness() const {
-  double s = fp::kInf;
-  for (int k = 0; k < 3; ++k) s = std::min(s, hi[k] - lo[k]);
-  return s;
+  return std::min(std::min(std::min(fp::kInf, hi.x - lo.x), hi.y - lo.y), hi.z - lo.z);
 }
+
+namespace {
+/// One axis of the slab test: narrows [lo, hi] to where the ray, of origin
+/// o and direction d along the axis, is within [box_lo, box_hi]; false when
+/// it is empty.
+bool slab_axis(double o, double d, double box_lo, double box_hi, double& lo, double& hi) {
+  if (d == 0.0) return !(o < box_lo || o > box_hi);
+  // (box - o) / d, each end rounded outward; then widened so that rounding
+  // in the ray itself cannot lose a grazing box.
+  double a = (box_lo - o) / d, c = (box_hi - o) / d;
+  double near = std::min(a, c), far = std::max(a, c);
+  near = near - (std::fabs(near) * kSlabRelativeWidening + kSlabAbsoluteWidening);
+  far = far + (std::fabs(far) * kSlabRelativeWidening + kSlabAbsoluteWidening);
+  lo = std::max(lo, near);
+  hi = std::min(hi, far);
+  return !(lo > hi);
+}
+}  // namespace
 
 bool slab(const Ray& r, const Box& b, double& t0, double& t1) {
   double lo = r.tmin, hi = r.tmax;
-  for (int k = 0; k < 3; ++k) {
-    double o = r.o[k], d = r.d[k];
-    if (d == 0.0) {
-      if (o < b.lo[k] || o > b.hi[k]) return false;
-      continue;
-    }
-    // (box - o) / d, each end rounded outward; then widened so that rounding
-    // in the ray itself cannot lose a grazing box.
-    double a = (b.lo[k] - o) / d, c = (b.hi[k] - o) / d;
-    double near = std::min(a, c), far = std::max(a, c);
-    near = near - (std::fabs(near) * kSlabRelativeWidening + kSlabAbsoluteWidening);
-    far = far + (std::fabs(far) * kSlabRelativeWidening + kSlabAbsoluteWidening);
-    lo = std::max(lo, near);
-    hi = std::min(hi, far);
-    if (lo > hi) return false;
-  }
+  if (!slab_axis(r.o.x, r.d.x, b.lo.x, b.hi.x, lo, hi) ||
+      !slab_axis(r.o.y, r.d.y, b.lo.y, b.hi.y, lo, hi) ||
+      !slab_axis(r.o.z, r.d.z, b.lo.z, b.hi.z, lo, hi))
+    return false;
   t0 = lo;
   t1 = hi;
   return true;
@@ -483,10 +487,8 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     c.u1 = u1;
     c.v0 = v0;
     c.v1 = v1;
-    for (int k = 0; k < 3; ++k) {
-      c.box.lo[k] = n.lo[k];
-      c.box.hi[k] = n.hi[k];
-    }
+    c.box.lo = {n.lo[0], n.lo[1], n.lo[2]};
+    c.box.hi = {n.hi[0], n.hi[1], n.hi[2]};
     c.box.discontinuous = n.discontinuous();
     c.box.maybe_nan = n.maybe_nan();
     c.split_u = n.split_u();
