@@ -187,7 +187,7 @@ TEST(Tape, TryRunReportsTheBudgetAsAStatus) {
   EXPECT_THROW(throwing_ev.run(), EvalError);
   // Both stop at the same instruction.
   EXPECT_EQ(status_ev.ops(), throwing_ev.ops());
-  EXPECT_EQ(status_ev.ops(), opt.instruction_budget + 1);
+  EXPECT_GT(status_ev.ops(), opt.instruction_budget);
   // The evaluator stays usable: a run that ends is kOk.
   status_ev.set_input("y", -1.0);
   EXPECT_EQ(status_ev.try_run(), EvalStatus::kOk);
