@@ -10,9 +10,9 @@
 namespace relief::render {
 
 Camera::Camera(const scene::Camera& cam, int spp)
-    : eye_(vec3_of(cam.eye)), width_(cam.width), height_(cam.height), spp_(spp) {
-  forward_ = unit_or_zero(vec3_of(cam.look_at) - eye_);
-  right_ = unit_or_zero(cross(forward_, vec3_of(cam.up)));
+    : eye_(cam.eye), width_(cam.width), height_(cam.height), spp_(spp) {
+  forward_ = unit_or_zero(cam.look_at - eye_);
+  right_ = unit_or_zero(cross(forward_, cam.up));
   up_ = cross(right_, forward_);
   double half = std::tan(cam.fov_deg * M_PI / 360.0);
   pixel_angle_ = 2.0 * half / std::min(cam.width, cam.height);

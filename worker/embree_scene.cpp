@@ -1,3 +1,6 @@
+// The Embree adapter (embree_scene.h): user geometries for the objects'
+// boxes, triangle meshes for tessellated ones, and the callbacks that hand
+// each candidate object back to relief in double precision.
 #include "worker/embree_scene.h"
 
 #include <embree3/rtcore.h>
@@ -8,6 +11,8 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+
+#include "shaders/range/fp.h"
 
 namespace relief::render {
 
@@ -23,16 +28,6 @@ struct Context {
   bool hit;
 };
 
-float up(double x) {
-  float f = static_cast<float>(x);
-  return static_cast<double>(f) < x ? std::nextafter(f, std::numeric_limits<float>::infinity()) : f;
-}
-float down(double x) {
-  float f = static_cast<float>(x);
-  return static_cast<double>(f) > x ? std::nextafter(f, -std::numeric_limits<float>::infinity())
-                                    : f;
-}
-
 struct Geo {
   std::array<double, 6> box;
   unsigned id;
@@ -45,14 +40,12 @@ void bounds_fn(const RTCBoundsFunctionArguments* args) {
   const Geo* g = static_cast<const Geo*>(args->geometryUserPtr);
   RTCBounds* b = args->bounds_o;
   // Only boxes within kHuge reach the BVH (see EmbreeScene::Impl::always).
-  auto lo = [](double x) { return down(x); };
-  auto hi = [](double x) { return up(x); };
-  b->lower_x = lo(g->box[0]);
-  b->lower_y = lo(g->box[1]);
-  b->lower_z = lo(g->box[2]);
-  b->upper_x = hi(g->box[3]);
-  b->upper_y = hi(g->box[4]);
-  b->upper_z = hi(g->box[5]);
+  b->lower_x = fp::to_float_down(g->box[0]);
+  b->lower_y = fp::to_float_down(g->box[1]);
+  b->lower_z = fp::to_float_down(g->box[2]);
+  b->upper_x = fp::to_float_up(g->box[3]);
+  b->upper_y = fp::to_float_up(g->box[4]);
+  b->upper_z = fp::to_float_up(g->box[5]);
 }
 
 void intersect_fn(const RTCIntersectFunctionNArguments* args) {
@@ -68,7 +61,7 @@ void intersect_fn(const RTCIntersectFunctionNArguments* args) {
     ctx->best_t = *t;
     ctx->best_id = g->id;
     ctx->hit = true;
-    rh->ray.tfar = up(*t);  // culls only boxes that start beyond the hit
+    rh->ray.tfar = fp::to_float_up(*t);  // culls only boxes that start beyond the hit
     rh->hit.geomID = g->id;
     rh->hit.primID = 0;
   }
@@ -91,8 +84,6 @@ bool memory_monitor(void*, ssize_t bytes, bool) {
   return true;
 }
 
-}  // namespace
-
 /// Past this magnitude a box stays out of the BVH: Embree's float bounds and
 /// its surface-area sums would overflow (an unbounded box, e.g. from exp()
 /// overflowing or normalize() of a zero vector, would be dropped silently).
@@ -104,6 +95,8 @@ bool huge(const std::array<double, 6>& b) {
   return false;
 }
 
+}  // namespace
+
 struct EmbreeScene::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
@@ -112,11 +105,19 @@ struct EmbreeScene::Impl {
   /// the BVH, so that none is lost.
   std::vector<unsigned> always;
   std::size_t bytes = 0;
+
+  Impl() = default;
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
+  ~Impl() {
+    if (scene) rtcReleaseScene(scene);
+    if (device) rtcReleaseDevice(device);
+  }
 };
 
 EmbreeScene::EmbreeScene(const std::vector<std::array<double, 6>>& boxes,
                          const std::vector<const Mesh*>& meshes)
-    : impl_(new Impl) {
+    : impl_(std::make_unique<Impl>()) {
   impl_->device = rtcNewDevice(nullptr);
   if (!impl_->device) throw std::runtime_error("Embree: cannot create a device");
   std::size_t before = g_bytes.load();
@@ -158,27 +159,22 @@ EmbreeScene::EmbreeScene(const std::vector<std::array<double, 6>>& boxes,
   impl_->bytes = g_bytes.load() - before;
 }
 
-EmbreeScene::~EmbreeScene() {
-  if (impl_->scene) rtcReleaseScene(impl_->scene);
-  if (impl_->device) rtcReleaseDevice(impl_->device);
-  delete impl_;
-}
+EmbreeScene::~EmbreeScene() = default;
 
 std::size_t EmbreeScene::bvh_bytes() const { return impl_->bytes; }
 
 namespace {
-void setup_ray(RTCRay& r, const std::array<double, 3>& o, const std::array<double, 3>& d,
-               double tmin, double tmax) {
-  r.org_x = static_cast<float>(o[0]);
-  r.org_y = static_cast<float>(o[1]);
-  r.org_z = static_cast<float>(o[2]);
-  r.dir_x = static_cast<float>(d[0]);
-  r.dir_y = static_cast<float>(d[1]);
-  r.dir_z = static_cast<float>(d[2]);
+void setup_ray(RTCRay& r, const Vec3<double>& o, const Vec3<double>& d, double tmin, double tmax) {
+  r.org_x = static_cast<float>(o.x);
+  r.org_y = static_cast<float>(o.y);
+  r.org_z = static_cast<float>(o.z);
+  r.dir_x = static_cast<float>(d.x);
+  r.dir_y = static_cast<float>(d.y);
+  r.dir_z = static_cast<float>(d.z);
   // The float ray only selects candidate boxes: widen its range so that its
   // rounding cannot drop one (relief intersects in double).
-  r.tnear = std::max(0.0f, down(tmin) * 0.999f);
-  r.tfar = tmax >= 3e38 ? std::numeric_limits<float>::infinity() : up(tmax) * 1.001f;
+  r.tnear = std::max(0.0f, fp::to_float_down(tmin) * 0.999f);
+  r.tfar = tmax >= 3e38 ? std::numeric_limits<float>::infinity() : fp::to_float_up(tmax) * 1.001f;
   r.time = 0;
   r.mask = 0xffffffffu;
   r.id = 0;
@@ -186,9 +182,8 @@ void setup_ray(RTCRay& r, const std::array<double, 3>& o, const std::array<doubl
 }
 }  // namespace
 
-std::optional<BvhHit> EmbreeScene::intersect(const std::array<double, 3>& o,
-                                             const std::array<double, 3>& d, double tmin,
-                                             double tmax, SceneQuery& q) {
+std::optional<BvhHit> EmbreeScene::intersect(const Vec3<double>& o, const Vec3<double>& d,
+                                             double tmin, double tmax, SceneQuery& q) {
   Context ctx;
   rtcInitIntersectContext(&ctx.base);
   ctx.query = &q;
@@ -233,8 +228,8 @@ std::optional<BvhHit> EmbreeScene::intersect(const std::array<double, 3>& o,
   return h;
 }
 
-bool EmbreeScene::occluded(const std::array<double, 3>& o, const std::array<double, 3>& d,
-                           double tmin, double tmax, SceneQuery& q) {
+bool EmbreeScene::occluded(const Vec3<double>& o, const Vec3<double>& d, double tmin, double tmax,
+                           SceneQuery& q) {
   Context ctx;
   rtcInitIntersectContext(&ctx.base);
   ctx.query = &q;

@@ -32,13 +32,13 @@ SceneLights::SceneLights(const std::vector<scene::Light>& lights) {
   for (const scene::Light& l : lights) {
     Light light;
     light.kind = light_kind(l.type);
-    light.radiance = vec3_of(l.color) * l.intensity;
+    light.radiance = l.color * l.intensity;
     if (light.kind == LightKind::kAmbient) {
       ambient = ambient + light.radiance;
       continue;
     }
-    light.position = vec3_of(l.from);
-    light.direction = vec3_of(l.from) - vec3_of(l.to);
+    light.position = l.from;
+    light.direction = l.from - l.to;
     direct.push_back(light);
   }
 }

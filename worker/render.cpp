@@ -279,13 +279,9 @@ std::string nan_sample(Intersector& is) {
   for (int j = 0; j <= kNanSampleCells; ++j)
     for (int k = 0; k <= kNanSampleCells; ++k) {
       double u = k / double(kNanSampleCells), v = j / double(kNanSampleCells);
-      std::array<double, 3> p{};
-      try {
-        p = is.point(u, v, kStep, kStep);
-      } catch (const tape::EvalError&) {
-        continue;
-      }
-      if (std::isnan(p[0]) || std::isnan(p[1]) || std::isnan(p[2]))
+      const std::optional<Vec3<double>> p = is.try_point(u, v, kStep, kStep);
+      if (!p) continue;  // over the instruction budget: no answer here
+      if (std::isnan(p->x) || std::isnan(p->y) || std::isnan(p->z))
         return "u=" + std::to_string(u) + ", v=" + std::to_string(v);
     }
   return "";
@@ -642,7 +638,7 @@ Vec3<double> Renderer::Impl::surface_normal(ThreadState& ts, const Found& found)
   } else if (auto wall = hit.wall ? ts.isect[found.object]->wall_normal(hit.cell[0], hit.cell[1],
                                                                         hit.cell[2], hit.cell[3])
                                   : std::nullopt) {
-    object_normal = vec3_of(*wall);
+    object_normal = *wall;
   } else {
     object_normal = displacement_normal(ts, found);
   }

@@ -1,6 +1,6 @@
 // The renderer's vector helpers beyond shaders/range/vec3.h: the exact
 // normalization the renderer has always used (images depend on its rounding),
-// and the conversion from the std::array triples of older interfaces.
+// and the conversion of an indexable triple (a mesh's floats) to Vec3<double>.
 #pragma once
 
 #include <cmath>
@@ -17,7 +17,7 @@ inline Vec3<double> unit_or_zero(const Vec3<double>& a) {
   return length > 0 ? a * (1 / length) : a;
 }
 
-/// Any indexable triple (std::array<double, 3>, scene vectors) as a Vec3.
+/// Any indexable triple (three floats of a mesh array, say) as a Vec3<double>.
 template <class Triple>
 Vec3<double> vec3_of(const Triple& t) {
   return {t[0], t[1], t[2]};

@@ -159,7 +159,7 @@ Opt fold_unary(const Expr& e) {
   if (!a) return std::nullopt;
   if (e.unary_op == UnaryOp::kNeg) {
     ConstValue r = *a;
-    for (double& c : r.v) c = -c;
+    r.v = -r.v;
     return r;
   }
   return scalar(a->v[0] == 0 ? 1.0 : 0.0, Type::kBool);
@@ -174,9 +174,10 @@ Opt fold_divide(Type type, const ConstValue& a, const ConstValue& b) {
 }
 
 bool equal(const ConstValue& a, const ConstValue& b) {
-  return a.type == Type::kString
-             ? a.text == b.text
-             : std::equal(a.v.begin(), a.v.begin() + width(a.type), b.v.begin());
+  if (a.type == Type::kString) return a.text == b.text;
+  for (int i = 0; i < width(a.type); ++i)
+    if (a.v[i] != b.v[i]) return false;
+  return true;
 }
 
 /// a op b for two folded operands (&& and || have short-circuited already).
@@ -194,12 +195,11 @@ Opt fold_binary_op(const Expr& e, const ConstValue& a, const ConstValue& b) {
       if (b.v[0] == 0) return std::nullopt;
       return scalar(rsl_mod(a.v[0], b.v[0]));
     case BinaryOp::kDot:
-      return scalar(a.v[0] * b.v[0] + a.v[1] * b.v[1] + a.v[2] * b.v[2]);
+      return scalar(dot(a.v, b.v));
     case BinaryOp::kCross: {
       ConstValue r;
       r.type = Type::kVector;
-      r.v = {a.v[1] * b.v[2] - a.v[2] * b.v[1], a.v[2] * b.v[0] - a.v[0] * b.v[2],
-             a.v[0] * b.v[1] - a.v[1] * b.v[0]};
+      r.v = cross(a.v, b.v);
       return r;
     }
     case BinaryOp::kEq:
