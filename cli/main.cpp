@@ -31,14 +31,11 @@ CLI::App* add_render_command(CLI::App& app, relief::cli::RenderToolOptions& ro) 
   return rend;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"relief: direct ray tracing of procedural displacement"};
-  app.require_subcommand(1);
-  relief::cli::ShaderToolOptions o;
-  int rc = 0;
-
+/// `relief shader check|eval|bounds`: their flags into `o` (cli/shader_cmd.h).
+struct ShaderCommands {
+  CLI::App *check, *eval, *bounds;
+};
+ShaderCommands add_shader_commands(CLI::App& app, relief::cli::ShaderToolOptions& o) {
   CLI::App* shader = app.add_subcommand("shader", "compile and evaluate shaders");
   shader->require_subcommand(1);
   auto common = [&](CLI::App* c) {
@@ -55,67 +52,87 @@ int main(int argc, char** argv) {
     c->add_option("--thetamax", o.thetamax, "sweep in degrees");
     c->add_flag("--json", o.json, "print JSON");
   };
-  CLI::App* check = shader->add_subcommand("check", "check a shader; exit 1 on errors");
-  common(check);
-  CLI::App* eval = shader->add_subcommand("eval", "displaced P and N at (u, v)");
-  common(eval);
-  shaped(eval);
-  eval->add_option("--u", o.u, "u")->required();
-  eval->add_option("--v", o.v, "v")->required();
-  CLI::App* bounds = shader->add_subcommand("bounds", "box of the displaced P over a cell");
-  common(bounds);
-  shaped(bounds);
-  bounds->add_option("--u", o.u, "U0:U1")->required();
-  bounds->add_option("--v", o.v, "V0:V1")->required();
-  bounds->add_option("--domain", o.domain, "affine, reduced-affine (default) or interval");
+  ShaderCommands cmd{};
+  cmd.check = shader->add_subcommand("check", "check a shader; exit 1 on errors");
+  common(cmd.check);
+  cmd.eval = shader->add_subcommand("eval", "displaced P and N at (u, v)");
+  common(cmd.eval);
+  shaped(cmd.eval);
+  cmd.eval->add_option("--u", o.u, "u")->required();
+  cmd.eval->add_option("--v", o.v, "v")->required();
+  cmd.bounds = shader->add_subcommand("bounds", "box of the displaced P over a cell");
+  common(cmd.bounds);
+  shaped(cmd.bounds);
+  cmd.bounds->add_option("--u", o.u, "U0:U1")->required();
+  cmd.bounds->add_option("--v", o.v, "V0:V1")->required();
+  cmd.bounds->add_option("--domain", o.domain, "affine, reduced-affine (default) or interval");
+  return cmd;
+}
 
-  relief::cli::RenderToolOptions ro;
-  CLI::App* rend = add_render_command(app, ro);
-
-  // The farm: submit, status, fetch, cancel (cli/farm_cmd.h).
+/// The farm's commands and what they read (cli/farm_cmd.h).
+struct FarmCommands {
   relief::cli::FarmOptions fo;
   relief::cli::SubmitOptions so;
   std::string job_id, fetch_out, fetch_png;
+  CLI::App *submit = nullptr, *status = nullptr, *fetch = nullptr, *cancel = nullptr;
+};
+void add_farm_commands(CLI::App& app, FarmCommands& f) {
   auto farm = [&](CLI::App* c) {
-    c->add_option("--coordinator", fo.coordinator,
+    c->add_option("--coordinator", f.fo.coordinator,
                   "coordinator URL (default: env RELIEF_COORDINATOR or http://127.0.0.1:7878)");
-    c->add_option("--token", fo.token, "client token (default: env RELIEF_CLIENT_TOKEN)");
-    c->add_flag("-q,--quiet", fo.quiet, "no progress bar or messages");
+    c->add_option("--token", f.fo.token, "client token (default: env RELIEF_CLIENT_TOKEN)");
+    c->add_flag("-q,--quiet", f.fo.quiet, "no progress bar or messages");
   };
-  CLI::App* submit = app.add_subcommand("submit", "submit a scene to the farm; prints the job id");
-  farm(submit);
-  submit->add_option("scene", so.scene, "scene file (.json)")->required();
-  submit->add_flag("--wait", so.wait, "wait for the job, with a progress bar on a terminal");
-  submit->add_option("-o,--output", so.out, "when done, download the EXR here (implies --wait)");
-  submit->add_option("--png", so.png, "when done, download the PNG preview here (implies --wait)");
-  submit->add_option("--priority", so.priority, "higher runs first");
-  submit->add_option("--name", so.name, "job name for listings");
-  CLI::App* status = app.add_subcommand("status", "the farm's jobs, or one job");
-  farm(status);
-  status->add_option("job", job_id, "job id (default: list every job)");
-  status->add_flag("--json", fo.json, "print the coordinator's JSON");
-  CLI::App* fetch = app.add_subcommand("fetch", "download a job's image (partial while running)");
-  farm(fetch);
-  fetch->add_option("job", job_id, "job id")->required();
-  fetch->add_option("-o,--output", fetch_out, "output EXR");
-  fetch->add_option("--png", fetch_png, "output PNG preview");
-  CLI::App* cancel = app.add_subcommand("cancel", "cancel a job");
-  farm(cancel);
-  cancel->add_option("job", job_id, "job id")->required();
+  f.submit = app.add_subcommand("submit", "submit a scene to the farm; prints the job id");
+  farm(f.submit);
+  f.submit->add_option("scene", f.so.scene, "scene file (.json)")->required();
+  f.submit->add_flag("--wait", f.so.wait, "wait for the job, with a progress bar on a terminal");
+  f.submit->add_option("-o,--output", f.so.out,
+                       "when done, download the EXR here (implies --wait)");
+  f.submit->add_option("--png", f.so.png,
+                       "when done, download the PNG preview here (implies --wait)");
+  f.submit->add_option("--priority", f.so.priority, "higher runs first");
+  f.submit->add_option("--name", f.so.name, "job name for listings");
+  f.status = app.add_subcommand("status", "the farm's jobs, or one job");
+  farm(f.status);
+  f.status->add_option("job", f.job_id, "job id (default: list every job)");
+  f.status->add_flag("--json", f.fo.json, "print the coordinator's JSON");
+  f.fetch = app.add_subcommand("fetch", "download a job's image (partial while running)");
+  farm(f.fetch);
+  f.fetch->add_option("job", f.job_id, "job id")->required();
+  f.fetch->add_option("-o,--output", f.fetch_out, "output EXR");
+  f.fetch->add_option("--png", f.fetch_png, "output PNG preview");
+  f.cancel = app.add_subcommand("cancel", "cancel a job");
+  farm(f.cancel);
+  f.cancel->add_option("job", f.job_id, "job id")->required();
+}
 
+}  // namespace
+
+int main(int argc, char** argv) {
+  namespace cli = relief::cli;
+  CLI::App app{"relief: direct ray tracing of procedural displacement"};
+  app.require_subcommand(1);
+  cli::ShaderToolOptions o;
+  const ShaderCommands shader = add_shader_commands(app, o);
+  cli::RenderToolOptions ro;
+  CLI::App* rend = add_render_command(app, ro);
+  FarmCommands f;
+  add_farm_commands(app, f);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  if (check->parsed()) rc = relief::cli::shader_check(o, std::cout, std::cerr);
-  if (eval->parsed()) rc = relief::cli::shader_eval(o, std::cout, std::cerr);
-  if (bounds->parsed()) rc = relief::cli::shader_bounds(o, std::cout, std::cerr);
-  if (rend->parsed()) rc = relief::cli::render_command(ro, std::cout, std::cerr);
-  if (submit->parsed()) rc = relief::cli::submit_command(fo, so, std::cout, std::cerr);
-  if (status->parsed()) rc = relief::cli::status_command(fo, job_id, std::cout, std::cerr);
-  if (fetch->parsed())
-    rc = relief::cli::fetch_command(fo, job_id, fetch_out, fetch_png, std::cout, std::cerr);
-  if (cancel->parsed()) rc = relief::cli::cancel_command(fo, job_id, std::cout, std::cerr);
-  return rc;
+  std::ostream &out = std::cout, &err = std::cerr;
+  if (shader.check->parsed()) return cli::shader_check(o, out, err);
+  if (shader.eval->parsed()) return cli::shader_eval(o, out, err);
+  if (shader.bounds->parsed()) return cli::shader_bounds(o, out, err);
+  if (rend->parsed()) return cli::render_command(ro, out, err);
+  if (f.submit->parsed()) return cli::submit_command(f.fo, f.so, out, err);
+  if (f.status->parsed()) return cli::status_command(f.fo, f.job_id, out, err);
+  if (f.fetch->parsed())
+    return cli::fetch_command(f.fo, f.job_id, f.fetch_out, f.fetch_png, out, err);
+  if (f.cancel->parsed()) return cli::cancel_command(f.fo, f.job_id, out, err);
+  return 0;
 }

@@ -200,12 +200,9 @@ bool same_point(const Vec3& a, const Vec3& b) {
 /// A view the camera cannot be built from: look_at on the eye, or up along
 /// the view direction (their cross product is zero).
 void check_view(Reader& r, const Camera& c) {
-  Vec3 f{c.look_at[0] - c.eye[0], c.look_at[1] - c.eye[1], c.look_at[2] - c.eye[2]};
-  if (f[0] == 0 && f[1] == 0 && f[2] == 0) r.error("look_at", "must differ from eye");
-  const Vec3& u = c.up;
-  double cx = f[1] * u[2] - f[2] * u[1], cy = f[2] * u[0] - f[0] * u[2],
-         cz = f[0] * u[1] - f[1] * u[0];
-  if (cx == 0 && cy == 0 && cz == 0) r.error("up", "must not be parallel to the view direction");
+  const Vec3 f = c.look_at - c.eye;
+  if (f == Vec3{0, 0, 0}) r.error("look_at", "must differ from eye");
+  if (cross(f, c.up) == Vec3{0, 0, 0}) r.error("up", "must not be parallel to the view direction");
 }
 
 void read_camera(const json& j, Camera& c, std::vector<Error>& errors, const Limits& lim) {

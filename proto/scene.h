@@ -1,4 +1,4 @@
-// Scene format v1 (DESIGN.md section 7; docs/scene-format.md): loading and
+// Scene format v1 (docs/scene-format.md): loading and
 // validation. Every error names the JSON path of what is wrong, e.g.
 // "objects[2].shape.radius: must be > 0". Shader files named by `path` are
 // read relative to the scene file and kept as source, so a job can ship the

@@ -1,4 +1,4 @@
-// The bounding-box cache (DESIGN.md section 5; docs/cache.md): a tree of cell
+// The bounding-box cache (docs/cache.md): a tree of cell
 // boxes per displaced object, per render thread, in a pool of compact nodes
 // with a byte budget and an eviction policy.
 //
@@ -6,7 +6,7 @@
 // double range bound, and one 32-bit word that holds the index of its block
 // of children and four flags (discontinuous, split in u, referenced, may be
 // NaN). Our traversal splits one parameter per level
-// (the one whose affine coefficients widen the box most, DESIGN section 1),
+// (the one whose affine coefficients widen the box most, docs/render.md),
 // so a block holds the 2 children of a split, not the paper's 4; two levels
 // of this tree are one level of the paper's quadtree. Blocks are 56 bytes and
 // are the unit of allocation and eviction.
