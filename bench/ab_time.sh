@@ -29,17 +29,7 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
 scene_at() {  # scene -> the scene at $size with absolute shader paths
-  python3 - "scenes/$1.json" "$size" "$work/$1.json" <<'EOF'
-import json, os, sys
-scene, size, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
-s = json.load(open(scene))
-s["camera"]["width"] = s["camera"]["height"] = size
-base = os.path.dirname(os.path.abspath(scene))
-for sh in s.get("shaders", {}).values():
-    if isinstance(sh, dict) and "path" in sh:
-        sh["path"] = os.path.join(base, sh["path"])
-json.dump(s, open(out, "w"))
-EOF
+  python3 bench/scene_at.py "scenes/$1.json" "$size" "$work/$1.json"
   echo "$work/$1.json"
 }
 time_of() {  # bin scene-json flags... -> time_s

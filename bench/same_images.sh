@@ -48,17 +48,7 @@ render() {  # name scene [flags...]
   shift 2
   local json="$work/$name.json"
   # Same scene at the check's size; shader paths made absolute.
-  python3 - "$scene" "$size" "$json" <<'EOF'
-import json, os, sys
-scene, size, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
-s = json.load(open(scene))
-s["camera"]["width"] = s["camera"]["height"] = size
-base = os.path.dirname(os.path.abspath(scene))
-for sh in s.get("shaders", {}).values():
-    if isinstance(sh, dict) and "path" in sh:
-        sh["path"] = os.path.join(base, sh["path"])
-json.dump(s, open(out, "w"))
-EOF
+  python3 bench/scene_at.py "$scene" "$size" "$json"
   local exr="$work/$name.exr" stats="$work/$name.stats.json"
   if ! "$bin/relief" render "$json" -o "$exr" --stats "$stats" --threads 1 -q "$@" \
       2> "$work/$name.err"; then

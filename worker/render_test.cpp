@@ -10,24 +10,12 @@
 #include <cstdio>
 #include <cstring>
 
+#include "proto/test_scenes.h"
+
 namespace relief::render {
 namespace {
 
-scene::Scene small_scene(const char* displacement) {
-  std::string text = std::string(R"({
-    "camera": {"eye": [0, -3, 2], "look_at": [0, 0, 0], "up": [0, 0, 1], "fov_deg": 40,
-               "width": 48, "height": 40, "spp": 1},
-    "render": {"tile": 8},
-    "shaders": {"d": {"source": ")") +
-                     displacement + R"("}},
-    "lights": [{"type": "distant", "from": [1, -1, 2], "to": [0, 0, 0]}, {"type": "ambient", "intensity": 0.1}],
-    "objects": [{"shape": {"type": "sphere", "radius": 1}, "displacement": {"shader": "d"}}]
-  })";
-  std::vector<scene::Error> errs;
-  auto s = scene::parse_scene(text, "", errs);
-  EXPECT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
-  return *s;
-}
+using scene::test_scenes::small_scene;
 
 TEST(Render, BitIdenticalForAnyThreadCountAndCrop) {
   scene::Scene s = small_scene("displacement d() { P += 0.1 * snoise(P * 4) * normalize(N); }");
