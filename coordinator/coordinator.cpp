@@ -45,9 +45,8 @@ constexpr int kIdHexDigits = 16;
 /// /metrics counts a worker alive while it was seen within this many
 /// heartbeat intervals.
 constexpr std::int64_t kAliveHeartbeatIntervals = 9;
-/// A tile result carries the renderer's channels; Z is the fifth.
+/// A tile result carries the renderer's channels.
 constexpr int kResultChannels = image::Image::kChannels;
-constexpr int kDepthChannel = 4;
 constexpr double kMsPerSecond = 1000.0;
 
 std::int64_t system_ms() {
@@ -624,7 +623,7 @@ Assembled Coordinator::assemble(const std::string& id) {
   img.pixels.assign(static_cast<std::size_t>(img.width) * img.height * C, 0.0f);
   // Pixels no tile has covered yet: nothing hit (Z = +inf, A = 0), as the
   // renderer writes a miss.
-  for (std::size_t i = kDepthChannel; i < img.pixels.size(); i += C)
+  for (std::size_t i = image::Image::kDepth; i < img.pixels.size(); i += C)
     img.pixels[i] = std::numeric_limits<float>::infinity();
   std::vector<float> px;
   for (const TilePixels& p : pieces) {

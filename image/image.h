@@ -15,6 +15,8 @@ namespace relief::image {
 struct Image {
   int width = 0, height = 0;
   static constexpr int kChannels = 9;
+  /// Where A, Z, N.X (then N.Y, N.Z) and cost sit in a pixel (R G B are 0-2).
+  static constexpr int kAlpha = 3, kDepth = 4, kNormal = 5, kCost = 8;
   std::vector<float> pixels;  ///< width * height * kChannels
   float* at(int x, int y) { return &pixels[(static_cast<std::size_t>(y) * width + x) * kChannels]; }
   const float* at(int x, int y) const {

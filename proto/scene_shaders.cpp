@@ -47,10 +47,8 @@ shading::CompiledShader compile_ref(const Scene& s, const ShaderRef& ref, const 
   shading::CompileOptions co;
   co.lights = lights;
   for (const auto& [k, v] : ref.params) co.params[k] = shading::ParamValue{v.v, v.text};
-  shading::Matrix4 m;
-  std::copy(to_object.begin(), to_object.end(), m.begin());
-  co.to_space["object"] = m;
-  co.to_space["shader"] = m;
+  co.to_space["object"] = to_object;
+  co.to_space["shader"] = to_object;
   std::string file = "builtin.sl", source = fallback;
   if (!ref.shader.empty()) {
     const ShaderSource& src = s.shaders.at(ref.shader);

@@ -207,12 +207,6 @@ std::optional<Vec3<double>> Intersector::try_point(double u, double v, double du
   return point_of(ev);
 }
 
-Vec3<double> Intersector::point(double u, double v, double du_width, double dv_width) {
-  tape::Evaluator<Dual>& ev = bind_point(u, v, du_width, dv_width);
-  ev.run();
-  return point_of(ev);
-}
-
 namespace {
 /// The sampling tests (jump_seen, wall_normal) look at kGridSide x
 /// kGridSide points of the surface over the cell, corners included: enough
@@ -469,9 +463,6 @@ constexpr int kUnboundedDepth = 8;
 /// (one of each parameter) below its grandparent, its largest extent is
 /// still above this fraction of the grandparent's.
 constexpr double kStillShrinkRatio = 0.9;
-/// An unrefined leaf's error bound: its box's diagonal, at most sqrt(3)
-/// times its largest extent.
-constexpr double kBoxDiagonalPerSize = std::numbers::sqrt3;
 }  // namespace
 
 std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, bool any) {
@@ -558,7 +549,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       h.v = 0.5 * (c.v0 + c.v1);
       h.wall = wall && !small;
       if (h.wall) h.cell = {c.u0, c.u1, c.v0, c.v1};
-      h.error = kBoxDiagonalPerSize * size;  // until Newton refines it
+      h.error = kBoxDiagonalPerSide * size;  // until Newton refines it
       if (!h.wall) refine(r, c.u0, c.u1, c.v0, c.v1, h);
       if (spurious && !h.refined) {
         ++stats.spurious_walls;

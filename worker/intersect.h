@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <numbers>
 #include <optional>
 
 #include "shaders/compile/compile.h"
@@ -20,9 +21,15 @@ namespace relief::render {
 
 enum class BoundsDomain { kReducedAffine, kAffine, kInterval };
 
+/// No end: a ray that runs until it hits something (well past any scene).
+inline constexpr double kUnlimitedT = 1e300;
+/// A box's diagonal is at most sqrt(3) times its largest extent: an
+/// unrefined leaf's error bound, and the shadow offset's share of it.
+inline constexpr double kBoxDiagonalPerSide = std::numbers::sqrt3;
+
 struct Ray {
   Vec3<double> o, d;  ///< origin and direction (need not be unit)
-  double tmin = 0.0, tmax = 1e300;
+  double tmin = 0.0, tmax = kUnlimitedT;
   /// World-space width of one pixel footprint at parameter t: f0 + f1 * t.
   /// Secondary rays carry the footprint of the primary ray that spawned them.
   double footprint0 = 0.0, footprint1 = 1e-3;
@@ -105,8 +112,6 @@ class Intersector {
   /// the shader ran past its instruction budget.
   std::optional<Vec3<double>> try_point(double u, double v, double du_width = 0.0,
                                         double dv_width = 0.0);
-  /// The same, throwing tape::EvalError past the budget.
-  Vec3<double> point(double u, double v, double du_width = 0.0, double dv_width = 0.0);
   /// Whether the displaced point at the cell's centre is NaN.
   bool nan_at(double u0, double u1, double v0, double v1);
   /// Whether points of the surface sampled in the cell spread over enough

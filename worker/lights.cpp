@@ -3,6 +3,7 @@
 
 #include <algorithm>
 
+#include "worker/intersect.h"
 #include "worker/vector_math.h"
 
 namespace relief::render {
@@ -10,8 +11,6 @@ namespace {
 
 /// Keeps a point light at its own position finite (no 1/0).
 constexpr double kMinSquaredDistance = 1e-300;
-/// A distant light's shadow ray runs to infinity (well past any scene).
-constexpr double kUnlimitedT = 1e300;
 
 }  // namespace
 

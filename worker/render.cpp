@@ -38,8 +38,6 @@ constexpr double kRayTmin = 1e-9;
 /// A shadow ray's start moves off the surface by this much of |P| too (the
 /// rounding of P itself).
 constexpr double kShadowOffsetRelative = 1e-9;
-/// No end: a camera ray runs until it hits something.
-constexpr double kUnlimitedT = 1e300;
 /// The filter widths du, dv bound when the hit tape computes a hit's normal.
 constexpr double kHitFilterWidth = 1e-3;
 /// A world box is padded by this much of its coordinates' size: its corners
@@ -56,8 +54,6 @@ constexpr int kNanSampleCells = 16;
 constexpr int kMinTileSide = 8;
 /// ...until there are this many tiles per thread.
 constexpr int kTilesPerThread = 4;
-/// The image's channels (Image): R G B A, then these.
-constexpr int kAlphaChannel = 3, kDepthChannel = 4, kNormalChannel = 5, kCostChannel = 8;
 
 /// The surface tape's inputs and outputs, resolved once per object: shading
 /// a sample writes registers, it does not look names up.
@@ -171,10 +167,9 @@ struct Found {
 
 Ray ThreadState::object_ray(unsigned i, double tmax) const {
   const ObjectData& od = (*objs)[i];
-  Vec3<double> origin = od.to_object.point(ray.origin), dir = od.to_object.vector(ray.dir);
   Ray r;
-  r.o = {origin.x, origin.y, origin.z};
-  r.d = {dir.x, dir.y, dir.z};
+  r.o = od.to_object.point(ray.origin);
+  r.d = od.to_object.vector(ray.dir);
   r.tmin = tmin;
   r.tmax = tmax;
   r.footprint0 = ray.footprint0 / od.max_scale;
@@ -566,17 +561,17 @@ void Renderer::Impl::shade_pixel(ThreadState& ts, int x, int y, float* out) cons
     if (!found) continue;
     ShadedSample sample = shade_hit(ts, ray, *found);
     for (int c = 0; c < 3; ++c) acc[c] += sample.color[c];
-    acc[kAlphaChannel] += sample.alpha;
+    acc[Image::kAlpha] += sample.alpha;
     if (k == 0) {
-      out[kDepthChannel] = static_cast<float>(camera.depth(found->hit.t, ray.dir));
-      for (int c = 0; c < 3; ++c) out[kNormalChannel + c] = static_cast<float>(sample.normal[c]);
+      out[Image::kDepth] = static_cast<float>(camera.depth(found->hit.t, ray.dir));
+      for (int c = 0; c < 3; ++c) out[Image::kNormal + c] = static_cast<float>(sample.normal[c]);
     }
   }
   for (int c = 0; c < 4; ++c) out[c] = static_cast<float>(acc[c] / spp);
   // Nothing hit: an infinite depth.
-  if (out[kAlphaChannel] == 0.0f && out[kDepthChannel] == 0.0f)
-    out[kDepthChannel] = std::numeric_limits<float>::infinity();
-  out[kCostChannel] = static_cast<float>(ts.boxes_used() - boxes_before);
+  if (out[Image::kAlpha] == 0.0f && out[Image::kDepth] == 0.0f)
+    out[Image::kDepth] = std::numeric_limits<float>::infinity();
+  out[Image::kCost] = static_cast<float>(ts.boxes_used() - boxes_before);
 }
 
 /// The surface shader, in double, at a camera ray's hit: the hit's globals,
@@ -669,10 +664,8 @@ bool Renderer::Impl::shadowed(ThreadState& ts, const WorldRay& ray, const Found&
                               const Vec3<double>& P, const Vec3<double>& N, const Vec3<double>& L,
                               double tmax) const {
   const ObjectData& d = objs[found.object];
-  const double box_diagonal_per_side = std::sqrt(3.0);
   double fp0 = camera.footprint_at(found.hit.t, ray.dir);
-  double off = found.hit.error * d.max_scale +
-               box_diagonal_per_side * d.surface.tolerance_px * fp0 +
+  double off = found.hit.error * d.max_scale + kBoxDiagonalPerSide * d.surface.tolerance_px * fp0 +
                kShadowOffsetRelative * std::sqrt(dot(P, P));
   WorldRay shadow;
   shadow.origin = P + N * off;
@@ -685,9 +678,7 @@ bool Renderer::Impl::shadowed(ThreadState& ts, const WorldRay& ray, const Found&
 
 std::optional<Found> Renderer::Impl::closest_hit(ThreadState& ts, const WorldRay& ray) const {
   ts.ray = ray;
-  const Vec3<double>& o = ray.origin;
-  const Vec3<double>& dir = ray.dir;
-  auto h = bvh->intersect({o.x, o.y, o.z}, {dir.x, dir.y, dir.z}, ts.tmin, kUnlimitedT, ts);
+  auto h = bvh->intersect(ray.origin, ray.dir, ts.tmin, kUnlimitedT, ts);
   if (!h) return std::nullopt;
   if (!h->mesh) return Found{h->object, ts.last[h->object]};
   // A triangle: (u, v) interpolated from its vertices.
@@ -696,9 +687,7 @@ std::optional<Found> Renderer::Impl::closest_hit(ThreadState& ts, const WorldRay
 
 bool Renderer::Impl::any_hit(ThreadState& ts, const WorldRay& ray, double tmax) const {
   ts.ray = ray;
-  const Vec3<double>& o = ray.origin;
-  const Vec3<double>& dir = ray.dir;
-  return bvh->occluded({o.x, o.y, o.z}, {dir.x, dir.y, dir.z}, ts.tmin, tmax, ts);
+  return bvh->occluded(ray.origin, ray.dir, ts.tmin, tmax, ts);
 }
 
 Image Renderer::render(const std::optional<Region>& crop, RenderStats& stats,
