@@ -5,14 +5,14 @@ find_package(TBB REQUIRED)
 find_package(embree 3 REQUIRED)
 
 add_library(relief_render intersect.cpp cache.cpp analytic.cpp embree_scene.cpp render.cpp
-            camera.cpp lights.cpp tessellate.cpp)
+            camera.cpp lights.cpp tessellate.cpp cell_surface.cpp)
 add_library(relief::render ALIAS relief_render)
 target_include_directories(relief_render PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(relief_render PUBLIC relief::shaders relief::proto relief::image
                       PRIVATE TBB::tbb embree relief::warnings)
 
 if(RELIEF_BUILD_TESTS)
-  relief_add_test(render_test SOURCES intersect_test.cpp cache_test.cpp analytic_test.cpp scene_shaders_test.cpp render_test.cpp
+  relief_add_test(render_test SOURCES intersect_test.cpp cell_surface_test.cpp cache_test.cpp analytic_test.cpp scene_shaders_test.cpp render_test.cpp
     camera_test.cpp
     LIBS relief::render relief::proto OpenImageIO::OpenImageIO LABELS render)
   target_compile_definitions(render_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "shaders/range/range.h"
+#include "worker/cell_surface.h"
 
 namespace relief::render {
 
@@ -88,23 +89,29 @@ struct Intersector::Impl {
   /// need P and its parameter derivatives, never N (the shading normal is
   /// the renderer's, from the hit tape).
   tape::Evaluator<Dual> dual;
-  geo::GlobalInputs bound_in, dual_in;   ///< resolved once: binding is per cell
-  const std::vector<tape::Reg>* dual_P;  ///< P's registers in `dual`, resolved once
-  std::vector<Cell> stack;               ///< traversal scratch, reused by every ray
-  BoxCache* cache = nullptr;             ///< the thread's pool (not owned)
-  std::uint32_t root = BoxCache::kNone;  ///< this object's root node in it
-  Impl(const shading::CompiledShader& sh)
+  geo::GlobalInputs bound_in, dual_in;    ///< resolved once: binding is per cell
+  geo::CellSurface cell_surface;          ///< the base surface as the bounding tape reads it
+  geo::SurfaceNeeds dual_needs;           ///< what the Dual tape reads of it
+  const std::vector<tape::Reg>* bound_P;  ///< P's registers in the bounding tape
+  const std::vector<tape::Reg>* dual_P;   ///< P's registers in `dual`, resolved once
+  std::vector<Cell> stack;                ///< traversal scratch, reused by every ray
+  BoxCache* cache = nullptr;              ///< the thread's pool (not owned)
+  std::uint32_t root = BoxCache::kNone;   ///< this object's root node in it
+  Impl(const shading::CompiledShader& sh, const geo::ShapeParams& shape)
       : ra(sh.bound),
         af(sh.bound),
         iv(sh.bound),
         dual(sh.bound),
         bound_in(sh.bound),
         dual_in(sh.bound),
-        dual_P(sh.bound.find_output("P")) {}
+        cell_surface(shape, bound_in),
+        dual_needs(geo::needs_of(dual_in)),
+        bound_P(sh.bound.find_output("P")),
+        dual_P(bound_P) {}
 };
 
 Intersector::Intersector(const DisplacedSurface& s)
-    : impl_(std::make_unique<Impl>(*s.shader)), s_(s) {}
+    : impl_(std::make_unique<Impl>(*s.shader, s.shape)), s_(s) {}
 Intersector::~Intersector() = default;
 
 void Intersector::set_cache(BoxCache* cache) {
@@ -131,15 +138,14 @@ Box unbounded_box(double u0, double u1, double v0, double v1, std::array<double,
 }
 
 template <class T>
-Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const shading::CompiledShader& sh,
-             const geo::ShapeParams& shape, double u0, double u1, double v0, double v1,
+Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const geo::CellSurface& surface,
+             const std::vector<tape::Reg>& P, double u0, double u1, double v0, double v1,
              std::array<double, 2>* split) {
   T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
-  auto sp = geo::evaluate(shape, u, v);
+  auto sp = surface.at(u, v);
   geo::bind_globals(ev, in, sp, u, v, u1 - u0, v1 - v0, {0, 0, 0});
   if (ev.try_run() != tape::EvalStatus::kOk) return unbounded_box(u0, u1, v0, v1, split);
   Box b;
-  const auto& P = *sh.bound.find_output("P");
   double wu = 0.0, wv = 0.0;
   for (int k = 0; k < 3; ++k) {
     const T& p = ev.reg(P[k]);
@@ -178,11 +184,14 @@ Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const shading:
 Box Intersector::bound(double u0, double u1, double v0, double v1, std::array<double, 2>* split) {
   switch (s_.domain) {
     case BoundsDomain::kAffine:
-      return eval_box(impl_->af, impl_->bound_in, *s_.shader, s_.shape, u0, u1, v0, v1, split);
+      return eval_box(impl_->af, impl_->bound_in, impl_->cell_surface, *impl_->bound_P, u0, u1, v0,
+                      v1, split);
     case BoundsDomain::kInterval:
-      return eval_box(impl_->iv, impl_->bound_in, *s_.shader, s_.shape, u0, u1, v0, v1, split);
+      return eval_box(impl_->iv, impl_->bound_in, impl_->cell_surface, *impl_->bound_P, u0, u1, v0,
+                      v1, split);
     default:
-      return eval_box(impl_->ra, impl_->bound_in, *s_.shader, s_.shape, u0, u1, v0, v1, split);
+      return eval_box(impl_->ra, impl_->bound_in, impl_->cell_surface, *impl_->bound_P, u0, u1, v0,
+                      v1, split);
   }
 }
 
@@ -190,7 +199,7 @@ tape::Evaluator<Dual>& Intersector::bind_point(double u, double v, double du_wid
                                                double dv_width) {
   tape::Evaluator<Dual>& ev = impl_->dual;
   Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
-  auto sp = geo::evaluate(s_.shape, du, dv);
+  auto sp = geo::evaluate(s_.shape, du, dv, impl_->dual_needs);
   geo::bind_globals(ev, impl_->dual_in, sp, du, dv, du_width, dv_width, {0, 0, 0});
   return ev;
 }

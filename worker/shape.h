@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "shaders/range/range.h"
 #include "shaders/tape/eval.h"
@@ -34,10 +35,17 @@ Vec3<T> vconst(const Vec3<double>& a) {
   return Vec3<T>(T(a.x), T(a.y), T(a.z));
 }
 
+/// Which parts of the base surface a caller reads: the others are not
+/// computed (a range evaluation of dPdu and dPdv costs as much as P's).
+struct SurfaceNeeds {
+  bool P = true, N = true, dPdu = true, dPdv = true;
+};
+
 /// The base surface at (u, v); N is normalize(dPdu x dPdv), except on the
 /// quadrics where RenderMan's outward normal is taken from the geometry.
+/// What `needs` leaves out stays zero.
 template <class T>
-SurfacePoint<T> evaluate(const ShapeParams& s, const T& u, const T& v) {
+SurfacePoint<T> evaluate(const ShapeParams& s, const T& u, const T& v, SurfaceNeeds needs = {}) {
   SurfacePoint<T> sp;
   const double tmax = s.thetamax * M_PI / 180.0;
   switch (s.type) {
@@ -45,10 +53,10 @@ SurfacePoint<T> evaluate(const ShapeParams& s, const T& u, const T& v) {
       Vec3<T> p00 = vconst<T>(s.corners[0]), p10 = vconst<T>(s.corners[1]),
               p01 = vconst<T>(s.corners[2]), p11 = vconst<T>(s.corners[3]);
       T one_u = T(1.0) - u, one_v = T(1.0) - v;
-      sp.P = (p00 * one_u + p10 * u) * one_v + (p01 * one_u + p11 * u) * v;
-      sp.dPdu = (p10 - p00) * one_v + (p11 - p01) * v;
-      sp.dPdv = (p01 - p00) * one_u + (p11 - p10) * u;
-      sp.N = normalize(cross(sp.dPdu, sp.dPdv));
+      if (needs.P) sp.P = (p00 * one_u + p10 * u) * one_v + (p01 * one_u + p11 * u) * v;
+      if (needs.dPdu || needs.N) sp.dPdu = (p10 - p00) * one_v + (p11 - p01) * v;
+      if (needs.dPdv || needs.N) sp.dPdv = (p01 - p00) * one_u + (p11 - p10) * u;
+      if (needs.N) sp.N = normalize(cross(sp.dPdu, sp.dPdv));
       break;
     }
     case ShapeParams::Type::kSphere: {
@@ -58,11 +66,14 @@ SurfacePoint<T> evaluate(const ShapeParams& s, const T& u, const T& v) {
       T theta = u * tmax;
       T phi = T(pmin) + v * (pmax - pmin);
       T ct = cos(theta), st = sin(theta), cp = cos(phi), sphi = sin(phi);
-      sp.P = Vec3<T>(ct * cp * r, st * cp * r, sphi * r);
-      sp.N = Vec3<T>(ct * cp, st * cp, sphi);
-      sp.dPdu = Vec3<T>(-(st * cp) * (r * tmax), ct * cp * (r * tmax), T(0.0));
-      sp.dPdv = Vec3<T>(-(ct * sphi) * (r * (pmax - pmin)), -(st * sphi) * (r * (pmax - pmin)),
-                        cp * (r * (pmax - pmin)));
+      // P = r N: the products cos * cos are shared (P.x was (ct * cp) * r).
+      T ctcp = ct * cp, stcp = st * cp;
+      if (needs.P) sp.P = Vec3<T>(ctcp * r, stcp * r, sphi * r);
+      if (needs.N) sp.N = Vec3<T>(ctcp, stcp, sphi);
+      if (needs.dPdu) sp.dPdu = Vec3<T>(-stcp * (r * tmax), ctcp * (r * tmax), T(0.0));
+      if (needs.dPdv)
+        sp.dPdv = Vec3<T>(-(ct * sphi) * (r * (pmax - pmin)), -(st * sphi) * (r * (pmax - pmin)),
+                          cp * (r * (pmax - pmin)));
       break;
     }
     case ShapeParams::Type::kDisk: {
@@ -70,20 +81,20 @@ SurfacePoint<T> evaluate(const ShapeParams& s, const T& u, const T& v) {
       T theta = u * tmax;
       T ct = cos(theta), st = sin(theta);
       T rr = (T(1.0) - v) * r;
-      sp.P = Vec3<T>(ct * rr, st * rr, T(s.height));
-      sp.N = Vec3<T>(T(0.0), T(0.0), T(1.0));
-      sp.dPdu = Vec3<T>(-(st * rr) * tmax, ct * rr * tmax, T(0.0));
-      sp.dPdv = Vec3<T>(ct * -r, st * -r, T(0.0));
+      if (needs.P) sp.P = Vec3<T>(ct * rr, st * rr, T(s.height));
+      if (needs.N) sp.N = Vec3<T>(T(0.0), T(0.0), T(1.0));
+      if (needs.dPdu) sp.dPdu = Vec3<T>(-(st * rr) * tmax, ct * rr * tmax, T(0.0));
+      if (needs.dPdv) sp.dPdv = Vec3<T>(ct * -r, st * -r, T(0.0));
       break;
     }
     case ShapeParams::Type::kCylinder: {
       double r = s.radius;
       T theta = u * tmax;
       T ct = cos(theta), st = sin(theta);
-      sp.P = Vec3<T>(ct * r, st * r, T(s.zmin) + v * (s.zmax - s.zmin));
-      sp.N = Vec3<T>(ct, st, T(0.0));
-      sp.dPdu = Vec3<T>(-(st * r) * tmax, ct * r * tmax, T(0.0));
-      sp.dPdv = Vec3<T>(T(0.0), T(0.0), T(s.zmax - s.zmin));
+      if (needs.P) sp.P = Vec3<T>(ct * r, st * r, T(s.zmin) + v * (s.zmax - s.zmin));
+      if (needs.N) sp.N = Vec3<T>(ct, st, T(0.0));
+      if (needs.dPdu) sp.dPdu = Vec3<T>(-(st * r) * tmax, ct * r * tmax, T(0.0));
+      if (needs.dPdv) sp.dPdv = Vec3<T>(T(0.0), T(0.0), T(s.zmax - s.zmin));
       break;
     }
   }
@@ -118,14 +129,30 @@ struct GlobalInputs {
   std::array<std::array<tape::Reg, 3>, kTriples> triple;
   std::array<tape::Reg, kScalars> scalar;
 
+  /// An input the tape declares but never reads (dead code elimination
+  /// leaves the declarations) resolves to kNoReg too: nothing binds it.
   explicit GlobalInputs(const tape::Tape& t) {
     static const char* kTripleNames[] = {"P", "N", "Ng", "dPdu", "dPdv", "E", "I"};
     static const char* kScalarNames[] = {"u", "v", "s", "t", "du", "dv"};
     static const char* kAxes[] = {".x", ".y", ".z"};
+    std::vector<bool> read(t.num_regs, false);
+    auto mark = [&](tape::Reg r) {
+      if (r != tape::kNoReg && r < read.size()) read[r] = true;
+    };
+    for (const tape::Instr& i : t.code) {
+      mark(i.a);
+      mark(i.b);
+      mark(i.c);
+    }
+    for (const auto& out : t.outputs)
+      for (tape::Reg r : out.second) mark(r);
+    auto find = [&](const std::string& name) {
+      tape::Reg r = t.find_input(name);
+      return r != tape::kNoReg && r < read.size() && read[r] ? r : tape::kNoReg;
+    };
     for (int i = 0; i < kTriples; ++i)
-      for (int c = 0; c < 3; ++c)
-        triple[i][c] = t.find_input(std::string(kTripleNames[i]) + kAxes[c]);
-    for (int i = 0; i < kScalars; ++i) scalar[i] = t.find_input(kScalarNames[i]);
+      for (int c = 0; c < 3; ++c) triple[i][c] = find(std::string(kTripleNames[i]) + kAxes[c]);
+    for (int i = 0; i < kScalars; ++i) scalar[i] = find(kScalarNames[i]);
   }
 };
 

@@ -42,6 +42,11 @@ struct CompileOptions {
   int lights = 0;
   /// Largest tape the lowering may emit (inlining can blow up).
   std::size_t max_instructions = 200000;
+  /// The caller binds N of unit length to a displacement shader (every base
+  /// shape of the renderer does): normalize(N) of the unchanged global then
+  /// lowers to N itself, 9 instructions less, and under ranges no
+  /// widening by a second normalization.
+  bool unit_normal = false;
 };
 
 struct CompiledShader {

@@ -191,6 +191,35 @@ TEST(Compile, BoundingTapeIsShorterAndGivesTheSameP) {
     }
 }
 
+TEST(Compile, UnitNormalDropsTheNormalizationOfTheUnchangedN) {
+  const std::string src = "displacement d(float Km = 0.1) { P += Km * normalize(N); }";
+  CompileOptions unit;
+  unit.unit_normal = true;
+  CompiledShader plain = compile_or_die("d.sl", src), lean = compile_or_die("d.sl", src, unit);
+  // |N|^2 (3 squares, 2 sums), its inverse square root and 3 products.
+  EXPECT_EQ(lean.bound.length() + 9, plain.bound.length());
+  geo::ShapeParams sphere;
+  sphere.type = geo::ShapeParams::Type::kSphere;
+  tape::Evaluator<double> a(plain.bound), b(lean.bound);
+  for (double u : {0.1, 0.6})
+    for (double v : {0.3, 0.8}) {
+      auto pa = displaced<double>(a, plain.bound, sphere, u, u, v, v);
+      auto pb = displaced<double>(b, lean.bound, sphere, u, u, v, v);
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(pa[k], pb[k], 1e-15);
+    }
+  // A changed N, or any other vector, is still normalized.
+  for (const char* other : {"displacement d() { N = N * 2; P += normalize(N); }",
+                            "displacement d() { P += normalize(N * 2); }",
+                            "displacement d() { P += normalize(dPdu); }"}) {
+    CompiledShader p = compile_or_die("d.sl", other), l = compile_or_die("d.sl", other, unit);
+    EXPECT_EQ(p.bound.length(), l.bound.length()) << other;
+  }
+  // Only displacement shaders get a unit N from the shape.
+  const std::string surface = "surface s() { Ci = xcomp(normalize(N)); }";
+  EXPECT_EQ(compile_or_die("s.sl", surface).shade.length(),
+            compile_or_die("s.sl", surface, unit).shade.length());
+}
+
 TEST(Compile, DualDerivativesMatchCentralDifferences) {
   for (const StockCase& c : kStock) {
     CompiledShader sh = stock(c.file);

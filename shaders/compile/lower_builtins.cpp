@@ -266,7 +266,12 @@ Value Lowerer::length_call(const Expr&, const std::vector<Value>& a) {
   return scalar(op(Op::kSqrt, length_sq(a[0])));
 }
 
-Value Lowerer::normalize_call(const Expr&, const std::vector<Value>& a) { return normalize(a[0]); }
+Value Lowerer::normalize_call(const Expr&, const std::vector<Value>& a) {
+  if (opt_.unit_normal && prog_.info.kind == lang::ShaderKind::kDisplacement &&
+      is_global_input(a[0], "N"))
+    return a[0];
+  return normalize(a[0]);
+}
 
 Value Lowerer::distance(const Expr&, const std::vector<Value>& a) {
   return scalar(op(Op::kSqrt, length_sq(map2(Op::kSub, a[0], a[1]))));

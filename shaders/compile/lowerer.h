@@ -330,6 +330,15 @@ class Lowerer {
     inputs_[name] = r;
     return r;
   }
+  /// Whether v is the shader's input `base` (a triple) unchanged.
+  bool is_global_input(const Value& v, const std::string& base) const {
+    if (v.r.size() != 3) return false;
+    for (int c = 0; c < 3; ++c) {
+      auto it = inputs_.find(component_name(base, c));
+      if (it == inputs_.end() || it->second != v.r[c]) return false;
+    }
+    return true;
+  }
   /// The input value of a global, by its name in the language.
   Value global_input(const lang::GlobalInfo& g) {
     std::string name(g.name);

@@ -1,0 +1,59 @@
+// The base surface over a cell, in the bounding domains, computed only as far
+// as the bounding tape reads it and, where the shape allows, in its exact
+// form. A bilinear patch is exactly A + B e_u + C e_v + D e_u e_v over a cell
+// (e_u, e_v in [-1, 1]): in reduced affine arithmetic that is one form per
+// axis with |D| as its error, instead of the generic evaluation's 42 products
+// of forms. A flat parallelogram's normal is the same on every cell and is
+// bounded once. Everything else goes through geo::evaluate.
+#pragma once
+
+#include <array>
+#include <optional>
+
+#include "worker/shape.h"
+
+namespace relief::geo {
+
+/// What a tape reads of the base surface (bind_globals binds Ng from N).
+SurfaceNeeds needs_of(const GlobalInputs& in);
+
+class CellSurface {
+ public:
+  CellSurface(const ShapeParams& shape, const GlobalInputs& in);
+
+  /// The surface over the cell u x v (the parameters as parameter<T>()
+  /// builds them), what the tape does not read left zero.
+  template <class T>
+  SurfacePoint<T> at(const T& u, const T& v) const {
+    if constexpr (std::is_same_v<T, ReducedAffine>) {
+      if (patch_) {
+        SurfacePoint<T> sp;
+        if (patch_reduced_affine(u, v, sp)) return sp;
+      }
+    }
+    return evaluate(shape_, u, v, needs_);
+  }
+
+  const SurfaceNeeds& needs() const { return needs_; }
+
+ private:
+  /// A patch's bilinear coefficients, per axis: P = p00 + b u + c v + d u v.
+  struct Bilinear {
+    Vec3<double> p00, b, c, d;
+    double magnitude = 0.0;  ///< the largest corner coordinate, in magnitude
+    bool flat = false;       ///< d == 0: a parallelogram
+    /// The normal of a flat patch, bounded once for every cell.
+    std::optional<Vec3<ReducedAffine>> normal;
+  };
+  /// The exact reduced-affine form of a patch over the cell; false when u or
+  /// v is not a plain parameter of a cell inside [0, 1] (the generic path
+  /// then takes it).
+  bool patch_reduced_affine(const ReducedAffine& u, const ReducedAffine& v,
+                            SurfacePoint<ReducedAffine>& sp) const;
+
+  ShapeParams shape_;
+  SurfaceNeeds needs_;
+  std::optional<Bilinear> patch_;
+};
+
+}  // namespace relief::geo
