@@ -40,13 +40,23 @@ double Box::thickness() const {
 
 namespace {
 /// One axis of the slab test: narrows [lo, hi] to where the ray, of origin
-/// o and direction d along the axis, is within [box_lo, box_hi]; false when
-/// it is empty.
-bool slab_axis(double o, double d, double box_lo, double box_hi, double& lo, double& hi) {
+/// o and direction d along the axis (inv_d = 1 / d, rounded, or 0 when that
+/// is not finite), is within [box_lo, box_hi]; false when it is empty.
+bool slab_axis(double o, double d, double inv_d, double box_lo, double box_hi, double& lo,
+               double& hi) {
   if (d == 0.0) return !(o < box_lo || o > box_hi);
-  // (box - o) / d, each end rounded outward; then widened so that rounding
-  // in the ray itself cannot lose a grazing box.
-  double a = (box_lo - o) / d, c = (box_hi - o) / d;
+  // (box - o) / d, as a product with the rounded reciprocal where it is
+  // finite: three roundings (reciprocal, difference, product) of at most
+  // 2^-53 each, far inside the 2^-40 widening below, which also covers the
+  // rounding in the ray itself.
+  double a, c;
+  if (inv_d != 0.0) {
+    a = (box_lo - o) * inv_d;
+    c = (box_hi - o) * inv_d;
+  } else {
+    a = (box_lo - o) / d;
+    c = (box_hi - o) / d;
+  }
   double near = std::min(a, c), far = std::max(a, c);
   near = near - (std::fabs(near) * kSlabRelativeWidening + kSlabAbsoluteWidening);
   far = far + (std::fabs(far) * kSlabRelativeWidening + kSlabAbsoluteWidening);
@@ -54,17 +64,31 @@ bool slab_axis(double o, double d, double box_lo, double box_hi, double& lo, dou
   hi = std::min(hi, far);
   return !(lo > hi);
 }
+
+/// 1 / d, or 0 where that is not a normal finite number (the slab test then
+/// divides).
+double reciprocal(double d) {
+  double r = 1.0 / d;
+  return std::isnormal(r) ? r : 0.0;
+}
 }  // namespace
 
-bool slab(const Ray& r, const Box& b, double& t0, double& t1) {
-  double lo = r.tmin, hi = r.tmax;
-  if (!slab_axis(r.o.x, r.d.x, b.lo.x, b.hi.x, lo, hi) ||
-      !slab_axis(r.o.y, r.d.y, b.lo.y, b.hi.y, lo, hi) ||
-      !slab_axis(r.o.z, r.d.z, b.lo.z, b.hi.z, lo, hi))
+SlabRay::SlabRay(const Ray& r)
+    : o(r.o), d(r.d), inv{reciprocal(r.d.x), reciprocal(r.d.y), reciprocal(r.d.z)} {}
+
+bool slab(const SlabRay& r, double tmin, double tmax, const Box& b, double& t0, double& t1) {
+  double lo = tmin, hi = tmax;
+  if (!slab_axis(r.o.x, r.d.x, r.inv.x, b.lo.x, b.hi.x, lo, hi) ||
+      !slab_axis(r.o.y, r.d.y, r.inv.y, b.lo.y, b.hi.y, lo, hi) ||
+      !slab_axis(r.o.z, r.d.z, r.inv.z, b.lo.z, b.hi.z, lo, hi))
     return false;
   t0 = lo;
   t1 = hi;
   return true;
+}
+
+bool slab(const Ray& r, const Box& b, double& t0, double& t1) {
+  return slab(SlabRay(r), r.tmin, r.tmax, b, t0, t1);
 }
 
 namespace {
@@ -94,7 +118,7 @@ struct Intersector::Impl {
   geo::SurfaceNeeds dual_needs;           ///< what the Dual tape reads of it
   const std::vector<tape::Reg>* bound_P;  ///< P's registers in the bounding tape
   const std::vector<tape::Reg>* dual_P;   ///< P's registers in `dual`, resolved once
-  std::vector<Cell> stack;                ///< traversal scratch, reused by every ray
+  std::vector<Cell> stack;                ///< the traversal heap, reused by every ray
   BoxCache* cache = nullptr;              ///< the thread's pool (not owned)
   std::uint32_t root = BoxCache::kNone;   ///< this object's root node in it
   Impl(const shading::CompiledShader& sh, const geo::ShapeParams& shape)
@@ -482,6 +506,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
   // Every decision below reads the cell's node (float box, flags, split), be
   // it fetched from the cache or just evaluated: the image does not depend
   // on the cache.
+  const SlabRay slab_ray(r);
   auto load_cell = [&](Cell& c, double u0, double u1, double v0, double v1, const CacheNode& n) {
     c.u0 = u0;
     c.u1 = u1;
@@ -493,10 +518,19 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     c.box.maybe_nan = n.maybe_nan();
     c.split_u = n.split_u();
     ++stats.boxes_tested;
-    return slab(r, c.box, c.t0, c.t1);
+    return slab(slab_ray, r.tmin, r.tmax, c.box, c.t0, c.t1);
   };
-  std::vector<Cell>& stack = impl_->stack;  // front to back: the nearer child is pushed last
+  // Best first: the cells that may hold a hit, in a heap on where the ray
+  // enters their box. Under boxes that enter before the ray starts (t0 at
+  // tmin), depth-first order loses front to back; the heap keeps it, and
+  // the first cell past the closest hit ends the traversal.
+  std::vector<Cell>& stack = impl_->stack;
   stack.clear();
+  auto farther = [](const Cell& a, const Cell& b) { return a.t0 > b.t0; };
+  auto push = [&](const Cell& c) {
+    stack.push_back(c);
+    std::push_heap(stack.begin(), stack.end(), farther);
+  };
   std::optional<Hit> best;
   double best_limit = r.tmax;
   Cell root;
@@ -515,11 +549,19 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
   root.parent_size = root.grand_size = fp::kInf;
   root.parent_flagged = false;
   root.depth = 0;
-  stack.push_back(root);
-  while (!stack.empty()) {
-    Cell c = stack.back();
-    stack.pop_back();
-    if (c.t0 > r.tmax) continue;  // pruned beyond the closest hit
+  // The nearer child of a split, when no cell in the heap is nearer, is
+  // taken next without a trip through the heap (most steps of a descent).
+  Cell c = root;
+  bool have_next = true;
+  while (true) {
+    if (!have_next) {
+      if (stack.empty()) break;
+      std::pop_heap(stack.begin(), stack.end(), farther);
+      c = stack.back();
+      stack.pop_back();
+    }
+    have_next = false;
+    if (c.t0 > r.tmax) break;  // this cell and every one left lie beyond the closest hit
     double size = c.box.unbounded() ? fp::kInf : c.box.size();
     // A cell still unbounded (or NaN) after kUnboundedDepth splits says
     // nothing about where the surface is (normalize of a zero vector, an
@@ -636,17 +678,19 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       child->depth = c.depth + 1;
     }
     if (ray_meets_low && ray_meets_high) {
-      if (low.t0 <= high.t0) {
-        stack.push_back(high);
-        stack.push_back(low);
-      } else {
-        stack.push_back(low);
-        stack.push_back(high);
-      }
-    } else if (ray_meets_low) {
-      stack.push_back(low);
-    } else if (ray_meets_high) {
-      stack.push_back(high);
+      Cell& nearer = low.t0 <= high.t0 ? low : high;
+      push(&nearer == &low ? high : low);
+      c = nearer;
+    } else if (ray_meets_low || ray_meets_high) {
+      c = ray_meets_low ? low : high;
+    } else {
+      continue;
+    }
+    // The heap's front is its nearest cell.
+    if (stack.empty() || c.t0 <= stack.front().t0) {
+      have_next = true;
+    } else {
+      push(c);
     }
   }
   return best;

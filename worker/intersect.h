@@ -88,6 +88,14 @@ struct Box {
 /// Conservative slab test: the parameter interval where the ray may be in
 /// the box, widened so that a ray grazing the box is never lost.
 bool slab(const Ray& r, const Box& b, double& t0, double& t1);
+/// A ray as the slab test reads it, with its direction's reciprocals
+/// computed once (the traversal tests many boxes per ray).
+struct SlabRay {
+  explicit SlabRay(const Ray& r);
+  Vec3<double> o, d, inv;
+};
+/// The same test over [tmin, tmax].
+bool slab(const SlabRay& r, double tmin, double tmax, const Box& b, double& t0, double& t1);
 
 /// Per-thread intersector: owns the evaluators (no allocation per ray).
 class Intersector {
