@@ -8,6 +8,7 @@
 #include <fcntl.h>
 #include <spdlog/spdlog.h>
 #include <sys/file.h>
+#include <sys/random.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -17,7 +18,6 @@
 #include <filesystem>
 #include <limits>
 #include <nlohmann/json.hpp>
-#include <random>
 
 #include "coordinator/store.h"
 #include "proto/job.h"
@@ -45,6 +45,9 @@ constexpr int kIdHexDigits = 16;
 /// /metrics counts a worker alive while it was seen within this many
 /// heartbeat intervals.
 constexpr std::int64_t kAliveHeartbeatIntervals = 9;
+/// Bytes of a failure reason kept for the poison-job rule.
+constexpr std::size_t kMaxReasonBytes = 200;
+constexpr double kMsPerDay = 86400000.0;
 /// A tile result carries the renderer's channels.
 constexpr int kResultChannels = image::Image::kChannels;
 constexpr double kMsPerSecond = 1000.0;
@@ -53,6 +56,35 @@ std::int64_t system_ms() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
              std::chrono::system_clock::now().time_since_epoch())
       .count();
+}
+
+/// Worker-supplied text made safe for one log line and the store: control
+/// characters (a newline would start a forged log line) become \xNN.
+std::string escape_text(const std::string& s, std::size_t max_bytes) {
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  for (unsigned char ch : s.substr(0, max_bytes)) {
+    if (ch < 0x20 || ch == 0x7f) {
+      out += "\\x";
+      out += hex[ch >> 4];
+      out += hex[ch & 15];
+    } else {
+      out += static_cast<char>(ch);
+    }
+  }
+  return out;
+}
+
+/// What the poison-job rule compares: a failure message's first line
+/// without its digits, so that the same fault on two tiles (whose
+/// coordinates differ) counts as one reason.
+std::string failure_reason(const std::string& message) {
+  std::string out;
+  for (char ch : message.substr(0, message.find('\n'))) {
+    if (out.size() == kMaxReasonBytes) break;
+    out += (ch >= '0' && ch <= '9') ? '#' : ch;
+  }
+  return out;
 }
 
 std::string join_errors(const std::vector<scene::Error>& errors) {
@@ -122,15 +154,23 @@ std::string read_job_name(const json& v) {
   return name;
 }
 
-int read_job_priority(const json& v) {
+int read_job_priority(const json& v, int max_priority) {
   // Compared as double: a huge unsigned value must not wrap into range.
   if (!v.is_number_integer() || v.get<double>() < -kMaxPriority || v.get<double>() > kMaxPriority)
     throw scene_error({{"job.priority", "must be an integer in [-1000000, 1000000]"}});
+  if (v.get<double>() > max_priority) {
+    ApiError e(403, "priority_not_allowed",
+               "job.priority " + std::to_string(v.get<int>()) + " is above " +
+                   std::to_string(max_priority) +
+                   ", the highest a client token may set; an operator token may set up to 1000000");
+    e.path = "job.priority";
+    throw e;
+  }
   return v.get<int>();
 }
 
 /// Reads the "job" object and removes it, leaving the scene.
-JobFields take_job_fields(json& j) {
+JobFields take_job_fields(json& j, int max_priority) {
   JobFields out;
   auto it = j.find("job");
   if (it == j.end()) return out;
@@ -140,7 +180,7 @@ JobFields take_job_fields(json& j) {
     if (f.key() == "name") {
       out.name = read_job_name(*f);
     } else if (f.key() == "priority") {
-      out.priority = read_job_priority(*f);
+      out.priority = read_job_priority(*f, max_priority);
     } else {
       throw scene_error({{"job." + f.key(), "unknown field"}});
     }
@@ -160,6 +200,18 @@ void check_scene_shaders(const scene::Scene& sc) {
     err.file = e.file;
     err.path = e.path;
     throw err;
+  }
+}
+
+/// Refuses a job of more samples (width x height x spp) than the limit.
+void check_job_size(const scene::Scene& sc, std::int64_t max_samples) {
+  const double samples =
+      static_cast<double>(sc.camera.width) * sc.camera.height * std::max(1, sc.camera.spp);
+  if (max_samples > 0 && samples > static_cast<double>(max_samples)) {
+    throw scene_error(
+        {{"camera.spp", "the job has " + std::to_string(static_cast<long long>(samples)) +
+                            " samples (width x height x spp); a job may have " +
+                            std::to_string(max_samples) + " (--max-job-samples)"}});
   }
 }
 
@@ -214,13 +266,17 @@ std::string tile_metric_label(TileState s) {
 }  // namespace
 
 struct Coordinator::Impl {
-  explicit Impl(const Options& o)
-      : opt(o), store(o.data_dir + "/relief.db"), rng(std::random_device{}()) {}
+  explicit Impl(const Options& o) : opt(o), store(o.data_dir + "/relief.db", false) {}
 
   const Options& opt;
   Store store;
   std::mutex mu;
-  std::mt19937_64 rng;
+  /// Why writes are refused; empty when they are not (read_only_reason()).
+  std::string read_only;
+  /// Set when recovery or the integrity check failed at startup: the store
+  /// is not known to be sound, so only a restart clears read_only.
+  bool read_only_until_restart = false;
+  std::uint64_t purged = 0;
   /// Each worker's affinity: the job it renders and the last tile it got.
   /// Soft state: lost on restart, rebuilt by the next leases.
   struct Cursor {
@@ -235,9 +291,13 @@ struct Coordinator::Impl {
 
   std::int64_t now() const { return opt.clock(); }
 
-  std::string new_id(char prefix) {
+  /// An id no caller can predict: its bits come from the kernel's
+  /// cryptographic generator (getrandom, as /dev/urandom).
+  static std::string new_id(char prefix) {
     static const char* hex = "0123456789abcdef";
-    std::uint64_t v = rng();
+    std::uint64_t v = 0;
+    if (::getrandom(&v, sizeof v, 0) != static_cast<ssize_t>(sizeof v))
+      throw std::runtime_error("getrandom failed");
     std::string s(1, prefix);
     for (int i = 0; i < kIdHexDigits; ++i) s.push_back(hex[(v >> (4 * i)) & 15]);
     return s;
@@ -295,10 +355,19 @@ struct Coordinator::Impl {
     const std::optional<TileRow> t = store.tile(l.job, l.tile);
     const int failures = t ? t->failures : 0;
     spdlog::warn("job {} tile {} failed on worker {} (failure {}): {}", l.job, l.tile, l.worker,
-                 failures, message);
+                 failures, escape_text(message, kMaxFailureMessageBytes));
+    const int workers = store.count_reason_workers(l.job, failure_reason(message), l.worker);
     if (failures >= opt.max_tile_failures && job_active(l.job)) {
       fail_tile(l.job, l.tile,
                 " failed " + std::to_string(failures) + " times; last error: " + message);
+    } else if (opt.poison_workers > 0 && workers >= opt.poison_workers && job_active(l.job)) {
+      // The same fault on different workers is the job's, not theirs: retrying
+      // it on every worker would only take each of them down in turn.
+      stop_job(l.job, JobState::kFailed,
+               tile_name(l.job, l.tile) + " failed on " + std::to_string(workers) +
+                   " workers for the same reason: " + message);
+      spdlog::warn("job {} failed: its tiles fail on {} workers for the same reason", l.job,
+                   workers);
     }
   }
 
@@ -316,12 +385,30 @@ struct Coordinator::Impl {
 
   /// The start of result, fail and release: overdue leases expired, the
   /// lease found (404 when never granted), its worker marked seen.
-  LeaseRow begin_lease_call(const std::string& lease_id) {
+  LeaseRow begin_lease_call(const std::string& lease_id, const std::string& caller) {
     expire_locked();
     std::optional<LeaseRow> l = store.lease(lease_id);
     if (!l) throw ApiError(404, "unknown_lease", "no lease '" + lease_id + "'");
+    check_owner(*l, caller);
     store.touch_worker(l->worker, now());
     return *l;
+  }
+
+  /// A lease is its worker's: any other caller is refused (403), so one
+  /// worker token cannot post, fail or release another worker's tiles.
+  static void check_owner(const LeaseRow& l, const std::string& caller) {
+    if (caller != l.worker) {
+      throw ApiError(403, "not_your_lease",
+                     "lease '" + l.id +
+                         "' belongs to another worker (the message's worker_id is '" +
+                         escape_text(caller, kIdHexDigits + 1) + "')");
+    }
+  }
+
+  /// Throws 503 while the store takes no writes.
+  void check_writable() const {
+    if (!read_only.empty())
+      throw ApiError(503, "read_only", "the coordinator is read-only: " + read_only);
   }
 
   /// The start of lease: overdue leases expired, the worker known (404
@@ -340,13 +427,17 @@ struct Coordinator::Impl {
   const LeasableJob& choose_job(const std::vector<LeasableJob>& cands, const std::string& worker,
                                 const wire::LeaseRequest& req) {
     const std::string affinity = cursors.count(worker) ? cursors[worker].job : std::string();
+    // The fair share: within a priority, the owner (client token) with the
+    // fewest tiles in flight goes first, so the workers split between
+    // clients instead of serving the oldest job's client alone.
+    std::map<std::string, int> running = store.live_leases_by_owner();
     auto cached = [&](const std::string& h) {
       return std::find(req.cached_specs().begin(), req.cached_specs().end(), h) !=
              req.cached_specs().end();
     };
     auto key = [&](const LeasableJob& c) {
-      return std::make_tuple(-c.priority, c.id == affinity ? 0 : 1, cached(c.content_hash) ? 0 : 1,
-                             c.seq);
+      return std::make_tuple(-c.priority, running[c.owner], c.id == affinity ? 0 : 1,
+                             cached(c.content_hash) ? 0 : 1, c.seq);
     };
     return *std::min_element(
         cands.begin(), cands.end(),
@@ -513,12 +604,30 @@ Coordinator::Coordinator(Options opt) : opt_(std::move(opt)) {
   lock_fd_ = lock_data_dir(opt_.data_dir);
   impl_ = std::make_unique<Impl>(opt_);
   std::lock_guard lock(impl_->mu);
-  Txn t = impl_->store.transaction();
-  int n = impl_->expire_locked();
-  t.commit();
-  int active = impl_->store.count_active_jobs();
-  spdlog::info("store {}/relief.db open: {} active jobs, {} stale leases expired", opt_.data_dir,
-               active, n);
+  Store& store = impl_->store;
+  // Recovery must not exit on a full disk or a damaged file: the
+  // coordinator stays up read-only, /healthz says why, and reads still work.
+  try {
+    if (opt_.max_db_bytes > 0) store.set_max_bytes(opt_.max_db_bytes);
+    const std::string check = store.quick_check();
+    if (check != "ok") {
+      impl_->read_only = "the store failed its integrity check (PRAGMA quick_check): " + check;
+      impl_->read_only_until_restart = true;
+      spdlog::error("{}/relief.db: {}", opt_.data_dir, impl_->read_only);
+      return;
+    }
+    store.migrate();
+    Txn t = store.transaction();
+    int n = impl_->expire_locked();
+    t.commit();
+    int active = store.count_active_jobs();
+    spdlog::info("store {}/relief.db open: {} active jobs, {} stale leases expired", opt_.data_dir,
+                 active, n);
+  } catch (const DbError& e) {
+    impl_->read_only = std::string("startup recovery failed: ") + e.what();
+    impl_->read_only_until_restart = true;
+    spdlog::error("{}/relief.db: {}; serving read-only", opt_.data_dir, e.what());
+  }
 }
 
 Coordinator::~Coordinator() {
@@ -526,9 +635,9 @@ Coordinator::~Coordinator() {
   if (lock_fd_ >= 0) ::close(lock_fd_);
 }
 
-wire::JobStatus Coordinator::submit(const std::string& body) {
+wire::JobStatus Coordinator::submit(const std::string& body, const Submitter& who) {
   json j = parse_scene_object(body, opt_.limits);
-  const JobFields fields = take_job_fields(j);
+  const JobFields fields = take_job_fields(j, who.max_priority);
   // Canonical form: shaders inline, unused ones dropped; paths are refused.
   std::vector<scene::Error> errors;
   auto canonical = job::inline_scene(j.dump(), "", errors, opt_.limits);
@@ -536,6 +645,7 @@ wire::JobStatus Coordinator::submit(const std::string& body) {
   auto sc = scene::parse_scene(*canonical, "", errors, opt_.limits);
   if (!sc) throw scene_error(errors);
   check_scene_shaders(*sc);
+  check_job_size(*sc, opt_.max_job_samples);
   const std::vector<job::TileRect> grid = job_tiles(*sc, opt_.max_tiles_per_job);
   wire::JobSpec spec;
   spec.set_scene(*canonical);
@@ -549,8 +659,10 @@ wire::JobStatus Coordinator::submit(const std::string& body) {
   job.width = sc->camera.width;
   job.height = sc->camera.height;
   job.tile = sc->render.tile;
+  job.owner = who.owner;
 
   std::lock_guard lock(impl_->mu);
+  impl_->check_writable();
   job.id = impl_->new_id('j');
   Txn t = impl_->store.transaction();
   job.created_ms = impl_->now();
@@ -594,6 +706,7 @@ std::vector<TileInfo> Coordinator::tiles(const std::string& id) {
 
 wire::JobStatus Coordinator::cancel(const std::string& id) {
   std::lock_guard lock(impl_->mu);
+  impl_->check_writable();
   Txn t = impl_->store.transaction();
   const std::optional<JobState> st = impl_->store.job_state(id);
   if (!st) throw not_found_job(id);
@@ -616,7 +729,32 @@ Assembled Coordinator::assemble(const std::string& id) {
     out.image.width = j->width;
     out.image.height = j->height;
     out.complete = j->state == JobState::kDone;
+    out.state = j->state;
     pieces = impl_->store.results(id);
+    out.tiles_done = static_cast<int>(pieces.size());
+  }
+  // Stored pixels are checked again: a blob changed on disk is never served.
+  std::vector<int> corrupt;
+  for (const TilePixels& p : pieces)
+    if (job::checksum(p.pixels) != p.checksum) corrupt.push_back(p.index);
+  if (!corrupt.empty()) {
+    std::string list;
+    for (int i : corrupt) list += (list.empty() ? "" : ", ") + std::to_string(i);
+    spdlog::error("job {}: the stored pixels of tiles {} fail their checksum; queued again", id,
+                  list);
+    {
+      std::lock_guard lock(impl_->mu);
+      if (impl_->read_only.empty()) {
+        Txn t = impl_->store.transaction();
+        for (int i : corrupt) impl_->store.discard_result(id, i);
+        impl_->store.reopen_job(id);
+        t.commit();
+      }
+    }
+    ApiError e(503, "corrupt_tile",
+               "the stored pixels of job " + id + " tile(s) " + list +
+                   " fail their checksum; they are queued to render again");
+    throw e;
   }
   image::Image& img = out.image;
   constexpr int C = kResultChannels;
@@ -629,7 +767,9 @@ Assembled Coordinator::assemble(const std::string& id) {
   for (const TilePixels& p : pieces) {
     const int tw = p.x1 - p.x0, th = p.y1 - p.y0;
     if (!job::decode_floats(p.pixels, px) || px.size() != static_cast<std::size_t>(tw) * th * C)
-      continue;  // verified at upload; never expected
+      throw ApiError(
+          500, "internal",
+          "tile " + std::to_string(p.index) + " of job " + id + " is stored with the wrong size");
     for (int y = 0; y < th; ++y) {
       std::memcpy(img.at(p.x0, p.y0 + y), &px[static_cast<std::size_t>(y) * tw * C],
                   sizeof(float) * tw * C);
@@ -648,17 +788,18 @@ wire::RegistrationReply Coordinator::register_worker(const wire::WorkerRegistrat
   std::lock_guard lock(impl_->mu);
   NewWorker w;
   w.id = impl_->new_id('w');
-  w.name = reg.name().substr(0, kMaxWorkerTextBytes);
+  w.name = escape_text(reg.name(), kMaxWorkerTextBytes);
   w.threads = reg.threads();
   w.cache_bytes = static_cast<std::int64_t>(reg.cache_bytes());
-  w.build = reg.build().substr(0, kMaxWorkerTextBytes);
+  w.build = escape_text(reg.build(), kMaxWorkerTextBytes);
+  impl_->check_writable();
   Txn t = impl_->store.transaction();
   w.registered_ms = impl_->now();
   w.last_seen_ms = impl_->now();
   impl_->store.insert_worker(w);
   t.commit();
-  spdlog::info("worker {} registered: '{}', {} threads, build '{}'", w.id, reg.name(),
-               reg.threads(), reg.build());
+  spdlog::info("worker {} registered: '{}', {} threads, build '{}'", w.id, w.name, reg.threads(),
+               w.build);
   wire::RegistrationReply r;
   r.set_worker_id(w.id);
   r.set_protocol_version(wire::PROTOCOL_VERSION);
@@ -670,6 +811,7 @@ wire::RegistrationReply Coordinator::register_worker(const wire::WorkerRegistrat
 void Coordinator::deregister_worker(const std::string& worker_id) {
   std::lock_guard lock(impl_->mu);
   Store& store = impl_->store;
+  impl_->check_writable();
   Txn t = store.transaction();
   if (!impl_->worker_known(worker_id))
     throw ApiError(404, "unknown_worker", "no worker '" + worker_id + "'");
@@ -696,9 +838,18 @@ wire::JobSpec Coordinator::spec(const std::string& content_hash) {
 std::optional<wire::Lease> Coordinator::lease(const wire::LeaseRequest& req) {
   std::lock_guard lock(impl_->mu);
   Impl& m = *impl_;
+  m.check_writable();
   Txn t = m.store.transaction();
   const std::string& worker = req.worker_id();
   m.begin_worker_call(worker);
+  if (opt_.max_leases_per_worker > 0 &&
+      static_cast<int>(m.store.live_leases_of_worker(worker).size()) >=
+          opt_.max_leases_per_worker) {
+    t.commit();  // the expiries and last_seen
+    spdlog::warn("worker {} holds {} live leases, the most one may; no lease", worker,
+                 opt_.max_leases_per_worker);
+    return std::nullopt;
+  }
   const std::vector<LeasableJob> cands = m.store.leasable_jobs(worker, opt_.max_worker_failures);
   const LeasableJob* best = cands.empty() ? nullptr : &m.choose_job(cands, worker, req);
   const int tile = best ? m.pick_tile(best->id, worker) : -1;
@@ -718,12 +869,25 @@ wire::HeartbeatReply Coordinator::heartbeat(const std::string& lease_id,
                                             const wire::Heartbeat& hb) {
   std::lock_guard lock(impl_->mu);
   Impl& m = *impl_;
+  m.check_writable();
   Txn t = m.store.transaction();
   m.expire_locked();
-  if (!hb.worker_id().empty()) m.store.touch_worker(hb.worker_id(), m.now());
   wire::HeartbeatReply r;
   const std::optional<LeaseRow> l = m.store.lease(lease_id);
+  if (l) Impl::check_owner(*l, hb.worker_id());
+  if (l) m.store.touch_worker(l->worker, m.now());
   if (!l || l->state != LeaseState::kLive) {
+    r.set_cancel(true);
+  } else if (opt_.max_lease_ms > 0 && m.now() - l->granted_ms >= opt_.max_lease_ms) {
+    // Renewals are not forever: a worker that heartbeats a tile it never
+    // finishes would hold it for good.
+    m.store.set_lease_state(l->id, LeaseState::kExpired);
+    m.requeue(l->job, l->tile);
+    m.expiries++;
+    spdlog::warn(
+        "lease {} (job {} tile {}, worker {}) reached its maximum lifetime of {} ms; tile "
+        "re-queued",
+        l->id, l->job, l->tile, l->worker, opt_.max_lease_ms);
     r.set_cancel(true);
   } else if (!m.job_active(l->job) || m.store.tile_state(l->job, l->tile) != TileState::kLeased) {
     // The job ended, or a late result from an earlier lease finished the tile.
@@ -743,8 +907,9 @@ wire::TileResultReply Coordinator::result(const std::string& lease_id, const wir
   const bool checksum_ok = job::checksum(r.pixels()) == r.checksum();
   std::lock_guard lock(impl_->mu);
   Impl& m = *impl_;
+  m.check_writable();
   Txn t = m.store.transaction();
-  const LeaseRow l = m.begin_lease_call(lease_id);
+  const LeaseRow l = m.begin_lease_call(lease_id, r.worker_id());
   const std::optional<TileRow> tile = m.store.tile(l.job, l.tile);
   if (!tile) throw DbError("lease without a tile");
   const bool live = l.state == LeaseState::kLive;
@@ -780,18 +945,20 @@ wire::TileResultReply Coordinator::result(const std::string& lease_id, const wir
 void Coordinator::fail(const std::string& lease_id, const wire::TileFailure& f) {
   std::lock_guard lock(impl_->mu);
   Impl& m = *impl_;
+  m.check_writable();
   Txn t = m.store.transaction();
-  const LeaseRow l = m.begin_lease_call(lease_id);
+  const LeaseRow l = m.begin_lease_call(lease_id, f.worker_id());
   if (l.state == LeaseState::kLive)
     m.record_failure(l, f.message().substr(0, kMaxFailureMessageBytes));
   t.commit();
 }
 
-void Coordinator::release(const std::string& lease_id, const wire::LeaseRelease&) {
+void Coordinator::release(const std::string& lease_id, const wire::LeaseRelease& r) {
   std::lock_guard lock(impl_->mu);
   Impl& m = *impl_;
+  m.check_writable();
   Txn t = m.store.transaction();
-  const LeaseRow l = m.begin_lease_call(lease_id);
+  const LeaseRow l = m.begin_lease_call(lease_id, r.worker_id());
   if (l.state == LeaseState::kLive) {
     m.store.set_lease_state(l.id, LeaseState::kReleased);
     m.requeue(l.job, l.tile);
@@ -802,10 +969,55 @@ void Coordinator::release(const std::string& lease_id, const wire::LeaseRelease&
 
 int Coordinator::expire_leases() {
   std::lock_guard lock(impl_->mu);
-  Txn t = impl_->store.transaction();
-  int n = impl_->expire_locked();
+  Impl& m = *impl_;
+  if (!m.read_only.empty() && !m.read_only_until_restart) {
+    // A write failed on a full disk: this sweep's write is the probe.
+    try {
+      Txn t = m.store.transaction();
+      int n = m.expire_locked();
+      t.commit();
+      spdlog::info("the store takes writes again");
+      m.read_only.clear();
+      return n;
+    } catch (const DbError&) {
+      return 0;
+    }
+  }
+  if (!m.read_only.empty()) return 0;
+  Txn t = m.store.transaction();
+  int n = m.expire_locked();
   t.commit();
   return n;
+}
+
+int Coordinator::purge_finished_jobs() {
+  if (opt_.retain_days <= 0) return 0;
+  std::lock_guard lock(impl_->mu);
+  Impl& m = *impl_;
+  if (!m.read_only.empty()) return 0;
+  const auto before = m.now() - static_cast<std::int64_t>(opt_.retain_days * kMsPerDay);
+  const std::vector<std::string> old = m.store.jobs_finished_before(before);
+  if (old.empty()) return 0;
+  Txn t = m.store.transaction();
+  for (const std::string& id : old) m.store.delete_job(id);
+  t.commit();
+  m.purged += old.size();
+  spdlog::info("{} finished jobs older than {} days deleted", old.size(), opt_.retain_days);
+  return static_cast<int>(old.size());
+}
+
+std::string Coordinator::read_only_reason() {
+  std::lock_guard lock(impl_->mu);
+  return impl_->read_only;
+}
+
+void Coordinator::note_storage_failure(const DbError& e) {
+  if (!e.storage_failed()) return;
+  std::lock_guard lock(impl_->mu);
+  if (impl_->read_only.empty()) {
+    impl_->read_only = std::string("a write failed: ") + e.what();
+    spdlog::error("the store refused a write ({}); read-only until a write succeeds", e.what());
+  }
 }
 
 Metrics Coordinator::metrics() {
@@ -828,6 +1040,8 @@ Metrics Coordinator::metrics() {
   out.latency_buckets = m.latency_hist;
   out.latency_count = m.latency_count;
   out.latency_sum_s = m.latency_sum;
+  out.read_only = !m.read_only.empty();
+  out.jobs_purged_total = m.purged;
   return out;
 }
 

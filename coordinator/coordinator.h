@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "coordinator/db.h"
 #include "coordinator/states.h"
 #include "image/image.h"
 #include "proto/relief.pb.h"
@@ -41,6 +42,22 @@ struct Options {
   int max_tile_failures = 3;    ///< a tile's third failure fails it, and its job
   int max_worker_failures = 3;  ///< failures of one worker on one job: blocklisted
   int max_tile_leases = 10;     ///< leases granted without a result: the tile fails
+  /// A job's samples (width x height x spp); more: 400 at submission.
+  std::int64_t max_job_samples = std::int64_t{1} << 32;
+  /// A lease's lifetime from its grant, heartbeats included: past it the
+  /// next heartbeat cancels the lease and the tile is queued again.
+  std::int64_t max_lease_ms = 3600000;
+  /// Live leases one worker may hold; a lease request beyond it gets none.
+  int max_leases_per_worker = 8;
+  /// A finished job (done, failed, cancelled) is deleted with its tiles'
+  /// pixels this long after it finished; 0 keeps jobs forever.
+  double retain_days = 7;
+  /// Distinct workers whose tiles of one job fail with the same reason: the
+  /// job fails with that reason (a poison job).
+  int poison_workers = 2;
+  /// The store may grow to this many bytes (SQLite's max_page_count); 0: no
+  /// limit beyond the disk's.
+  std::int64_t max_db_bytes = 0;
   scene::Limits limits;
   /// Milliseconds since the Unix epoch; tests substitute a clock they advance.
   std::function<std::int64_t()> clock;
@@ -57,10 +74,20 @@ struct TileInfo {
   int results_accepted = 0;  ///< 0 or 1
 };
 
-/// A job's image assembled from its accepted tiles.
+/// A job's image assembled from its accepted tiles, and the job's state
+/// and tile count it was assembled at (the server caches by them).
 struct Assembled {
   image::Image image;
   bool complete = false;
+  JobState state = JobState::kQueued;
+  int tiles_done = 0;
+};
+
+/// Who submits a job: the owner its fair share is counted for, and the
+/// highest priority the caller may set.
+struct Submitter {
+  std::string owner;
+  int max_priority = 1000000;
 };
 
 struct Metrics {
@@ -73,6 +100,8 @@ struct Metrics {
   std::vector<std::uint64_t> latency_buckets;  ///< cumulative counts per bound
   std::uint64_t latency_count = 0;
   double latency_sum_s = 0;
+  bool read_only = false;
+  std::uint64_t jobs_purged_total = 0;
 };
 
 class Coordinator {
@@ -89,11 +118,13 @@ class Coordinator {
 
   // ----- client API
   /// `body`: scene JSON with inline shaders and an optional "job" object.
-  wire::JobStatus submit(const std::string& body);
+  wire::JobStatus submit(const std::string& body, const Submitter& who = {});
   std::vector<wire::JobStatus> list_jobs();
   wire::JobStatus job(const std::string& id);
   std::vector<TileInfo> tiles(const std::string& id);
   wire::JobStatus cancel(const std::string& id);
+  /// Throws ApiError 503 `corrupt_tile` when a stored tile fails its
+  /// checksum (the tile is queued to render again).
   Assembled assemble(const std::string& id);
 
   // ----- worker API
@@ -111,6 +142,18 @@ class Coordinator {
   /// tile; returns how many. The server's sweeper calls it; every worker
   /// call runs it first too.
   int expire_leases();
+
+  /// Deletes the jobs that finished more than retain_days ago, with their
+  /// tiles, pixels and leases; returns how many.
+  int purge_finished_jobs();
+
+  /// Why the store takes no writes (a full disk, a failed integrity check);
+  /// empty when it does. Write routes answer 503 `read_only` meanwhile; the
+  /// lease sweeper's next successful write clears it.
+  std::string read_only_reason();
+  /// A store error that escaped a call: a full disk (or a failed write)
+  /// makes the coordinator read-only until a write succeeds again.
+  void note_storage_failure(const DbError& e);
 
   Metrics metrics();
 

@@ -11,8 +11,12 @@ namespace {
 /// How long a statement waits for a lock held by another connection (a
 /// backup or an inspecting sqlite3 shell) before it fails with SQLITE_BUSY.
 constexpr int kBusyTimeoutMs = 5000;
+/// An extended result code's low byte is its primary code (SQLITE_FULL, ...).
+constexpr int kPrimaryCodeMask = 0xff;
 
 }  // namespace
+
+bool DbError::storage_failed() const { return code == SQLITE_FULL || code == SQLITE_IOERR; }
 
 Db::Db(const std::string& path) {
   if (sqlite3_open_v2(path.c_str(), &db_,
@@ -28,14 +32,17 @@ Db::Db(const std::string& path) {
 
 Db::~Db() { sqlite3_close(db_); }
 
-void Db::fail(const std::string& what) const { throw DbError(what + ": " + sqlite3_errmsg(db_)); }
+void Db::fail(const std::string& what) const {
+  throw DbError(what + ": " + sqlite3_errmsg(db_), sqlite3_errcode(db_) & kPrimaryCodeMask);
+}
 
 void Db::exec(const std::string& sql) {
   char* err = nullptr;
   if (sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
     std::string msg = err ? err : "unknown error";
     sqlite3_free(err);
-    throw DbError("sqlite: " + msg + " in: " + sql.substr(0, 80));
+    throw DbError("sqlite: " + msg + " in: " + sql.substr(0, 80),
+                  sqlite3_errcode(db_) & kPrimaryCodeMask);
   }
 }
 

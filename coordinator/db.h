@@ -15,7 +15,12 @@ struct sqlite3_stmt;
 namespace relief::coordinator {
 
 struct DbError : std::runtime_error {
-  using std::runtime_error::runtime_error;
+  explicit DbError(const std::string& what, int sqlite_code = 0)
+      : std::runtime_error(what), code(sqlite_code) {}
+  int code;  ///< SQLite's primary result code; 0 when not from SQLite
+  /// The disk (or the store's size cap) is full, or writing to it failed:
+  /// the coordinator goes read-only rather than failing every call.
+  bool storage_failed() const;
 };
 
 class Db;

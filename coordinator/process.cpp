@@ -43,6 +43,19 @@ void check_auth(const ServerOptions& sopt, bool insecure) {
                      (no_client ? "a client token" : "a worker token") +
                      " (set RELIEF_CLIENT_TOKEN and RELIEF_WORKER_TOKEN, or pass --insecure)");
   }
+  if (!no_client && sopt.client_token == sopt.worker_token) {
+    spdlog::warn(
+        "the client and worker tokens are the same: every client can act as a worker "
+        "(post tiles, take leases); give each side its own token");
+  }
+  for (const std::string& t : sopt.more_client_tokens) {
+    if (!t.empty() && t == sopt.worker_token)
+      spdlog::warn("a client token is the worker token; give each side its own token");
+  }
+  if (!sopt.operator_token.empty() &&
+      (sopt.operator_token == sopt.client_token || sopt.operator_token == sopt.worker_token)) {
+    spdlog::warn("the operator token is also a client or worker token; give it its own");
+  }
   if (no_client || no_worker) {
     spdlog::warn("auth is off for {} routes", no_client && no_worker ? "all"
                                               : no_client            ? "client"

@@ -14,14 +14,17 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <list>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
-#include <random>
 #include <regex>
 #include <set>
 #include <sstream>
 #include <thread>
 #include <vector>
+
+#include "proto/job.h"
 
 namespace relief::coordinator {
 
@@ -32,7 +35,16 @@ namespace {
 constexpr const char* kProtobuf = "application/x-protobuf";
 constexpr const char* kJson = "application/json";
 constexpr const char* kPrometheusText = "text/plain; version=0.0.4";
-constexpr const char* kBearerPrefix = "Bearer ";
+constexpr const char* kBearerScheme = "bearer";  // compared case-insensitively
+/// The body limit of the worker routes other than a tile result (their
+/// messages are a few hundred bytes).
+constexpr std::size_t kSmallBodyBytes = 64u << 10;
+/// The Retry-After of a 503, seconds.
+constexpr int kRetryAfterS = 1;
+/// Finished jobs are purged every this many lease sweeps.
+constexpr int kSweepsPerPurge = 60;
+/// The owner id of a token: this many hex digits of its SHA-256.
+constexpr std::size_t kOwnerHexDigits = 12;
 
 /// The id in a route's path (a job, worker or lease id), and a spec's hash.
 constexpr const char* kIdPattern = "([A-Za-z0-9_-]{1,64})";
@@ -94,9 +106,9 @@ bool same_token(const std::string& a, const std::string& b) {
 }
 
 template <class Msg>
-Msg parse_body(const httplib::Request& req) {
+Msg parse_body(const std::string& body) {
   Msg m;
-  if (!m.ParseFromString(req.body)) {
+  if (!m.ParseFromString(body)) {
     throw ApiError(
         400, "bad_request",
         "the body is not a valid relief.wire." + m.GetDescriptor()->name() + " protobuf message");
@@ -146,6 +158,12 @@ std::string metrics_text(const Metrics& m) {
 
 /// Who may call a route: anyone, or the holder of the client or worker token.
 enum class Auth { kNone, kClient, kWorker };
+
+/// Who called: the role its token gives, and the owner its jobs count for.
+struct Caller {
+  bool is_operator = false;
+  std::string owner;
+};
 
 /// A handled request's reply with an empty protobuf body.
 void send_empty_proto(httplib::Response& res) { res.set_content("", kProtobuf); }
@@ -201,6 +219,41 @@ void send_exception(const httplib::Request&, httplib::Response& res, std::except
   send_error(res, ApiError(500, "internal", what));
 }
 
+/// The front's limits with the server's thread count on both busy lanes.
+FrontLimits front_limits(const ServerOptions& o) {
+  FrontLimits l = o.front;
+  l.client_threads = l.worker_threads = std::max(kMinHttpThreads, o.threads);
+  return l;
+}
+
+std::string lower(std::string s) {
+  for (char& ch : s) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return s;
+}
+
+/// The token of an `Authorization: Bearer TOKEN` header (the scheme in any
+/// case, RFC 9110 section 11.1); nullopt for any other header.
+std::optional<std::string> bearer_token(const std::string& h) {
+  const std::size_t sp = h.find(' ');
+  if (sp == std::string::npos || lower(h.substr(0, sp)) != kBearerScheme) return std::nullopt;
+  const std::size_t t = h.find_first_not_of(' ', sp);
+  if (t == std::string::npos) return std::nullopt;
+  return h.substr(t);
+}
+
+std::string owner_of(const std::string& token) {
+  return "c" + job::sha256_hex(token).substr(0, kOwnerHexDigits);
+}
+
+/// One encoded image kept while its job's state and tile count stay.
+struct CachedImage {
+  std::string key;  ///< job id and extension
+  std::string state;
+  int tiles_done = 0;
+  bool complete = false;
+  std::string bytes;
+};
+
 }  // namespace
 
 bool is_loopback(const std::string& host) {
@@ -211,89 +264,130 @@ struct Server::Impl {
   using Request = const httplib::Request&;
   using Response = httplib::Response&;
   using Match = const std::smatch&;
-  using Handler = void (Impl::*)(Request, Response, Match);
+  using Body = const std::string&;
+  using Handler = void (Impl::*)(Request, Response, Match, Body, const Caller&);
 
   struct Route {
     std::string method;
     std::regex pattern;
     Auth auth;
     Handler handle;
+    std::size_t body_limit;
   };
 
-  Impl(Coordinator& coord, const ServerOptions& o) : c(coord), opt(o) {}
+  Impl(Coordinator& coord, const ServerOptions& o) : c(coord), opt(o), http(front_limits(o)) {}
 
   Coordinator& c;
   const ServerOptions& opt;
-  httplib::Server http;
+  GuardedServer http;
   std::vector<Route> routes;
   std::thread listener, sweeper;
   std::mutex mu;
   std::condition_variable cv;
   bool stopping = false;
   std::atomic<bool> listen_returned{false};
-  std::mt19937_64 rng{std::random_device{}()};
+  std::size_t result_limit = 0;  ///< the largest tile result's body
+  /// Image assemblies running now, and the cache of encoded images (most
+  /// recent first).
+  std::atomic<int> assembling{0};
+  std::mutex cache_mu;
+  std::list<CachedImage> cache;
+  std::size_t cache_bytes = 0;
+  std::atomic<std::uint64_t> images_refused{0}, image_cache_hits{0};
+  std::atomic<std::uint64_t> tmp_seq{0};  ///< names the temporary image files
 
   /// The route table (docs/http-api.md), matched in this order.
-  void add_routes() {
+  void add_routes(std::size_t max_tile) {
+    result_limit = max_tile * max_tile * kResultBytesPerPixel + kResultOverheadBytes;
     const std::string id = kIdPattern;
+    const std::size_t small = kSmallBodyBytes;
     const struct {
       const char* method;
       std::string pattern;
       Auth auth;
       Handler handle;
+      std::size_t body_limit;
     } table[] = {
-        {"GET", "/healthz", Auth::kNone, &Impl::healthz},
-        {"GET", "/metrics", Auth::kNone, &Impl::metrics},
+        {"GET", "/healthz", Auth::kNone, &Impl::healthz, 0},
+        {"GET", "/metrics", Auth::kNone, &Impl::metrics, 0},
         // ----- client routes
-        {"POST", "/v1/jobs", Auth::kClient, &Impl::submit_job},
-        {"GET", "/v1/jobs", Auth::kClient, &Impl::list_jobs},
-        {"GET", "/v1/jobs/" + id, Auth::kClient, &Impl::get_job},
-        {"DELETE", "/v1/jobs/" + id, Auth::kClient, &Impl::cancel_job},
-        {"GET", "/v1/jobs/" + id + "/image\\.(exr|png)", Auth::kClient, &Impl::job_image},
+        {"POST", "/v1/jobs", Auth::kClient, &Impl::submit_job, opt.max_body_bytes},
+        {"GET", "/v1/jobs", Auth::kClient, &Impl::list_jobs, 0},
+        {"GET", "/v1/jobs/" + id, Auth::kClient, &Impl::get_job, 0},
+        {"DELETE", "/v1/jobs/" + id, Auth::kClient, &Impl::cancel_job, small},
+        {"GET", "/v1/jobs/" + id + "/image\\.(exr|png)", Auth::kClient, &Impl::job_image, 0},
         // ----- worker routes
-        {"POST", "/v1/workers/register", Auth::kWorker, &Impl::register_worker},
-        {"POST", "/v1/workers/" + id + "/deregister", Auth::kWorker, &Impl::deregister_worker},
+        {"POST", "/v1/workers/register", Auth::kWorker, &Impl::register_worker, small},
+        {"POST", "/v1/workers/" + id + "/deregister", Auth::kWorker, &Impl::deregister_worker,
+         small},
         {"GET", std::string("/v1/workers/specs/") + kContentHashPattern, Auth::kWorker,
-         &Impl::job_spec},
-        {"POST", "/v1/leases", Auth::kWorker, &Impl::lease},
-        {"POST", "/v1/leases/" + id + "/heartbeat", Auth::kWorker, &Impl::heartbeat},
-        {"POST", "/v1/leases/" + id + "/result", Auth::kWorker, &Impl::result},
-        {"POST", "/v1/leases/" + id + "/fail", Auth::kWorker, &Impl::fail},
-        {"POST", "/v1/leases/" + id + "/release", Auth::kWorker, &Impl::release},
+         &Impl::job_spec, 0},
+        {"POST", "/v1/leases", Auth::kWorker, &Impl::lease, small},
+        {"POST", "/v1/leases/" + id + "/heartbeat", Auth::kWorker, &Impl::heartbeat, small},
+        {"POST", "/v1/leases/" + id + "/result", Auth::kWorker, &Impl::result, result_limit},
+        {"POST", "/v1/leases/" + id + "/fail", Auth::kWorker, &Impl::fail, small},
+        {"POST", "/v1/leases/" + id + "/release", Auth::kWorker, &Impl::release, small},
     };
     for (const auto& r : table)
-      routes.push_back({r.method, std::regex(r.pattern), r.auth, r.handle});
+      routes.push_back({r.method, std::regex(r.pattern), r.auth, r.handle, r.body_limit});
   }
 
   // ----- public routes
 
-  void healthz(Request, Response res, Match) { res.set_content(R"({"status":"ok"})", kJson); }
+  void healthz(Request, Response res, Match, Body, const Caller&) {
+    const std::string why = c.read_only_reason();
+    if (why.empty()) {
+      res.set_content(R"({"status":"ok"})", kJson);
+    } else {
+      // Still 200: the process is up and serves reads; a liveness probe
+      // must not restart it into the same full disk. The body says why.
+      res.set_content(dump(json{{"status", "read_only"}, {"reason", why}}), kJson);
+    }
+  }
 
-  void metrics(Request, Response res, Match) {
-    res.set_content(metrics_text(c.metrics()), kPrometheusText);
+  void metrics(Request, Response res, Match, Body, const Caller&) {
+    const FrontCounters f = http.counters();
+    std::ostringstream o;
+    o << metrics_text(c.metrics());
+    o << "# HELP relief_http_refused_total Connections and requests the HTTP front refused.\n"
+      << "# TYPE relief_http_refused_total counter\n"
+      << "relief_http_refused_total{reason=\"head_timeout\"} " << f.head_timeouts << "\n"
+      << "relief_http_refused_total{reason=\"busy\"} " << f.refused_busy << "\n"
+      << "relief_http_refused_total{reason=\"head_too_large\"} " << f.refused_head_size << "\n"
+      << "relief_http_refused_total{reason=\"image_busy\"} " << images_refused << "\n"
+      << "# HELP relief_http_connections Open client connections.\n"
+      << "# TYPE relief_http_connections gauge\nrelief_http_connections " << f.open_connections
+      << "\n"
+      << "# HELP relief_image_cache_hits_total Image requests served from the cache.\n"
+      << "# TYPE relief_image_cache_hits_total counter\nrelief_image_cache_hits_total "
+      << image_cache_hits << "\n";
+    res.set_content(o.str(), kPrometheusText);
   }
 
   // ----- client routes
 
-  void submit_job(Request req, Response res, Match) {
-    if (req.body.size() > opt.max_body_bytes) {
+  void submit_job(Request, Response res, Match, Body body, const Caller& who) {
+    if (body.size() > opt.max_body_bytes) {
       throw ApiError(413, "too_large",
-                     "the job is " + std::to_string(req.body.size()) + " bytes; the limit is " +
+                     "the job is " + std::to_string(body.size()) + " bytes; the limit is " +
                          std::to_string(opt.max_body_bytes));
     }
-    wire::JobStatus s = c.submit(req.body);
+    Submitter s;
+    s.owner = who.owner;
+    s.max_priority = who.is_operator ? 1000000 : opt.max_client_priority;
+    wire::JobStatus st = c.submit(body, s);
     res.status = 201;
-    res.set_header("Location", "/v1/jobs/" + s.id());
-    res.set_content(dump(status_json(s)), kJson);
+    res.set_header("Location", "/v1/jobs/" + st.id());
+    res.set_content(dump(status_json(st)), kJson);
   }
 
-  void list_jobs(Request, Response res, Match) {
+  void list_jobs(Request, Response res, Match, Body, const Caller&) {
     json jobs = json::array();
     for (const wire::JobStatus& s : c.list_jobs()) jobs.push_back(status_json(s));
     res.set_content(dump(json{{"jobs", jobs}}), kJson);
   }
 
-  void get_job(Request req, Response res, Match m) {
+  void get_job(Request req, Response res, Match m, Body, const Caller&) {
     json j = status_json(c.job(m[1]));
     if (req.has_param("tiles") && req.get_param_value("tiles") != "0") {
       json tiles = json::array();
@@ -303,49 +397,120 @@ struct Server::Impl {
     res.set_content(dump(j), kJson);
   }
 
-  void cancel_job(Request, Response res, Match m) {
+  void cancel_job(Request, Response res, Match m, Body, const Caller&) {
     res.set_content(dump(status_json(c.cancel(m[1]))), kJson);
   }
 
-  /// The image is written to a temporary file in the data directory (the
-  /// writers take a path) and sent from there.
-  void job_image(Request, Response res, Match m) {
-    Assembled a = c.assemble(m[1]);
-    const std::string ext = m[2];
-    std::string tmp;
-    {
-      std::lock_guard lock(mu);
-      tmp = c.options().data_dir + "/tmp-" + std::to_string(rng()) + "." + ext;
+  /// Counts an image assembly for its lifetime; `ok` is false when
+  /// max_image_assemblies already run.
+  struct AssemblySlot {
+    explicit AssemblySlot(std::atomic<int>& n, int max) : n_(n) { ok = ++n_ <= max; }
+    ~AssemblySlot() { --n_; }
+    AssemblySlot(const AssemblySlot&) = delete;
+    AssemblySlot& operator=(const AssemblySlot&) = delete;
+    bool ok;
+
+   private:
+    std::atomic<int>& n_;
+  };
+
+  /// The image of a job: from the cache while the job's state and tile
+  /// count are those it was assembled at; else assembled (at most
+  /// max_image_assemblies at once: beyond, 503 and Retry-After), written to
+  /// a temporary file in the data directory (the writers take a path) and
+  /// read back. An image that cannot be written is an error, never 200 with
+  /// no bytes.
+  void job_image(Request, Response res, Match m, Body, const Caller&) {
+    const std::string id = m[1], ext = m[2], key = id + "." + ext;
+    const wire::JobStatus st = c.job(id);  // 404 for an unknown job
+    if (serve_cached(res, key, st.state(), st.tiles_done(), ext)) return;
+    AssemblySlot slot(assembling, opt.max_image_assemblies);
+    if (!slot.ok) {
+      images_refused++;
+      res.set_header("Retry-After", std::to_string(kRetryAfterS));
+      throw ApiError(
+          503, "busy",
+          std::to_string(opt.max_image_assemblies) + " images are being assembled; retry later");
     }
+    Assembled a = c.assemble(id);
+    const std::string tmp = c.options().data_dir + "/tmp-" + std::to_string(++tmp_seq) + "." + ext;
     RemoveOnExit remove{tmp};
-    if (ext == "exr") {
-      image::write_exr(a.image, tmp);
-    } else {
-      image::write_png(a.image, tmp);
+    std::string bytes;
+    try {
+      if (ext == "exr") {
+        image::write_exr(a.image, tmp);
+      } else {
+        image::write_png(a.image, tmp);
+      }
+      std::ifstream in(tmp, std::ios::binary);
+      std::ostringstream ss;
+      ss << in.rdbuf();
+      bytes = ss.str();
+    } catch (const std::exception& e) {
+      throw ApiError(500, "image_unavailable",
+                     "the image of job " + id + " could not be written: " + e.what());
     }
-    std::ifstream in(tmp, std::ios::binary);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    if (!in) throw std::runtime_error("cannot read back " + tmp);
+    if (bytes.empty()) {
+      throw ApiError(500, "image_unavailable",
+                     "the image of job " + id + " could not be written (is the disk full?)");
+    }
+    const std::string state(to_string(a.state));
+    remember(key, state, a.tiles_done, a.complete, bytes);
     res.set_header("X-Relief-Complete", a.complete ? "true" : "false");
-    res.set_content(ss.str(), ext == "exr" ? "image/x-exr" : "image/png");
+    res.set_content(std::move(bytes), ext == "exr" ? "image/x-exr" : "image/png");
+  }
+
+  bool serve_cached(Response res, const std::string& key, const std::string& state, int tiles_done,
+                    const std::string& ext) {
+    std::lock_guard lock(cache_mu);
+    for (auto it = cache.begin(); it != cache.end(); ++it) {
+      if (it->key != key) continue;
+      if (it->state != state || it->tiles_done != tiles_done) return false;
+      cache.splice(cache.begin(), cache, it);
+      image_cache_hits++;
+      res.set_header("X-Relief-Complete", it->complete ? "true" : "false");
+      res.set_content(it->bytes, ext == "exr" ? "image/x-exr" : "image/png");
+      return true;
+    }
+    return false;
+  }
+
+  void remember(const std::string& key, const std::string& state, int tiles_done, bool complete,
+                const std::string& bytes) {
+    if (bytes.size() > opt.image_cache_bytes) return;
+    std::lock_guard lock(cache_mu);
+    for (auto it = cache.begin(); it != cache.end(); ++it) {
+      if (it->key == key) {
+        cache_bytes -= it->bytes.size();
+        cache.erase(it);
+        break;
+      }
+    }
+    cache.push_front({key, state, tiles_done, complete, bytes});
+    cache_bytes += bytes.size();
+    while (cache_bytes > opt.image_cache_bytes) {
+      cache_bytes -= cache.back().bytes.size();
+      cache.pop_back();
+    }
   }
 
   // ----- worker routes
 
-  void register_worker(Request req, Response res, Match) {
-    send_proto(res, c.register_worker(parse_body<wire::WorkerRegistration>(req)));
+  void register_worker(Request, Response res, Match, Body body, const Caller&) {
+    send_proto(res, c.register_worker(parse_body<wire::WorkerRegistration>(body)));
   }
 
-  void deregister_worker(Request, Response res, Match m) {
+  void deregister_worker(Request, Response res, Match m, Body, const Caller&) {
     c.deregister_worker(m[1]);
     send_empty_proto(res);
   }
 
-  void job_spec(Request, Response res, Match m) { send_proto(res, c.spec(m[1])); }
+  void job_spec(Request, Response res, Match m, Body, const Caller&) {
+    send_proto(res, c.spec(m[1]));
+  }
 
-  void lease(Request req, Response res, Match) {
-    auto l = c.lease(parse_body<wire::LeaseRequest>(req));
+  void lease(Request, Response res, Match, Body body, const Caller&) {
+    auto l = c.lease(parse_body<wire::LeaseRequest>(body));
     if (!l) {
       res.status = 204;
       return;
@@ -353,76 +518,206 @@ struct Server::Impl {
     send_proto(res, *l);
   }
 
-  void heartbeat(Request req, Response res, Match m) {
-    send_proto(res, c.heartbeat(m[1], parse_body<wire::Heartbeat>(req)));
+  void heartbeat(Request, Response res, Match m, Body body, const Caller&) {
+    send_proto(res, c.heartbeat(m[1], parse_body<wire::Heartbeat>(body)));
   }
 
-  void result(Request req, Response res, Match m) {
-    send_proto(res, c.result(m[1], parse_body<wire::TileResult>(req)));
+  void result(Request, Response res, Match m, Body body, const Caller&) {
+    send_proto(res, c.result(m[1], parse_body<wire::TileResult>(body)));
   }
 
-  void fail(Request req, Response res, Match m) {
-    c.fail(m[1], parse_body<wire::TileFailure>(req));
+  void fail(Request, Response res, Match m, Body body, const Caller&) {
+    c.fail(m[1], parse_body<wire::TileFailure>(body));
     send_empty_proto(res);
   }
 
-  void release(Request req, Response res, Match m) {
-    c.release(m[1], parse_body<wire::LeaseRelease>(req));
+  void release(Request, Response res, Match m, Body body, const Caller&) {
+    c.release(m[1], parse_body<wire::LeaseRelease>(body));
     send_empty_proto(res);
   }
 
   // ----- dispatch
 
   /// Every request: routed, and any error sent as the JSON error body.
-  void dispatch(Request req, Response res) {
+  void dispatch(Request req, Response res, Body body) {
     try {
-      route(req, res);
+      route(req, res, body);
     } catch (const ApiError& e) {
       if (e.status >= 500) spdlog::error("{} {}: {}", req.method, req.path, e.what());
+      if (e.status == 503 && !res.has_header("Retry-After"))
+        res.set_header("Retry-After", std::to_string(kRetryAfterS));
       send_error(res, e);
+    } catch (const DbError& e) {
+      spdlog::error("{} {}: {}", req.method, req.path, e.what());
+      c.note_storage_failure(e);
+      send_error(res, ApiError(500, "internal", e.what()));
     } catch (const std::exception& e) {
       spdlog::error("{} {}: {}", req.method, req.path, e.what());
       send_error(res, ApiError(500, "internal", e.what()));
     }
   }
 
-  /// The first route whose pattern and method match handles the request
-  /// (HEAD as GET); a path that matches only other methods is a 405, one
-  /// that matches nothing a 404.
-  void route(Request req, Response res) {
+  /// The route of a request (HEAD as GET); nullptr with `allowed` filled
+  /// when only other methods match the path, nullptr and empty when none.
+  const Route* find_route(Request req, std::smatch& m, std::set<std::string>& allowed) const {
     const std::string method = req.method == "HEAD" ? "GET" : req.method;
-    std::set<std::string> allowed;
     for (const Route& rt : routes) {
-      std::smatch m;
       if (!std::regex_match(req.path, m, rt.pattern)) continue;
       if (rt.method != method) {
         allowed.insert(rt.method);
         continue;
       }
-      authorize(rt.auth, req, res);
-      (this->*rt.handle)(req, res, m);
+      return &rt;
+    }
+    return nullptr;
+  }
+
+  /// The first route whose pattern and method match handles the request; a
+  /// path that matches only other methods is a 405, one that matches
+  /// nothing a 404.
+  void route(Request req, Response res, Body body) {
+    std::smatch m;
+    std::set<std::string> allowed;
+    const Route* rt = find_route(req, m, allowed);
+    if (!rt) {
+      if (!allowed.empty()) throw method_not_allowed(allowed, req, res);
+      throw ApiError(404, "not_found", "no route " + req.method + " " + req.path);
+    }
+    const Caller who = authorize(rt->auth, req, res);
+    (this->*rt->handle)(req, res, m, body, who);
+  }
+
+  /// Before any body is read (httplib's pre-routing handler): a request
+  /// with a body is refused here, its body unread and its connection closed
+  /// after the reply, when its route, method or token is wrong, its body is
+  /// compressed (no request is ever decompressed), multipart, or declared
+  /// larger than its route's limit. So no unauthenticated byte of a body is
+  /// buffered, and gzip or chunked bodies cannot pass the limits.
+  httplib::Server::HandlerResponse screen(Request req, Response res) {
+    const bool has_body =
+        req.has_header("Transfer-Encoding") ||
+        (req.has_header("Content-Length") && req.get_header_value("Content-Length") != "0");
+    const bool reads_body = req.method == "POST" || req.method == "PUT" || req.method == "PATCH" ||
+                            req.method == "DELETE";
+    if (!has_body) {
+      if (reads_body && !req.has_header("Content-Length") && req.method != "DELETE") {
+        // httplib would read such a body until the connection closes.
+        GuardedServer::close_after_reply();
+        send_error(res, ApiError(411, "length_required",
+                                 "a " + req.method + " needs a Content-Length header"));
+        return httplib::Server::HandlerResponse::Handled;
+      }
+      return httplib::Server::HandlerResponse::Unhandled;
+    }
+    if (!reads_body) GuardedServer::close_after_reply();  // its body is never read
+    try {
+      std::smatch m;
+      std::set<std::string> allowed;
+      const Route* rt = find_route(req, m, allowed);
+      if (!rt) {
+        if (!allowed.empty()) throw method_not_allowed(allowed, req, res);
+        throw ApiError(404, "not_found", "no route " + req.method + " " + req.path);
+      }
+      authorize(rt->auth, req, res);
+      const std::string encoding = lower(req.get_header_value("Content-Encoding"));
+      if (!encoding.empty() && encoding != "identity") {
+        throw ApiError(415, "unsupported_encoding",
+                       "request bodies are not decompressed (Content-Encoding: " + encoding +
+                           "); send the body uncompressed");
+      }
+      if (lower(req.get_header_value("Content-Type")).rfind("multipart/", 0) == 0) {
+        throw ApiError(415, "unsupported_media_type",
+                       "send the body itself, not a multipart form (for a job: "
+                       "--data-binary @job.json -H 'Content-Type: application/json')");
+      }
+      if (req.has_header("Content-Length")) {
+        const std::string len = req.get_header_value("Content-Length");
+        const bool digits = !len.empty() && len.size() < 20 &&
+                            len.find_first_not_of("0123456789") == std::string::npos;
+        if (!digits) throw ApiError(400, "bad_request", "Content-Length is not a number");
+        if (std::stoull(len) > rt->body_limit) throw too_large(*rt, std::stoull(len));
+      }
+    } catch (const ApiError& e) {
+      GuardedServer::close_after_reply();
+      send_error(res, e);
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  }
+
+  ApiError too_large(const Route& rt, std::uint64_t bytes) const {
+    if (rt.handle == &Impl::submit_job) {
+      return ApiError(413, "too_large",
+                      "the job is " + std::to_string(bytes) + " bytes; the limit is " +
+                          std::to_string(opt.max_body_bytes) +
+                          " (--max-body-bytes; set Content-Type: application/json)");
+    }
+    return ApiError(413, "too_large",
+                    "the body is " + std::to_string(bytes) + " bytes; this route takes at most " +
+                        std::to_string(rt.body_limit));
+  }
+
+  /// A request with a body (screened already): the body read under its
+  /// route's limit, counted as it arrives (chunked bodies too), then
+  /// dispatched.
+  void with_body(Request req, Response res, const httplib::ContentReader& reader) {
+    std::smatch m;
+    std::set<std::string> allowed;
+    const Route* rt = find_route(req, m, allowed);
+    const std::size_t limit = rt ? rt->body_limit : kSmallBodyBytes;
+    std::string body;
+    bool over = false;
+    const bool ok = reader([&](const char* data, std::size_t n) {
+      if (body.size() + n > limit) {
+        over = true;
+        return false;
+      }
+      body.append(data, n);
+      return true;
+    });
+    if (over || !ok) {
+      GuardedServer::close_after_reply();
+      if (over && rt) {
+        send_error(res, too_large(*rt, body.size() + 1));
+      } else {
+        send_error(res, ApiError(400, "bad_request", "the body could not be read"));
+      }
       return;
     }
-    if (!allowed.empty()) throw method_not_allowed(allowed, req, res);
-    throw ApiError(404, "not_found", "no route " + req.method + " " + req.path);
+    dispatch(req, res, body);
   }
 
   /// Throws 401 unless the request carries the route's bearer token (a
-  /// side with no token configured is open).
-  void authorize(Auth auth, Request req, Response res) const {
-    const std::string& token = auth == Auth::kClient   ? opt.client_token
-                               : auth == Auth::kWorker ? opt.worker_token
-                                                       : std::string();
-    if (token.empty()) return;
-    const std::string h = req.get_header_value("Authorization");
-    const std::string prefix = kBearerPrefix;
-    if (h.rfind(prefix, 0) != 0 || !same_token(h.substr(prefix.size()), token)) {
-      res.set_header("WWW-Authenticate", "Bearer");
-      throw ApiError(401, "unauthorized",
-                     std::string("missing or wrong bearer token (") +
-                         (auth == Auth::kClient ? "RELIEF_CLIENT_TOKEN" : "RELIEF_WORKER_TOKEN") +
-                         ")");
+  /// side with no token configured is open); the caller's role and owner.
+  Caller authorize(Auth auth, Request req, Response res) const {
+    Caller who;
+    if (auth == Auth::kNone) return who;
+    const std::optional<std::string> given = bearer_token(req.get_header_value("Authorization"));
+    if (auth == Auth::kWorker) {
+      if (opt.worker_token.empty() || (given && same_token(*given, opt.worker_token))) return who;
+    } else {
+      if (opt.client_token.empty()) {
+        who.is_operator = true;  // client auth off: loopback only, every caller trusted
+        return who;
+      }
+      if (given && !opt.operator_token.empty() && same_token(*given, opt.operator_token)) {
+        who.is_operator = true;
+        who.owner = "operator";
+        return who;
+      }
+      bool match = given && same_token(*given, opt.client_token);
+      for (const std::string& t : opt.more_client_tokens)
+        match = match || (given && same_token(*given, t));
+      if (match) {
+        who.owner = owner_of(*given);
+        return who;
+      }
     }
+    res.set_header("WWW-Authenticate", "Bearer");
+    throw ApiError(401, "unauthorized",
+                   std::string("missing or wrong bearer token (") +
+                       (auth == Auth::kClient ? "RELIEF_CLIENT_TOKEN" : "RELIEF_WORKER_TOKEN") +
+                       ")");
   }
 
   static ApiError method_not_allowed(const std::set<std::string>& allowed, Request req,
@@ -434,34 +729,41 @@ struct Server::Impl {
                     req.method + " is not allowed on " + req.path + " (allowed: " + allow + ")");
   }
 
-  /// One catch-all handler per method (dispatch routes itself), the error
-  /// handlers, the request log, the thread pool and the body limit.
-  void install(std::size_t max_tile) {
-    auto handler = [this](Request req, Response res) { dispatch(req, res); };
+  /// One catch-all handler per method (dispatch routes itself; methods
+  /// with a body read it through with_body), the screen before any body,
+  /// the error handlers, the request log and the payload limit.
+  void install() {
+    auto handler = [this](Request req, Response res) { dispatch(req, res, req.body); };
+    auto reader = [this](Request req, Response res, const httplib::ContentReader& r) {
+      with_body(req, res, r);
+    };
     http.Get(".*", handler);
-    http.Post(".*", handler);
-    http.Put(".*", handler);
-    http.Patch(".*", handler);
-    http.Delete(".*", handler);
     http.Options(".*", handler);
+    http.Post(".*", reader);
+    http.Put(".*", reader);
+    http.Patch(".*", reader);
+    http.Delete(".*", reader);
+    http.set_pre_routing_handler([this](Request req, Response res) { return screen(req, res); });
+    // A client that asks first (Expect: 100-continue, as curl does for
+    // large bodies) is screened before it sends its body.
+    http.set_expect_100_continue_handler([this](Request req, Response res) {
+      return screen(req, res) == httplib::Server::HandlerResponse::Handled ? res.status : 100;
+    });
     http.set_exception_handler(send_exception);
     http.set_error_handler(httplib::Server::HandlerWithResponse(fill_empty_error));
     http.set_logger([](Request req, const httplib::Response& res) {
       spdlog::debug("{} {} -> {}", req.method, req.path, res.status);
     });
-    const int threads = std::max(kMinHttpThreads, opt.threads);
-    http.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
-    // Tile results can be far larger than a job (a 1024x1024 tile is 36 MiB);
-    // POST /v1/jobs applies max_body_bytes itself.
-    http.set_payload_max_length(std::max(
-        opt.max_body_bytes, max_tile * max_tile * kResultBytesPerPixel + kResultOverheadBytes));
+    // The largest body any route takes; each route's own limit is applied
+    // by screen() and with_body().
+    http.set_payload_max_length(std::max(opt.max_body_bytes, result_limit));
   }
 };
 
 Server::Server(Coordinator& c, ServerOptions opt)
     : c_(c), opt_(std::move(opt)), impl_(std::make_unique<Impl>(c_, opt_)) {
-  impl_->add_routes();
-  impl_->install(static_cast<std::size_t>(c_.options().limits.max_tile));
+  impl_->add_routes(static_cast<std::size_t>(c_.options().limits.max_tile));
+  impl_->install();
 }
 
 Server::~Server() { stop(); }
@@ -493,10 +795,12 @@ void Server::start() {
       std::clamp(c_.options().lease_timeout_ms / kSweepsPerLeaseTimeout, kMinSweepMs, kMaxSweepMs));
   impl_->sweeper = std::thread([this, every] {
     std::unique_lock lock(impl_->mu);
+    int sweeps = kSweepsPerPurge - 1;  // the first sweep purges too
     while (!impl_->cv.wait_for(lock, every, [this] { return impl_->stopping; })) {
       lock.unlock();
       try {
         c_.expire_leases();
+        if (++sweeps % kSweepsPerPurge == 0) c_.purge_finished_jobs();
       } catch (const std::exception& e) {
         spdlog::error("lease sweep: {}", e.what());
       }
@@ -515,6 +819,7 @@ void Server::stop() {
   if (impl_->sweeper.joinable()) impl_->sweeper.join();
   impl_->http.stop();
   if (impl_->listener.joinable()) impl_->listener.join();
+  impl_->http.stop_front();
 }
 
 }  // namespace relief::coordinator

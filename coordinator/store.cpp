@@ -2,6 +2,8 @@
 // by states.h, so no state name is written in SQL here.
 #include "coordinator/store.h"
 
+#include <algorithm>
+
 namespace relief::coordinator {
 
 namespace {
@@ -81,6 +83,21 @@ INSERT OR IGNORE INTO meta(key, value) VALUES('schema_version', '1');
 /// already brought up to date.
 constexpr const char* kMigrations[] = {kSchemaVersion1};
 
+/// Schema version 2, run once on a version-1 store: each job's owner (the
+/// fair share's client), and the reasons tiles failed for, per worker (the
+/// poison-job rule).
+constexpr const char* kSchemaVersion2 = R"sql(
+ALTER TABLE jobs ADD COLUMN owner TEXT NOT NULL DEFAULT '';
+CREATE TABLE IF NOT EXISTS failure_reasons(
+  job TEXT NOT NULL,
+  reason TEXT NOT NULL,
+  worker TEXT NOT NULL,
+  PRIMARY KEY(job, reason, worker)) WITHOUT ROWID;
+CREATE INDEX IF NOT EXISTS jobs_finished ON jobs(finished_ms);
+UPDATE meta SET value='2' WHERE key='schema_version';
+)sql";
+constexpr const char* kSchemaVersion2Name = "2";
+
 constexpr const char* kLeaseColumns =
     "id, job, tile, worker, deadline_ms, attempt, granted_ms, state";
 constexpr const char* kTileColumns =
@@ -146,12 +163,43 @@ std::vector<LeaseRow> read_leases(Stmt& q) {
 
 }  // namespace
 
-Store::Store(const std::string& path) : db_(path) {
+Store::Store(const std::string& path, bool migrate_now) : db_(path) {
+  if (migrate_now) migrate();
+}
+
+void Store::migrate() {
   db_.exec("PRAGMA journal_mode=WAL");
   // NORMAL: a commit survives the process being killed (the WAL is in the
   // OS page cache); only a power loss could drop the last commits.
   db_.exec("PRAGMA synchronous=NORMAL");
   for (const char* migration : kMigrations) db_.exec(migration);
+  Stmt q(db_, "SELECT value FROM meta WHERE key='schema_version'");
+  const std::string version = q.step() ? q.text(0) : std::string();
+  q.reset();
+  if (version == "1") {
+    Txn t(db_);
+    db_.exec(kSchemaVersion2);
+    t.commit();
+  } else if (version != kSchemaVersion2Name) {
+    throw DbError("the store has schema version '" + version + "'; this coordinator reads 1 and 2");
+  }
+}
+
+std::string Store::quick_check() {
+  Stmt q(db_, "PRAGMA quick_check");
+  std::string out;
+  while (q.step()) {
+    if (!out.empty()) out += "; ";
+    out += q.text(0);
+  }
+  return out;
+}
+
+void Store::set_max_bytes(std::int64_t bytes) {
+  Stmt q(db_, "PRAGMA page_size");
+  const std::int64_t page = q.step() ? q.i64(0) : 4096;
+  q.reset();
+  db_.exec("PRAGMA max_page_count=" + std::to_string(std::max<std::int64_t>(1, bytes / page)));
 }
 
 // ----- jobs
@@ -159,7 +207,7 @@ Store::Store(const std::string& path) : db_(path) {
 void Store::insert_job(const NewJob& j) {
   Stmt(db_,
        "INSERT INTO jobs(id, state, priority, name, scene, content_hash, spec_bytes, width, "
-       "height, tile, created_ms) VALUES(?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
+       "height, tile, created_ms, owner) VALUES(?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
       .bind(1, j.id)
       .bind(2, to_string(JobState::kQueued))
       .bind(3, j.priority)
@@ -171,6 +219,7 @@ void Store::insert_job(const NewJob& j) {
       .bind(9, j.height)
       .bind(10, j.tile)
       .bind(11, j.created_ms)
+      .bind(12, j.owner)
       .run();
 }
 
@@ -259,7 +308,8 @@ void Store::mark_job_running(const std::string& id, std::int64_t now_ms) {
 
 std::vector<LeasableJob> Store::leasable_jobs(const std::string& worker, int max_worker_failures) {
   Stmt q(db_,
-         "SELECT j.id, j.content_hash, j.priority, j.seq FROM jobs j WHERE j.state IN (?3, ?4) "
+         "SELECT j.id, j.content_hash, j.priority, j.seq, j.owner FROM jobs j WHERE j.state IN "
+         "(?3, ?4) "
          "AND NOT EXISTS (SELECT 1 FROM blocklist b WHERE b.job=j.id AND b.worker=?1 AND "
          "b.failures>=?2) AND EXISTS (SELECT 1 FROM tiles t WHERE t.job=j.id AND t.state=?5)");
   q.bind(1, worker)
@@ -268,8 +318,35 @@ std::vector<LeasableJob> Store::leasable_jobs(const std::string& worker, int max
       .bind(4, to_string(JobState::kRunning))
       .bind(5, to_string(TileState::kQueued));
   std::vector<LeasableJob> out;
-  while (q.step()) out.push_back({q.text(0), q.text(1), q.i32(2), q.i64(3)});
+  while (q.step()) out.push_back({q.text(0), q.text(1), q.i32(2), q.i64(3), q.text(4)});
   return out;
+}
+
+std::map<std::string, int> Store::live_leases_by_owner() {
+  Stmt q(db_,
+         "SELECT j.owner, COUNT(*) FROM leases l JOIN jobs j ON j.id=l.job WHERE l.state=? "
+         "GROUP BY j.owner");
+  q.bind(1, to_string(LeaseState::kLive));
+  std::map<std::string, int> out;
+  while (q.step()) out[q.text(0)] = q.i32(1);
+  return out;
+}
+
+std::vector<std::string> Store::jobs_finished_before(std::int64_t before_ms) {
+  Stmt q(db_,
+         "SELECT id FROM jobs WHERE finished_ms IS NOT NULL AND finished_ms<? AND state NOT IN (?, "
+         "?)");
+  q.bind(1, before_ms).bind(2, to_string(JobState::kQueued)).bind(3, to_string(JobState::kRunning));
+  std::vector<std::string> out;
+  while (q.step()) out.push_back(q.text(0));
+  return out;
+}
+
+void Store::delete_job(const std::string& id) {
+  for (const char* table : {"results", "tiles", "leases", "blocklist", "failure_reasons"}) {
+    Stmt(db_, std::string("DELETE FROM ") + table + " WHERE job=?").bind(1, id).run();
+  }
+  Stmt(db_, "DELETE FROM jobs WHERE id=?").bind(1, id).run();
 }
 
 // ----- tiles
@@ -416,12 +493,34 @@ void Store::put_result(const std::string& job, int tile, const std::string& pixe
 
 std::vector<TilePixels> Store::results(const std::string& job) {
   Stmt q(db_,
-         "SELECT t.x0, t.y0, t.x1, t.y1, r.pixels FROM results r JOIN tiles t ON t.job=r.job "
-         "AND t.idx=r.tile WHERE r.job=?");
+         "SELECT t.x0, t.y0, t.x1, t.y1, r.pixels, r.checksum, r.tile FROM results r JOIN tiles t "
+         "ON t.job=r.job AND t.idx=r.tile WHERE r.job=?");
   q.bind(1, job);
   std::vector<TilePixels> out;
-  while (q.step()) out.push_back({q.i32(0), q.i32(1), q.i32(2), q.i32(3), q.blob(4)});
+  while (q.step()) {
+    out.push_back({q.i32(0), q.i32(1), q.i32(2), q.i32(3), q.blob(4),
+                   static_cast<std::uint64_t>(q.i64(5)), q.i32(6)});
+  }
   return out;
+}
+
+void Store::discard_result(const std::string& job, int tile) {
+  Stmt(db_, "DELETE FROM results WHERE job=? AND tile=?").bind(1, job).bind(2, tile).run();
+  Stmt(db_,
+       "UPDATE tiles SET state=?1, results_accepted=0, done_by=NULL, latency_ms=NULL WHERE "
+       "job=?2 AND idx=?3")
+      .bind(1, to_string(TileState::kQueued))
+      .bind(2, job)
+      .bind(3, tile)
+      .run();
+}
+
+void Store::reopen_job(const std::string& id) {
+  Stmt(db_, "UPDATE jobs SET state=?1, finished_ms=NULL WHERE id=?2 AND state=?3")
+      .bind(1, to_string(JobState::kRunning))
+      .bind(2, id)
+      .bind(3, to_string(JobState::kDone))
+      .run();
 }
 
 // ----- leases
@@ -522,6 +621,20 @@ void Store::mark_worker_gone(const std::string& id, std::int64_t now_ms) {
 int Store::count_workers_seen_since(std::int64_t since_ms) {
   Stmt q(db_, "SELECT COUNT(*) FROM workers WHERE state=? AND last_seen_ms>=?");
   q.bind(1, to_string(WorkerState::kAlive)).bind(2, since_ms);
+  return count(q);
+}
+
+// ----- failure reasons
+
+int Store::count_reason_workers(const std::string& job, const std::string& reason,
+                                const std::string& worker) {
+  Stmt(db_, "INSERT OR IGNORE INTO failure_reasons(job, reason, worker) VALUES(?, ?, ?)")
+      .bind(1, job)
+      .bind(2, reason)
+      .bind(3, worker)
+      .run();
+  Stmt q(db_, "SELECT COUNT(*) FROM failure_reasons WHERE job=? AND reason=?");
+  q.bind(1, job).bind(2, reason);
   return count(q);
 }
 

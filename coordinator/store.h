@@ -43,6 +43,7 @@ struct NewJob {
   std::int64_t spec_bytes = 0;
   int width = 0, height = 0, tile = 0;
   std::int64_t created_ms = 0;
+  std::string owner;  ///< the client its fair share counts for
 };
 
 /// A row of `tiles`.
@@ -77,19 +78,31 @@ struct LeasableJob {
   std::string id, content_hash;
   int priority = 0;
   std::int64_t seq = 0;  ///< submission order
+  std::string owner;
 };
 
 /// An accepted tile's rectangle and its encoded pixels.
 struct TilePixels {
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
   std::string pixels;
+  std::uint64_t checksum = 0;  ///< as the worker sent it (job::checksum)
+  int index = 0;
 };
 
 class Store {
  public:
-  /// Opens (or creates) the database at `path` in WAL mode and brings its
-  /// schema up to date. Throws DbError.
-  explicit Store(const std::string& path);
+  /// Opens (or creates) the database at `path`, and migrate()s it unless
+  /// told not to (the coordinator checks the file first). Throws DbError.
+  explicit Store(const std::string& path, bool migrate_now = true);
+
+  /// WAL mode, and the schema brought up to date. Throws DbError (a full
+  /// disk, a newer schema).
+  void migrate();
+  /// SQLite's PRAGMA quick_check: "ok", or what is wrong.
+  std::string quick_check();
+  /// Caps the database file's size (PRAGMA max_page_count): past it every
+  /// write fails as on a full disk.
+  void set_max_bytes(std::int64_t bytes);
 
   /// BEGIN IMMEDIATE now; rolled back unless committed.
   Txn transaction() { return Txn(db_); }
@@ -115,6 +128,14 @@ class Store {
   /// Active jobs with a queued tile that `worker` has failed fewer than
   /// `max_worker_failures` times.
   std::vector<LeasableJob> leasable_jobs(const std::string& worker, int max_worker_failures);
+  /// Live leases per job owner.
+  std::map<std::string, int> live_leases_by_owner();
+  /// Jobs that ended (done, failed, cancelled) before `before_ms`.
+  std::vector<std::string> jobs_finished_before(std::int64_t before_ms);
+  /// The job and everything of it: tiles, results, leases, counters.
+  void delete_job(const std::string& id);
+  /// A done job becomes running again (a tile of it must be rendered again).
+  void reopen_job(const std::string& id);
 
   // ----- tiles
   void insert_tiles(const std::string& job, const std::vector<job::TileRect>& grid);
@@ -149,6 +170,8 @@ class Store {
   void put_result(const std::string& job, int tile, const std::string& pixels,
                   std::uint64_t checksum);
   std::vector<TilePixels> results(const std::string& job);
+  /// Drops a tile's stored pixels and queues the tile again.
+  void discard_result(const std::string& job, int tile);
 
   // ----- leases
   void insert_lease(const LeaseRow& lease);
@@ -170,6 +193,12 @@ class Store {
   void mark_worker_gone(const std::string& id, std::int64_t now_ms);
   /// Alive workers seen at or after `since_ms`.
   int count_workers_seen_since(std::int64_t since_ms);
+
+  // ----- failure reasons
+  /// Records that `worker` failed a tile of `job` for `reason`; returns how
+  /// many distinct workers did.
+  int count_reason_workers(const std::string& job, const std::string& reason,
+                           const std::string& worker);
 
   // ----- blocklist
   /// Counts one more failure of `worker` on `job`.
