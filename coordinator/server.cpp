@@ -41,8 +41,11 @@ constexpr const char* kBearerScheme = "bearer";  // compared case-insensitively
 constexpr std::size_t kSmallBodyBytes = 64u << 10;
 /// The Retry-After of a 503, seconds.
 constexpr int kRetryAfterS = 1;
-/// Finished jobs are purged every this many lease sweeps.
+/// Finished jobs are purged at most every this many lease sweeps, and
+/// this many times per retention period when that is shorter.
 constexpr int kSweepsPerPurge = 60;
+constexpr double kPurgesPerRetention = 4;
+constexpr double kMsPerDay = 86400000.0;
 /// The owner id of a token: this many hex digits of its SHA-256.
 constexpr std::size_t kOwnerHexDigits = 12;
 
@@ -793,14 +796,20 @@ void Server::start() {
   }
   const auto every = std::chrono::milliseconds(
       std::clamp(c_.options().lease_timeout_ms / kSweepsPerLeaseTimeout, kMinSweepMs, kMaxSweepMs));
-  impl_->sweeper = std::thread([this, every] {
+  // Finished jobs are purged a few times per retention period, at most
+  // every kSweepsPerPurge sweeps.
+  const double retain_ms = c_.options().retain_days * kMsPerDay;
+  const int purge_every = static_cast<int>(
+      std::clamp(retain_ms / kPurgesPerRetention / static_cast<double>(every.count()), 1.0,
+                 static_cast<double>(kSweepsPerPurge)));
+  impl_->sweeper = std::thread([this, every, purge_every] {
     std::unique_lock lock(impl_->mu);
-    int sweeps = kSweepsPerPurge - 1;  // the first sweep purges too
+    int sweeps = 0;
     while (!impl_->cv.wait_for(lock, every, [this] { return impl_->stopping; })) {
       lock.unlock();
       try {
         c_.expire_leases();
-        if (++sweeps % kSweepsPerPurge == 0) c_.purge_finished_jobs();
+        if (++sweeps % purge_every == 0) c_.purge_finished_jobs();
       } catch (const std::exception& e) {
         spdlog::error("lease sweep: {}", e.what());
       }

@@ -10,7 +10,7 @@ PACKAGES=(
   libembree-dev
   libopenimageio-dev openimageio-tools
   libopenexr-dev libimath-dev
-  libcurl4-openssl-dev
+  libcurl4-openssl-dev libssl-dev
   libcpp-httplib-dev
   libprotobuf-dev protobuf-compiler
   libsqlite3-dev sqlite3

@@ -2,6 +2,7 @@
 # in the build tree as proto/relief.pb.h), the job codecs, and a scene's
 # shaders compiled as the renderer compiles them (scene_shaders.h).
 find_package(Protobuf REQUIRED)
+find_package(OpenSSL REQUIRED)  # SHA-256 of job specs (libssl-dev)
 
 add_library(relief_proto scene.cpp scene_shaders.cpp job.cpp relief.proto)
 add_library(relief::proto ALIAS relief_proto)
@@ -10,7 +11,7 @@ protobuf_generate(TARGET relief_proto LANGUAGE cpp
                   PROTOC_OUT_DIR ${PROJECT_BINARY_DIR}/proto)
 target_include_directories(relief_proto PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 target_link_libraries(relief_proto PUBLIC protobuf::libprotobuf relief::shaders
-                      PRIVATE nlohmann_json::nlohmann_json relief::warnings)
+                      PRIVATE nlohmann_json::nlohmann_json OpenSSL::Crypto relief::warnings)
 # Generated code is not ours to warn about.
 set_source_files_properties(${PROJECT_BINARY_DIR}/proto/relief.pb.cc PROPERTIES COMPILE_OPTIONS "-w")
 

@@ -20,4 +20,15 @@ if(RELIEF_BUILD_TESTS)
                      --work ${CMAKE_CURRENT_BINARY_DIR}/work --case ${_case})
     set_tests_properties(e2e_${_case} PROPERTIES LABELS "e2e" TIMEOUT 180)
   endforeach()
+  # Issue 14's attacks on the coordinator (farm_attacks.py), each followed by
+  # a good job that must still finish.
+  set(_attack_cases slow_sockets big_bodies image_flood lease_theft lease_hoarding full_disk
+                    corrupt_blob fairness content_type auth_and_logs poison_job)
+  foreach(_case IN LISTS _attack_cases)
+    add_test(NAME attack_${_case}
+             COMMAND ${RELIEF_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/farm_attacks.py
+                     --bin ${CMAKE_BINARY_DIR}/bin --source ${PROJECT_SOURCE_DIR}
+                     --work ${CMAKE_CURRENT_BINARY_DIR}/attacks --case ${_case})
+    set_tests_properties(attack_${_case} PROPERTIES LABELS "e2e;attack" TIMEOUT 240)
+  endforeach()
 endif()
