@@ -23,7 +23,7 @@ if(RELIEF_BUILD_TESTS)
   # Issue 14's attacks on the coordinator (farm_attacks.py), each followed by
   # a good job that must still finish.
   set(_attack_cases slow_sockets big_bodies image_flood lease_theft lease_hoarding full_disk
-                    corrupt_blob fairness content_type auth_and_logs poison_job)
+                    corrupt_blob integrity_check fairness content_type auth_and_logs poison_job)
   foreach(_case IN LISTS _attack_cases)
     add_test(NAME attack_${_case}
              COMMAND ${RELIEF_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/farm_attacks.py

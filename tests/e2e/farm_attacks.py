@@ -7,8 +7,8 @@ issue 14's attack table (docs/operations.md, "Limits and hardening").
     farm_attacks.py --bin build/bin --source . --work DIR --case NAME
 
 Cases: slow_sockets, big_bodies, image_flood, lease_theft, lease_hoarding,
-full_disk, corrupt_blob, fairness, content_type, auth_and_logs,
-poison_job. Standard library only. The workers some cases need are
+full_disk, corrupt_blob, integrity_check, fairness, content_type,
+auth_and_logs, poison_job. Standard library only. The workers some cases need are
 played by hand-encoded protobuf calls (pb_* below), so that a case can do
 what a real worker never would. Waits are bounded only so that a hang
 fails; there are no timing thresholds."""
@@ -427,6 +427,38 @@ def case_corrupt_blob():
         j = c.wait_state(jid)
         check(j["state"] == "done", "the job did not render the tile again: %s" % j["state"])
         fe.assert_identical(fe.fetch(c, jid, os.path.join(c.dir, "farm.exr")), ref)
+        good_job(c)
+
+
+def case_integrity_check():
+    """Row 13: a damaged store is found at startup (PRAGMA quick_check): the
+    coordinator stays up read-only and /healthz says why; with the store
+    restored it serves again."""
+    import shutil
+    with Cluster("integrity_check") as c:
+        c.start_coordinator()
+        c.start_worker()
+        jid = c.submit(make_scene(os.path.join(c.dir, "scene.json"), 128, 16))
+        check(c.wait_state(jid)["state"] == "done", "the job did not finish")
+        c.coord.send_signal(signal.SIGTERM)
+        c.coord.wait()
+        db = os.path.join(c.data, "relief.db")
+        shutil.copy(db, db + ".good")
+        size, page = os.path.getsize(db), 4096
+        check(size >= 4 * page, "the store is only %d bytes" % size)
+        with open(db, "r+b") as f:  # a page in the middle: a table's b-tree
+            f.seek((size // page // 2) * page)
+            f.write(b"\xa5" * page)
+        c.start_coordinator(same_port=True)
+        h = json.loads(http("GET", c.url + "/healthz")[2])
+        print("  /healthz on a damaged store: %s" % h)
+        check(h["status"] == "read_only" and "quick_check" in h.get("reason", ""),
+              "a damaged store was not noticed: %s" % h)
+        c.coord.send_signal(signal.SIGTERM)
+        c.coord.wait()
+        shutil.move(db + ".good", db)
+        c.start_coordinator(same_port=True)
+        check(json.loads(http("GET", c.url + "/healthz")[2])["status"] == "ok", "restored store")
         good_job(c)
 
 
