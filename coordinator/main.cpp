@@ -22,7 +22,10 @@ constexpr int kMinHeartbeatIntervalMs = 10, kMaxHeartbeatIntervalMs = 3600 * 100
 constexpr std::size_t kMinBodyBytes = 1024, kMaxBodyBytes = std::size_t{1} << 32;
 constexpr int kMinHttpThreads = 2, kMaxHttpThreads = 1024;
 constexpr int kMaxHttpTimeoutMs = 24 * 3600 * 1000;
-constexpr int kMaxConnections = 100000;
+constexpr int kMaxQueued = 100000;
+/// httplib answers 500 on a socket past FD_SETSIZE (1024, select()): the
+/// open connections stay below it, with room for the store's files.
+constexpr int kMaxConnections = 900;
 constexpr double kMaxRetainDays = 36500;
 constexpr int kMaxPriority = 1000000;
 
@@ -88,7 +91,7 @@ void add_flags(CLI::App& app, Flags& f) {
   app.add_option("--http-max-queued", fl.max_queued,
                  "requests of one lane (health, worker, client) waiting for a thread; more: 503")
       ->capture_default_str()
-      ->check(CLI::Range(1, kMaxConnections));
+      ->check(CLI::Range(1, kMaxQueued));
   app.add_option("--max-image-assemblies", f.sopt.max_image_assemblies,
                  "GET image requests assembled at once; more: 503")
       ->capture_default_str()

@@ -606,7 +606,7 @@ struct Server::Impl {
       if (reads_body && !req.has_header("Content-Length") && req.method != "DELETE") {
         // httplib would read such a body until the connection closes.
         GuardedServer::close_after_reply();
-        send_error(res, ApiError(411, "length_required",
+        send_error(res, ApiError(400, "bad_request",
                                  "a " + req.method + " needs a Content-Length header"));
         return httplib::Server::HandlerResponse::Handled;
       }
