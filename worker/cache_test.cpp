@@ -213,7 +213,8 @@ TEST(Cache, IntersectorHitsAreIdenticalWithAnyCache) {
         }
       // Same cells visited; the cache only changes how many were evaluated.
       EXPECT_EQ(st.cache_hits + st.cache_misses, 2 * (base.cache_hits + base.cache_misses));
-      EXPECT_EQ(st.range_evals, st.cache_misses);
+      // Plus the cells the flat-cell rule evaluated again for their model.
+      EXPECT_EQ(st.range_evals, st.cache_misses + st.flat_evals);
       if (limit >= 0) {
         EXPECT_LE(cache.peak_bytes(), static_cast<std::uint64_t>(limit));
       }

@@ -102,6 +102,7 @@ struct Cell {
   bool parent_flagged;
   int depth;
   std::uint32_t node;  ///< its node in the cache, or BoxCache::kNone
+  LinearModel model;   ///< when it was just evaluated (reduced affine only)
 };
 }  // namespace
 
@@ -143,9 +144,9 @@ void Intersector::set_cache(BoxCache* cache) {
   impl_->root = BoxCache::kNone;
 }
 
-CacheNode Intersector::node(double u0, double u1, double v0, double v1) {
+CacheNode Intersector::node(double u0, double u1, double v0, double v1, LinearModel* model) {
   std::array<double, 2> w{};
-  Box b = bound(u0, u1, v0, v1, &w);
+  Box b = bound(u0, u1, v0, v1, &w, model);
   return cache_node(b.lo, b.hi, b.discontinuous, w[0] >= w[1], b.maybe_nan);
 }
 
@@ -164,7 +165,8 @@ Box unbounded_box(double u0, double u1, double v0, double v1, std::array<double,
 template <class T>
 Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const geo::CellSurface& surface,
              const std::vector<tape::Reg>& P, double u0, double u1, double v0, double v1,
-             std::array<double, 2>* split) {
+             std::array<double, 2>* split, LinearModel* model = nullptr) {
+  if (model) model->valid = false;
   T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
   auto sp = surface.at(u, v);
   geo::bind_globals(ev, in, sp, u, v, u1 - u0, v1 - v0, {0, 0, 0});
@@ -181,10 +183,19 @@ Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const geo::Cel
     if constexpr (std::is_same_v<T, ReducedAffine>) {
       wu += std::fabs(p.xu);
       wv += std::fabs(p.xv);
+      if (model) {
+        model->x0[k] = p.x0;
+        model->xu[k] = p.xu;
+        model->xv[k] = p.xv;
+        model->err[k] = p.err;
+      }
     } else if constexpr (std::is_same_v<T, Affine>) {
       wu += std::fabs(p.coef(kSymbolU));
       wv += std::fabs(p.coef(kSymbolV));
     }
+  }
+  if constexpr (std::is_same_v<T, ReducedAffine>) {
+    if (model) model->valid = !b.unbounded() && !b.discontinuous && !b.maybe_nan;
   }
   if (split) {
     // Where the width comes from: the coefficients of e_u and e_v. When most
@@ -205,17 +216,18 @@ Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const geo::Cel
 }
 }  // namespace
 
-Box Intersector::bound(double u0, double u1, double v0, double v1, std::array<double, 2>* split) {
+Box Intersector::bound(double u0, double u1, double v0, double v1, std::array<double, 2>* split,
+                       LinearModel* model) {
   switch (s_.domain) {
     case BoundsDomain::kAffine:
       return eval_box(impl_->af, impl_->bound_in, impl_->cell_surface, *impl_->bound_P, u0, u1, v0,
-                      v1, split);
+                      v1, split, model);
     case BoundsDomain::kInterval:
       return eval_box(impl_->iv, impl_->bound_in, impl_->cell_surface, *impl_->bound_P, u0, u1, v0,
-                      v1, split);
+                      v1, split, model);
     default:
       return eval_box(impl_->ra, impl_->bound_in, impl_->cell_surface, *impl_->bound_P, u0, u1, v0,
-                      v1, split);
+                      v1, split, model);
   }
 }
 
@@ -439,9 +451,12 @@ bool solve3(const double j[3][3], const double f[3], double x[3]) {
 
 /// Newton on F(u, v, t) = P(u, v) - (o + t d) from the cell's centre; the hit
 /// is kept only if it converges inside the (slightly grown) cell.
-bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h) {
+bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h,
+                         double start_u, double start_v) {
   const auto& P = *impl_->dual_P;
-  double u = 0.5 * (u0 + u1), v = 0.5 * (v0 + v1), t = h.t;
+  double u = std::isnan(start_u) ? 0.5 * (u0 + u1) : start_u;
+  double v = std::isnan(start_v) ? 0.5 * (v0 + v1) : start_v;
+  double t = h.t;
   bool converged = false;
   double last_residual = 0.0, last_scale = 0.0;
   for (int it = 0; it < kNewtonIterations; ++it) {
@@ -489,6 +504,68 @@ bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double
 }
 
 namespace {
+/// The flat-cell rule applies to cells within this many leaf sizes
+/// (tolerance_px footprints), about two levels above the leaves. Larger
+/// cells pass it less often, and those the cache holds must be evaluated
+/// again for their model: 2, 8, 16, 32 and 128 all cost more instructions on
+/// wave and ufo than 4 (docs/results/performance.md).
+constexpr double kFlatCellLeaves = 4.0;
+/// The rule needs a well-conditioned system: |det| at least this fraction
+/// of the product of the column lengths (the ray not within about 1e-6
+/// radians of the parallelogram's plane, the tangents not parallel)...
+constexpr double kFlatMinSine = 1e-6;
+/// ...so that the solution's rounding, below 1e6 ulps of its inputs, is far
+/// inside this relative margin added to every bound.
+constexpr double kFlatMargin = 1e-8;
+
+enum class FlatCell { kUnknown, kMiss, kHit };
+struct FlatSolution {
+  double eu, ev, t;  ///< where the ray meets the parallelogram
+  double dt;         ///< every root in the cell lies within t +- dt
+};
+
+/// The flat-cell rule (docs/render.md). The cell's displaced surface is
+/// x0 + xu e_u + xv e_v + e(e_u, e_v) with |e| <= err per axis, e continuous
+/// (no flag). A root of o + t d = P solves A y = o - x0 - e with A = [xu xv
+/// -d] and y = (e_u, e_v, t), so every root lies in y* +- |A^-1| err, y* =
+/// A^-1 (o - x0). Outside [-1, 1]^2 or [tmin, tmax] there: no root in the
+/// cell (kMiss). Strictly inside, y -> y* - A^-1 e(y) maps that box into
+/// itself, so a root exists (Brouwer); with the box's extent along the ray
+/// within the tolerance, the cell needs no more splitting (kHit).
+FlatCell flat_cell(const Ray& r, const LinearModel& m, double tolerance, FlatSolution& out) {
+  const Vec3<double> c0 = m.xu, c1 = m.xv, c2 = -r.d;
+  Vec3<double> r0 = cross(c1, c2), r1 = cross(c2, c0), r2 = cross(c0, c1);
+  double det = dot(c0, r0);
+  double scale = length(c0) * length(c1) * length(c2);
+  if (!(std::fabs(det) > kFlatMinSine * scale) || !std::isfinite(det)) return FlatCell::kUnknown;
+  const Vec3<double> b = r.o - m.x0;
+  const Vec3<double>* rows[3] = {&r0, &r1, &r2};
+  double y[3], delta[3];
+  for (int i = 0; i < 3; ++i) {
+    Vec3<double> inv = *rows[i] / det;  // row i of A^-1
+    y[i] = dot(inv, b);
+    double spread = 0.0, size = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      spread += std::fabs(inv[k]) * m.err[k];
+      size += std::fabs(inv[k]) * (std::fabs(r.o[k]) + std::fabs(m.x0[k]) + m.err[k]);
+    }
+    delta[i] = spread + kFlatMargin * (std::fabs(y[i]) + size);
+  }
+  if (!std::isfinite(y[0]) || !std::isfinite(y[1]) || !std::isfinite(y[2]))
+    return FlatCell::kUnknown;
+  for (int i = 0; i < 2; ++i)
+    if (y[i] + delta[i] < -1.0 || y[i] - delta[i] > 1.0) return FlatCell::kMiss;
+  if (y[2] + delta[2] < r.tmin || y[2] - delta[2] > r.tmax) return FlatCell::kMiss;
+  for (int i = 0; i < 2; ++i)
+    if (!(std::fabs(y[i]) + delta[i] < 1.0)) return FlatCell::kUnknown;
+  if (!(y[2] - delta[2] >= r.tmin && y[2] + delta[2] <= r.tmax)) return FlatCell::kUnknown;
+  double along = 2.0 * delta[2] * length(r.d);
+  double footprint = r.footprint0 + r.footprint1 * std::max(y[2] - delta[2], 0.0);
+  if (!(along <= tolerance * footprint)) return FlatCell::kUnknown;
+  out = {y[0], y[1], y[2], delta[2]};
+  return FlatCell::kHit;
+}
+
 /// 8 binary splits: cells of 1/16 of the domain in each parameter. Deeper,
 /// the cells under an unbounded region multiply by 2 a level for every ray.
 constexpr int kUnboundedDepth = 8;
@@ -549,6 +626,27 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
   root.parent_size = root.grand_size = fp::kInf;
   root.parent_flagged = false;
   root.depth = 0;
+  // A leaf's hit against the best so far. A refined hit is exact; an
+  // unrefined one is the box's entry, and the surface it stands for lies
+  // somewhere up to `limit` (the box's exit). A refined hit before that
+  // replaces it; pruning keeps every cell that could hold a hit before the
+  // current limit.
+  auto take_hit = [&](const Hit& h, double limit) {
+    bool take = false;
+    if (!best) {
+      take = h.t <= r.tmax;
+    } else if (h.refined) {
+      take = best->refined ? h.t < best->t : h.t <= best_limit;
+    } else {
+      take = best->refined ? limit < best->t : h.t < best->t;
+    }
+    if (take) {
+      best = h;
+      best_limit = limit;
+      if (!s_.all_hits) r.tmax = limit;
+    }
+    return take;
+  };
   // The nearer child of a split, when no cell in the heap is nearer, is
   // taken next without a trip through the heap (most steps of a descent).
   Cell c = root;
@@ -571,6 +669,43 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       continue;
     }
     double footprint = r.footprint0 + r.footprint1 * std::max(c.t0, 0.0);
+    // The flat-cell rule: near the leaves, a cell whose linear model puts
+    // every root within the tolerance along the ray needs no more splits;
+    // one whose model puts none in the ray's range holds no hit. Cells read
+    // from the cache have no model: they are evaluated again (the decision
+    // is the cell's, not the cache's).
+    if (s_.domain == BoundsDomain::kReducedAffine && !c.box.discontinuous && !c.box.maybe_nan &&
+        size <= kFlatCellLeaves * s_.tolerance_px * footprint) {
+      if (!c.model.valid) {
+        node(c.u0, c.u1, c.v0, c.v1, &c.model);
+        ++stats.range_evals;
+        ++stats.flat_evals;
+      }
+      FlatSolution fs;
+      FlatCell verdict =
+          c.model.valid ? flat_cell(r, c.model, s_.tolerance_px, fs) : FlatCell::kUnknown;
+      if (verdict == FlatCell::kMiss) {
+        ++stats.flat_misses;
+        continue;
+      }
+      if (verdict == FlatCell::kHit) {
+        ++stats.flat_hits;
+        Hit h;
+        h.t = std::max(fs.t - fs.dt, r.tmin);
+        h.error = 2.0 * fs.dt * length(r.d);  // until Newton refines it
+        double hu = 0.5 * (c.u1 - c.u0), hv = 0.5 * (c.v1 - c.v0);
+        h.u = 0.5 * (c.u0 + c.u1) + hu * fs.eu;
+        h.v = 0.5 * (c.v0 + c.v1) + hv * fs.ev;
+        Hit start = h;
+        start.t = fs.t;
+        if (refine(r, c.u0, c.u1, c.v0, c.v1, start, h.u, h.v)) h = start;
+        double limit = h.refined ? h.t : std::min(fs.t + fs.dt, r.tmax);
+        if (take_hit(h, limit)) {
+          if (any) return best;
+        }
+        continue;
+      }
+    }
     bool small = size <= s_.tolerance_px * footprint;
     // Discontinuity rule: a flagged box that stopped shrinking (by 10% over
     // two binary splits, one split of each parameter) is a wall, once its
@@ -615,24 +750,8 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
         ++stats.nan_cells;
         continue;
       }
-      // A refined hit is exact; an unrefined one is the box's entry, and the
-      // surface it stands for lies somewhere up to the box's exit. A refined
-      // hit before that exit replaces it; pruning keeps every cell that could
-      // hold a hit before the current limit.
       double limit = h.refined ? h.t : std::min(c.t1, r.tmax);
-      bool take = false;
-      if (!best) {
-        take = h.t <= r.tmax;
-      } else if (h.refined) {
-        take = best->refined ? h.t < best->t : h.t <= best_limit;
-      } else {
-        take = best->refined ? c.t1 < best->t : h.t < best->t;
-      }
-      if (take) {
-        best = h;
-        best_limit = limit;
-        if (!s_.all_hits) r.tmax = limit;
-      }
+      take_hit(h, limit);
       if (any && best) return best;
       continue;
     }

@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <optional>
@@ -60,6 +61,10 @@ struct IntersectStats {
   std::uint64_t nan_cells = 0;
   std::uint64_t cache_hits = 0;    ///< cell boxes read from the box cache
   std::uint64_t cache_misses = 0;  ///< cell boxes evaluated (every one, with no cache)
+  /// The flat-cell rule: cells it ended with a hit, cells it showed to hold
+  /// no hit, and cells evaluated again for their model (cached nodes keep
+  /// only the box).
+  std::uint64_t flat_hits = 0, flat_misses = 0, flat_evals = 0;
 };
 
 struct DisplacedSurface {
@@ -97,6 +102,14 @@ struct SlabRay {
 /// The same test over [tmin, tmax].
 bool slab(const SlabRay& r, double tmin, double tmax, const Box& b, double& t0, double& t1);
 
+/// The reduced-affine form of the displaced P over a cell, per axis:
+/// P(e_u, e_v) = x0 + xu e_u + xv e_v + [-err, err] for e_u, e_v in [-1, 1].
+/// A parallelogram with a thickness: what the flat-cell rule intersects.
+struct LinearModel {
+  Vec3<double> x0, xu, xv, err;
+  bool valid = false;
+};
+
 /// Per-thread intersector: owns the evaluators (no allocation per ray).
 class Intersector {
  public:
@@ -111,7 +124,8 @@ class Intersector {
   /// the cell's node (float box rounded outward, flags, split direction).
   void set_cache(BoxCache* cache);
   /// The box of the displaced surface over a cell (one range evaluation).
-  Box bound(double u0, double u1, double v0, double v1, std::array<double, 2>* split = nullptr);
+  Box bound(double u0, double u1, double v0, double v1, std::array<double, 2>* split = nullptr,
+            LinearModel* model = nullptr);
   std::optional<Hit> closest(const Ray& ray, IntersectStats& stats);
   /// Any hit in (tmin, tmax): for shadow rays.
   bool occluded(const Ray& ray, IntersectStats& stats);
@@ -131,7 +145,7 @@ class Intersector {
   std::optional<Vec3<double>> wall_normal(double u0, double u1, double v0, double v1);
   /// The cell's cache node: its bound rounded outward to float, with the
   /// discontinuity flag and the split direction (one range evaluation).
-  CacheNode node(double u0, double u1, double v0, double v1);
+  CacheNode node(double u0, double u1, double v0, double v1, LinearModel* model = nullptr);
 
  private:
   struct Impl;
@@ -141,7 +155,10 @@ class Intersector {
   tape::Evaluator<Dual>& bind_point(double u, double v, double du_width, double dv_width);
   /// P from the Dual evaluator after a run.
   Vec3<double> point_of(const tape::Evaluator<Dual>& ev) const;
-  bool refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h);
+  /// Newton from (start_u, start_v) and h.t, the cell's centre when NaN.
+  bool refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h,
+              double start_u = std::numeric_limits<double>::quiet_NaN(),
+              double start_v = std::numeric_limits<double>::quiet_NaN());
   const DisplacedSurface& s_;
 };
 

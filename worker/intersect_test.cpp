@@ -134,6 +134,42 @@ TEST(Intersect, HeightFieldAgreesWithARayMarchedReference) {
   }
 }
 
+TEST(Intersect, FlatCellRuleEndsSmoothCellsWithExactHits) {
+  // A smooth field seen at a fine footprint: near the leaves every cell is
+  // close to its linear model, so the rule ends most rays two levels early,
+  // and its hits (Newton from where the ray meets the model) are exact.
+  auto sh = compile("displacement hf() { P += (0.15 * sin(7 * u) * cos(5 * v) + 0.05) * N; }");
+  DisplacedSurface s;
+  s.shader = &sh;
+  Intersector it(s);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> uni(0.05, 0.95);
+  IntersectStats st;
+  int compared = 0;
+  for (int i = 0; i < 80; ++i) {
+    Ray r = down(uni(rng), uni(rng), 0.08, 0.05);
+    auto ref = march(r);
+    auto h = it.closest(r, st);
+    if (!ref) continue;
+    ASSERT_TRUE(h) << "missed a hit the reference finds";
+    EXPECT_TRUE(h->refined);
+    EXPECT_NEAR(h->t, *ref, 1e-7);  // the march's own precision
+    ++compared;
+  }
+  EXPECT_GT(compared, 30);
+  EXPECT_GT(st.flat_hits, std::uint64_t(compared / 2));
+  // Rays between two crests meet boxes whose models they miss.
+  EXPECT_GT(st.flat_misses, 0u);
+  // Study modes and the other domains keep the plain leaves.
+  for (auto dom : {BoundsDomain::kAffine, BoundsDomain::kInterval}) {
+    s.domain = dom;
+    Intersector other(s);
+    IntersectStats so;
+    for (int i = 0; i < 10; ++i) other.closest(down(uni(rng), uni(rng), 0.08, 0.05), so);
+    EXPECT_EQ(so.flat_hits + so.flat_misses + so.flat_evals, 0u);
+  }
+}
+
 TEST(Intersect, NarrowSpikesAreAllHit) {
   // 100 cones of base radius 0.002 and height 0.5 on a 10 x 10 lattice.
   auto sh = compile(R"(displacement spikes(float w = 0.002; float H = 0.5) {
