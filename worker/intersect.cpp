@@ -192,9 +192,19 @@ Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const geo::Cel
     } else if constexpr (std::is_same_v<T, Affine>) {
       wu += std::fabs(p.coef(kSymbolU));
       wv += std::fabs(p.coef(kSymbolV));
+      if (model) {
+        // Every symbol but e_u and e_v counts as error.
+        double rest = 0.0;
+        for (int i = 0; i < p.n; ++i)
+          if (p.id[i] != kSymbolU && p.id[i] != kSymbolV) rest += std::fabs(p.c[i]);
+        model->x0[k] = p.x0;
+        model->xu[k] = p.coef(kSymbolU);
+        model->xv[k] = p.coef(kSymbolV);
+        model->err[k] = fp::sum_up(rest);
+      }
     }
   }
-  if constexpr (std::is_same_v<T, ReducedAffine>) {
+  if constexpr (!std::is_same_v<T, Interval>) {
     if (model) model->valid = !b.unbounded() && !b.discontinuous && !b.maybe_nan;
   }
   if (split) {
@@ -674,7 +684,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     // one whose model puts none in the ray's range holds no hit. Cells read
     // from the cache have no model: they are evaluated again (the decision
     // is the cell's, not the cache's).
-    if (s_.domain == BoundsDomain::kReducedAffine && !c.box.discontinuous && !c.box.maybe_nan &&
+    if (s_.domain != BoundsDomain::kInterval && !c.box.discontinuous && !c.box.maybe_nan &&
         size <= kFlatCellLeaves * s_.tolerance_px * footprint) {
       if (!c.model.valid) {
         node(c.u0, c.u1, c.v0, c.v1, &c.model);

@@ -160,13 +160,17 @@ TEST(Intersect, FlatCellRuleEndsSmoothCellsWithExactHits) {
   EXPECT_GT(st.flat_hits, std::uint64_t(compared / 2));
   // Rays between two crests meet boxes whose models they miss.
   EXPECT_GT(st.flat_misses, 0u);
-  // Study modes and the other domains keep the plain leaves.
+  // Affine forms give the model too (every symbol but e_u, e_v as error);
+  // intervals have none and keep the plain leaves.
   for (auto dom : {BoundsDomain::kAffine, BoundsDomain::kInterval}) {
     s.domain = dom;
     Intersector other(s);
     IntersectStats so;
     for (int i = 0; i < 10; ++i) other.closest(down(uni(rng), uni(rng), 0.08, 0.05), so);
-    EXPECT_EQ(so.flat_hits + so.flat_misses + so.flat_evals, 0u);
+    if (dom == BoundsDomain::kAffine)
+      EXPECT_GT(so.flat_hits, 0u);
+    else
+      EXPECT_EQ(so.flat_hits + so.flat_misses + so.flat_evals, 0u);
   }
 }
 
