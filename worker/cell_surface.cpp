@@ -57,7 +57,38 @@ CellSurface::CellSurface(const ShapeParams& shape, const GlobalInputs& in)
       dpdv[k] = ReducedAffine(b.c[k], 0.0, 0.0, rnd);
     }
     patch_->normal = normalize(cross(dpdu, dpdv));
+    patch_->flat_normal = normalize(cross(b.b, b.c));
   }
+}
+
+SurfacePoint<Dual> CellSurface::patch_dual(const Dual& u, const Dual& v) const {
+  const Bilinear& b = *patch_;
+  SurfacePoint<Dual> sp;
+  // dP/du and dP/dv as functions of (u, v), then through u(.) and v(.).
+  Vec3<double> pu = b.b + b.d * v.v, pv = b.c + b.d * u.v;
+  auto chain = [&](const Vec3<double>& value, const Vec3<double>& by_u, const Vec3<double>& by_v) {
+    Vec3<Dual> out;
+    for (int k = 0; k < 3; ++k)
+      out[k] = Dual(value[k], by_u[k] * u.du + by_v[k] * v.du, by_u[k] * u.dv + by_v[k] * v.dv);
+    return out;
+  };
+  if (needs_.P) sp.P = chain(b.p00 + b.b * u.v + b.c * v.v + b.d * (u.v * v.v), pu, pv);
+  const Vec3<double> zero;
+  bool tangents = needs_.dPdu || needs_.dPdv || (needs_.N && !b.flat);
+  if (tangents) {
+    sp.dPdu = chain(pu, zero, b.d);  // d/du (b + d v) = 0, d/dv = d
+    sp.dPdv = chain(pv, b.d, zero);
+  }
+  if (needs_.N) {
+    if (b.flat) {
+      for (int k = 0; k < 3; ++k) sp.N[k] = Dual(b.flat_normal[k], 0.0, 0.0);
+    } else {
+      sp.N = normalize(cross(sp.dPdu, sp.dPdv));
+    }
+  }
+  if (!needs_.dPdu) sp.dPdu = {};
+  if (!needs_.dPdv) sp.dPdv = {};
+  return sp;
 }
 
 bool CellSurface::patch_reduced_affine(const ReducedAffine& u, const ReducedAffine& v,

@@ -30,6 +30,8 @@ class CellSurface {
         SurfacePoint<T> sp;
         if (patch_reduced_affine(u, v, sp)) return sp;
       }
+    } else if constexpr (std::is_same_v<T, Dual>) {
+      if (patch_) return patch_dual(u, v);
     }
     return evaluate(shape_, u, v, needs_);
   }
@@ -42,14 +44,21 @@ class CellSurface {
     Vec3<double> p00, b, c, d;
     double magnitude = 0.0;  ///< the largest corner coordinate, in magnitude
     bool flat = false;       ///< d == 0: a parallelogram
-    /// The normal of a flat patch, bounded once for every cell.
+    /// The normal of a flat patch, bounded once for every cell...
     std::optional<Vec3<ReducedAffine>> normal;
+    /// ...and as a point.
+    Vec3<double> flat_normal;
   };
   /// The exact reduced-affine form of a patch over the cell; false when u or
   /// v is not a plain parameter of a cell inside [0, 1] (the generic path
   /// then takes it).
   bool patch_reduced_affine(const ReducedAffine& u, const ReducedAffine& v,
                             SurfacePoint<ReducedAffine>& sp) const;
+
+  /// A patch in Dual numbers from its bilinear coefficients (Newton's
+  /// points): P = p00 + b u + c v + d u v and its derivatives by the chain
+  /// rule, a flat patch's normal a constant.
+  SurfacePoint<Dual> patch_dual(const Dual& u, const Dual& v) const;
 
   ShapeParams shape_;
   SurfaceNeeds needs_;

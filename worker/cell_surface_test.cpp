@@ -62,6 +62,34 @@ TEST(CellSurface, PatchFormsHoldEveryPointOfTheCell) {
   }
 }
 
+TEST(CellSurface, PatchInDualMatchesTheGenericEvaluation) {
+  tape::Tape t = reads_everything();
+  GlobalInputs in(t);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> coord(-3.0, 3.0), unit(0.0, 1.0);
+  for (int shape = 0; shape < 40; ++shape) {
+    ShapeParams s;
+    for (auto& c : s.corners) c = {coord(rng), coord(rng), coord(rng)};
+    if (shape % 2 == 0) s.corners[3] = s.corners[1] + s.corners[2] - s.corners[0];  // flat
+    CellSurface cs(s, in);
+    for (int n = 0; n < 10; ++n) {
+      Dual u = Dual::variable(unit(rng), 0), v = Dual::variable(unit(rng), 1);
+      SurfacePoint<Dual> a = cs.at(u, v), b = evaluate(s, u, v);
+      auto near = [](const Dual& x, const Dual& y) {
+        EXPECT_NEAR(x.v, y.v, 1e-12 * (1 + std::fabs(y.v)));
+        EXPECT_NEAR(x.du, y.du, 1e-9 * (1 + std::fabs(y.du)));
+        EXPECT_NEAR(x.dv, y.dv, 1e-9 * (1 + std::fabs(y.dv)));
+      };
+      for (int k = 0; k < 3; ++k) {
+        near(a.P[k], b.P[k]);
+        near(a.dPdu[k], b.dPdu[k]);
+        near(a.dPdv[k], b.dPdv[k]);
+        near(a.N[k], b.N[k]);
+      }
+    }
+  }
+}
+
 TEST(CellSurface, AFlatPatchIsExactlyAffine) {
   tape::Tape t = reads_everything();
   GlobalInputs in(t);

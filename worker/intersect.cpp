@@ -114,9 +114,9 @@ struct Intersector::Impl {
   /// need P and its parameter derivatives, never N (the shading normal is
   /// the renderer's, from the hit tape).
   tape::Evaluator<Dual> dual;
-  geo::GlobalInputs bound_in, dual_in;    ///< resolved once: binding is per cell
-  geo::CellSurface cell_surface;          ///< the base surface as the bounding tape reads it
-  geo::SurfaceNeeds dual_needs;           ///< what the Dual tape reads of it
+  geo::GlobalInputs bound_in, dual_in;  ///< resolved once: binding is per cell
+  geo::CellSurface
+      cell_surface;  ///< the base surface as the bounding tape reads it (cells and Newton's points)
   const std::vector<tape::Reg>* bound_P;  ///< P's registers in the bounding tape
   const std::vector<tape::Reg>* dual_P;   ///< P's registers in `dual`, resolved once
   std::vector<Cell> stack;                ///< the traversal heap, reused by every ray
@@ -130,7 +130,6 @@ struct Intersector::Impl {
         bound_in(sh.bound),
         dual_in(sh.bound),
         cell_surface(shape, bound_in),
-        dual_needs(geo::needs_of(dual_in)),
         bound_P(sh.bound.find_output("P")),
         dual_P(bound_P) {}
 };
@@ -245,7 +244,7 @@ tape::Evaluator<Dual>& Intersector::bind_point(double u, double v, double du_wid
                                                double dv_width) {
   tape::Evaluator<Dual>& ev = impl_->dual;
   Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
-  auto sp = geo::evaluate(s_.shape, du, dv, impl_->dual_needs);
+  auto sp = impl_->cell_surface.at(du, dv);
   geo::bind_globals(ev, impl_->dual_in, sp, du, dv, du_width, dv_width, {0, 0, 0});
   return ev;
 }
