@@ -98,6 +98,9 @@ int lock_data_dir(const std::string& data_dir) {
 /// The body as a JSON object, or the invalid_scene error parse_scene words
 /// for it (with its position), as it does for files.
 json parse_scene_object(const std::string& body, const scene::Limits& limits) {
+  // Depth, duplicate keys and overflowing numbers first: nothing recursive
+  // may see a body nested 70,000 deep.
+  if (std::vector<scene::Error> pre; !scene::check_json(body, pre, limits)) throw scene_error(pre);
   json j = json::parse(body, nullptr, false);
   if (j.is_discarded() || !j.is_object()) {
     std::vector<scene::Error> errors;

@@ -144,24 +144,34 @@ class Reader {
     }
     out = s;
   }
-  void vec3(const std::string& key, Vec3& out) {
+  void vec3(const std::string& key, Vec3& out, double max_abs = kMaxCoordinate) {
     const json* v = get(key);
-    if (v) vec3_of(*v, at(key), out);
+    if (v) vec3_of(*v, at(key), out, max_abs);
   }
-  /// Three finite numbers at `path`; false, with an error, otherwise.
-  bool vec3_of(const json& v, const std::string& path, Vec3& out) {
+  /// Three finite numbers at `path`, each at most `max_abs` in magnitude;
+  /// false, with an error, otherwise.
+  bool vec3_of(const json& v, const std::string& path, Vec3& out, double max_abs = kMaxCoordinate) {
     if (!v.is_array() || v.size() != 3) {
       error_at(path, "must be an array of 3 numbers");
       return false;
     }
     for (int i = 0; i < 3; ++i) {
+      const std::string at_i = path + "[" + std::to_string(i) + "]";
       if (!v[i].is_number() || !std::isfinite(v[i].get<double>())) {
-        error_at(path + "[" + std::to_string(i) + "]", "must be a finite number");
+        error_at(at_i, "must be a finite number");
+        return false;
+      }
+      if (!within(v[i].get<double>(), max_abs)) {
+        error_at(at_i, out_of_range(max_abs));
         return false;
       }
       out[i] = v[i].get<double>();
     }
     return true;
+  }
+  static bool within(double x, double max_abs) { return std::fabs(x) <= max_abs; }
+  static std::string out_of_range(double max_abs) {
+    return "must be in [-" + fmt(max_abs) + ", " + fmt(max_abs) + "] (limit)";
   }
 
  private:
@@ -180,9 +190,6 @@ std::string index(const std::string& base, std::size_t i) {
   return base + "[" + std::to_string(i) + "]";
 }
 
-/// Largest magnitude a length or coordinate may have (and the bound on light
-/// intensity): far past any scene, short of overflow in the renderer.
-constexpr double kHuge = 1e30;
 /// Limits of render settings that are not in Limits.
 constexpr double kMaxTolerancePx = 1e6;
 constexpr int kMaxTessellation = 8192;
@@ -324,8 +331,8 @@ Light read_light(const json& j, const std::string& path, std::vector<Error>& err
   r.string("type", l.type, {"distant", "point", "ambient"});
   r.vec3("from", l.from);
   r.vec3("to", l.to);
-  r.number("intensity", l.intensity, 0, kHuge);
-  r.vec3("color", l.color);
+  r.number("intensity", l.intensity, 0, kMaxValue);
+  r.vec3("color", l.color, kMaxValue);
   if (l.type == "distant" && same_point(l.from, l.to)) r.error("to", "must differ from from");
   return l;
 }
@@ -354,17 +361,17 @@ void read_patch_corners(Reader& r, Shape& shape) {
 void read_quadric(Reader& r, Shape& shape) {
   const std::string& t = shape.type;
   if (t == "sphere" || t == "disk" || t == "cylinder") {
-    r.number("radius", shape.radius, 0, kHuge, true);
+    r.number("radius", shape.radius, 0, kMaxCoordinate, true);
     r.number("thetamax", shape.thetamax, 0, kFullTurnDeg, true);
   }
   if (t == "sphere" || t == "cylinder") {
     shape.zmin = -shape.radius;
     shape.zmax = shape.radius;
-    r.number("zmin", shape.zmin, -kHuge, kHuge);
-    r.number("zmax", shape.zmax, -kHuge, kHuge);
+    r.number("zmin", shape.zmin, -kMaxCoordinate, kMaxCoordinate);
+    r.number("zmax", shape.zmax, -kMaxCoordinate, kMaxCoordinate);
     if (!(shape.zmin < shape.zmax)) r.error("zmax", "must be > zmin");
   }
-  if (t == "disk") r.number("height", shape.height, -kHuge, kHuge);
+  if (t == "disk") r.number("height", shape.height, -kMaxCoordinate, kMaxCoordinate);
 }
 
 void read_shape(const json& j, const std::string& path, Shape& shape, std::vector<Error>& errors) {
@@ -383,7 +390,11 @@ void read_rotation(Reader& r, std::array<double, 4>& rotate) {
   if (!rot->is_array() || rot->size() != 4) return r.error("rotate", kForm);
   for (int k = 0; k < 4; ++k) {
     if (!(*rot)[k].is_number()) return r.error("rotate", kForm);
-    rotate[k] = (*rot)[k].get<double>();
+    const double x = (*rot)[k].get<double>();
+    if (!std::isfinite(x) || !Reader::within(x, kMaxCoordinate)) {
+      return r.error_at(index(r.at("rotate"), k), Reader::out_of_range(kMaxCoordinate));
+    }
+    rotate[k] = x;
   }
 }
 
@@ -391,9 +402,13 @@ void read_transform(const json& j, const std::string& path, Transform& t,
                     std::vector<Error>& errors) {
   Reader r(j, path, errors);
   r.vec3("translate", t.translate);
-  r.vec3("scale", t.scale);
+  r.vec3("scale", t.scale, kMaxScale);
   for (int k = 0; k < 3; ++k) {
-    if (t.scale[k] == 0) r.error("scale", "must not be 0");
+    if (t.scale[k] == 0) {
+      r.error("scale", "must not be 0");
+    } else if (std::fabs(t.scale[k]) < kMinScale) {
+      r.error_at(index(r.at("scale"), k), "must be at least 1e-09 in magnitude (limit)");
+    }
   }
   read_rotation(r, t.rotate);
 }
@@ -406,7 +421,7 @@ bool read_param(Reader& r, const json& j, const std::string& path, Param& out) {
     out.text = j.get<std::string>();
   } else if (j.is_array() && j.size() == 3) {
     Vec3 x;
-    if (!r.vec3_of(j, path, x)) return false;
+    if (!r.vec3_of(j, path, x, kMaxValue)) return false;
     out.v = {x[0], x[1], x[2]};
   } else {
     r.error_at(path, "must be a number, a string or an array of 3 numbers");
@@ -414,6 +429,10 @@ bool read_param(Reader& r, const json& j, const std::string& path, Param& out) {
   }
   if (!out.v.empty() && !std::isfinite(out.v[0])) {
     r.error_at(path, "must be finite");
+    return false;
+  }
+  if (!out.v.empty() && !Reader::within(out.v[0], kMaxValue)) {
+    r.error_at(path, Reader::out_of_range(kMaxValue));
     return false;
   }
   return true;
@@ -496,14 +515,119 @@ void read_sections(const json& j, const std::string& base_dir, Scene& s, std::ve
   read_outputs(top, s);
 }
 
+// ---- the pre-scan ----
+
+/// The SAX handler of check_json: tracks the JSON path of the current value
+/// (for messages), the nesting depth (it stops the parse past the limit,
+/// before anything recursive sees the document) and each open object's keys
+/// (a duplicate is an error: JSON readers disagree on which one wins).
+class PreScan {
+ public:
+  using json_t = json;
+  PreScan(std::vector<Error>& errors, int max_depth) : errors_(errors), max_depth_(max_depth) {}
+
+  bool null() { return value(); }
+  bool boolean(bool) { return value(); }
+  bool number_integer(json::number_integer_t) { return value(); }
+  bool number_unsigned(json::number_unsigned_t) { return value(); }
+  bool number_float(json::number_float_t x, const std::string& text) {
+    if (!value()) return false;
+    if (!std::isfinite(x)) return fail(path(), "number out of range: " + text);
+    return true;
+  }
+  bool string(std::string&) { return value(); }
+  bool binary(json::binary_t&) { return value(); }
+  bool start_object(std::size_t) { return open(false); }
+  bool key(std::string& k) {
+    Frame& f = frames_.back();
+    f.key = k;
+    if (!f.keys.insert(k).second && duplicates_ < kMaxDuplicateErrors) {
+      ++duplicates_;
+      errors_.push_back({path(), "duplicate key"});
+    }
+    return true;
+  }
+  bool end_object() { return close(); }
+  bool start_array(std::size_t) { return open(true); }
+  bool end_array() { return close(); }
+  bool parse_error(std::size_t, const std::string& token, const nlohmann::detail::exception& e) {
+    // 406: a number too large for a double (nlohmann's "number overflow").
+    constexpr int kNumberOverflow = 406;
+    if (e.id == kNumberOverflow) {
+      value();  // the number is the value that failed: its own path
+      return fail(path(), "number out of range: " + token);
+    }
+    return fail("", std::string("malformed JSON: ") + e.what());
+  }
+  bool stopped() const { return stopped_; }
+
+ private:
+  /// Duplicate keys reported at most; past them the rest are not named.
+  static constexpr int kMaxDuplicateErrors = 20;
+  struct Frame {
+    bool array = false;
+    long index = -1;
+    std::string key;
+    std::set<std::string> keys;
+  };
+  /// A value starts: in an array it is the next element.
+  bool value() {
+    if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
+    return true;
+  }
+  bool open(bool array) {
+    value();
+    if (static_cast<int>(frames_.size()) >= max_depth_) {
+      return fail(path(), "nested deeper than the limit of " + std::to_string(max_depth_) +
+                              " arrays and objects");
+    }
+    frames_.push_back(Frame{array, -1, {}, {}});
+    return true;
+  }
+  bool close() {
+    frames_.pop_back();
+    return true;
+  }
+  bool fail(const std::string& where, const std::string& msg) {
+    errors_.push_back({where, msg});
+    stopped_ = true;
+    return false;
+  }
+  std::string path() const {
+    std::string p;
+    for (const Frame& f : frames_) {
+      if (f.array) {
+        if (f.index >= 0) p += "[" + std::to_string(f.index) + "]";
+      } else if (!f.key.empty() || !f.keys.empty()) {
+        p += (p.empty() ? "" : ".") + f.key;
+      }
+    }
+    return p;
+  }
+  std::vector<Error>& errors_;
+  int max_depth_;
+  std::vector<Frame> frames_;
+  int duplicates_ = 0;
+  bool stopped_ = false;
+};
+
 }  // namespace
+
+bool check_json(const std::string& text, std::vector<Error>& errors, const Limits& lim) {
+  const std::size_t before = errors.size();
+  PreScan scan(errors, lim.max_json_depth);
+  const bool ok = json::sax_parse(text, &scan);
+  if (!ok && !scan.stopped()) errors.push_back({"", "malformed JSON"});
+  return ok && errors.size() == before;
+}
 
 std::optional<Scene> parse_scene(const std::string& text, const std::string& base_dir,
                                  std::vector<Error>& errors, const Limits& lim) {
+  if (!check_json(text, errors, lim)) return std::nullopt;
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
     errors.push_back({"", std::string("malformed JSON: ") + e.what()});
     return std::nullopt;
   }

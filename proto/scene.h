@@ -28,7 +28,22 @@ struct Limits {
   int max_objects = 10000;
   int max_lights = 256;
   std::size_t max_shader_bytes = 1 << 20;
+  /// Nesting of JSON arrays and objects, checked before anything walks the
+  /// document (a scene needs 5 levels, a job body 6).
+  int max_json_depth = 64;
 };
+
+/// Largest magnitude of a position, a length, a translation or a rotation
+/// angle: far past any scene, and far short of where a ray's float
+/// coordinates stop being valid for Embree (about 1.8e18).
+constexpr double kMaxCoordinate = 1e9;
+/// A transform's scale component: at most this large...
+constexpr double kMaxScale = 1e6;
+/// ...and at least this small in magnitude (0 is refused as it is).
+constexpr double kMinScale = 1e-9;
+/// Largest magnitude of a light's intensity and color components and of a
+/// shader parameter's numbers.
+constexpr double kMaxValue = 1e30;
 
 struct Camera {
   Vec3 eye{0, 0, 5}, look_at{0, 0, 0}, up{0, 1, 0};
@@ -107,6 +122,15 @@ struct Error {
   std::string message;  ///< e.g. "must be > 0"
   std::string to_string() const { return path.empty() ? message : path + ": " + message; }
 };
+
+/// Checks JSON text before any recursive walk of it (SAX, no document
+/// built): its nesting is within `limits.max_json_depth`, no object has a
+/// key twice, every number is finite (`1e999` is refused, not taken as
+/// infinity) and the syntax is right. False, with errors named by JSON
+/// path, when it is not. parse_scene calls it first; a server that parses a
+/// body itself calls it before it does.
+bool check_json(const std::string& json_text, std::vector<Error>& errors,
+                const Limits& limits = {});
 
 /// Parses and validates scene JSON. `base_dir` resolves shader paths (empty:
 /// paths are refused, as for a farm job, which must carry sources inline).

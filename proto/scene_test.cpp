@@ -338,5 +338,116 @@ TEST(Scene, ErrorsOfWrongSectionKindsComeInOrder) {
             }));
 }
 
+// ---- issue 14: input the farm must refuse before anything walks it ----
+
+std::vector<std::string> strings_of(const std::vector<Error>& errs) {
+  std::vector<std::string> out;
+  for (const Error& e : errs) out.push_back(e.to_string());
+  return out;
+}
+
+TEST(SceneHardening, DeepNestingIsRefusedByThePreScan) {
+  // 70,000 levels inside an object: the coordinator's recursive dump and
+  // copy overflowed the stack. The pre-scan stops at the limit.
+  constexpr int kDeep = 70000;
+  std::string text = "{\"x\": " + std::string(kDeep, '[') + std::string(kDeep, ']') + "}";
+  std::vector<Error> errs;
+  EXPECT_FALSE(check_json(text, errs));
+  EXPECT_EQ(strings_of(errs),
+            (std::vector<std::string>{
+                "x[0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0]"
+                "[0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0]"
+                "[0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0][0]"
+                "[0][0][0]: nested deeper than the limit of 64 arrays and objects",
+            }));
+  errs.clear();
+  EXPECT_FALSE(parse_scene(text, "", errs));
+  ASSERT_EQ(errs.size(), 1u);
+  // The limit counts containers: 64 deep passes, 65 does not.
+  Limits lim;
+  std::string ok = std::string(lim.max_json_depth, '[') + std::string(lim.max_json_depth, ']');
+  std::string over = "[" + ok + "]";
+  errs.clear();
+  EXPECT_TRUE(check_json(ok, errs, lim));
+  EXPECT_FALSE(check_json(over, errs, lim));
+}
+
+TEST(SceneHardening, OverflowingNumbersAreAnErrorWithTheirPath) {
+  std::string text = kMinimal;
+  text.replace(text.find("\"fov_deg\": 40"), 13, "\"fov_deg\": 1e999");
+  std::vector<Error> e2;
+  EXPECT_FALSE(parse_scene(text, "", e2));
+  EXPECT_EQ(strings_of(e2),
+            (std::vector<std::string>{"camera.fov_deg: number out of range: 1e999"}));
+  e2.clear();
+  EXPECT_FALSE(check_json("[1, -2e400]", e2));
+  EXPECT_EQ(strings_of(e2), (std::vector<std::string>{"[1]: number out of range: -2e400"}));
+}
+
+TEST(SceneHardening, DuplicateKeysAreRefused) {
+  std::string text = kMinimal;
+  text.replace(text.find("\"spp\": 1"), 8, "\"spp\": 1, \"width\": 8");
+  std::vector<Error> errs;
+  EXPECT_FALSE(parse_scene(text, "", errs));
+  EXPECT_EQ(strings_of(errs), (std::vector<std::string>{"camera.width: duplicate key"}));
+  errs.clear();
+  EXPECT_FALSE(check_json(R"({"a": [{"k": 1, "k": 2}]})", errs));
+  EXPECT_EQ(strings_of(errs), (std::vector<std::string>{"a[0].k: duplicate key"}));
+  errs.clear();
+  EXPECT_FALSE(check_json("{\"a\": ", errs));
+  ASSERT_EQ(errs.size(), 1u);
+  EXPECT_NE(errs[0].message.find("malformed JSON"), std::string::npos);
+}
+
+TEST(SceneHardening, PositionsScalesAndValuesHaveDocumentedRanges) {
+  using nlohmann::json;
+  auto one = [](const std::function<void(json&)>& edit) { return strings_of(errors_after(edit)); };
+  // 3e18 made Embree abort on ray.valid() in every worker.
+  EXPECT_EQ(one([](json& j) {
+              j["camera"]["eye"] = {3e18, 0, 5};
+            }),
+            (std::vector<std::string>{"camera.eye[0]: must be in [-1e+09, 1e+09] (limit)"}));
+  EXPECT_EQ(one([](json& j) {
+              j["camera"]["look_at"] = {0, -2e9, 0};
+            }),
+            (std::vector<std::string>{"camera.look_at[1]: must be in [-1e+09, 1e+09] (limit)"}));
+  EXPECT_EQ(one([](json& j) {
+              j["objects"][0]["transform"]["translate"] = {0, 0, 1e10};
+            }),
+            (std::vector<std::string>{
+                "objects[0].transform.translate[2]: must be in [-1e+09, 1e+09] (limit)"}));
+  EXPECT_EQ(one([](json& j) {
+              j["objects"][0]["transform"]["scale"] = {1e7, 1, 1};
+            }),
+            (std::vector<std::string>{
+                "objects[0].transform.scale[0]: must be in [-1e+06, 1e+06] (limit)"}));
+  EXPECT_EQ(one([](json& j) {
+              j["objects"][0]["transform"]["scale"] = {1, 1e-12, 1};
+            }),
+            (std::vector<std::string>{
+                "objects[0].transform.scale[1]: must be at least 1e-09 in magnitude (limit)"}));
+  EXPECT_EQ(one([](json& j) {
+              j["objects"][0]["transform"]["rotate"] = {1e300, 0, 0, 1};
+            }),
+            (std::vector<std::string>{
+                "objects[0].transform.rotate[0]: must be in [-1e+09, 1e+09] (limit)"}));
+  EXPECT_EQ(one([](json& j) { j["objects"][0]["shape"]["radius"] = 1e20; }),
+            (std::vector<std::string>{"objects[0].shape.radius: must be <= 1e+09"}));
+  EXPECT_EQ(one([](json& j) {
+              j["lights"] = {{{"type", "point"}, {"from", {0, 0, 1e12}}}};
+            }),
+            (std::vector<std::string>{"lights[0].from[2]: must be in [-1e+09, 1e+09] (limit)"}));
+  EXPECT_EQ(one([](json& j) {
+              j["lights"] = {{{"type", "ambient"}, {"color", {1e31, 0, 0}}}};
+            }),
+            (std::vector<std::string>{"lights[0].color[0]: must be in [-1e+30, 1e+30] (limit)"}));
+  EXPECT_EQ(one([](json& j) { j["objects"][0]["surface"]["params"]["Kd"] = -1e31; }),
+            (std::vector<std::string>{
+                "objects[0].surface.params.Kd: must be in [-1e+30, 1e+30] (limit)"}));
+  // The stress scene at 1e6 stays inside.
+  std::vector<Error> errs;
+  EXPECT_TRUE(load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/stress/offset-1e6.json", errs));
+}
+
 }  // namespace
 }  // namespace relief::scene
