@@ -218,7 +218,10 @@ void ThreadState::merge_into(RenderStats& stats) {
 /// vector), its corners mapped to world and padded for the rounding of that
 /// map. A box still unbounded after 4096 cells stays unbounded.
 void cell_union(Intersector& is, double u0, double u1, double v0, double v1, int depth, Box& acc,
-                bool& unbounded) {
+                bool& unbounded, const std::atomic<bool>* cancel) {
+  // Each cell is one evaluation, up to the instruction budget: the set-up
+  // stops between them when cancelled.
+  if (cancel && cancel->load(std::memory_order_relaxed)) throw Cancelled();
   Box b = is.bound(u0, u1, v0, v1);
   acc.maybe_nan |= b.maybe_nan;
   if (b.unbounded()) {
@@ -227,10 +230,10 @@ void cell_union(Intersector& is, double u0, double u1, double v0, double v1, int
       return;
     }
     double mu = 0.5 * (u0 + u1), mv = 0.5 * (v0 + v1);
-    cell_union(is, u0, mu, v0, mv, depth + 1, acc, unbounded);
-    cell_union(is, mu, u1, v0, mv, depth + 1, acc, unbounded);
-    cell_union(is, u0, mu, mv, v1, depth + 1, acc, unbounded);
-    cell_union(is, mu, u1, mv, v1, depth + 1, acc, unbounded);
+    cell_union(is, u0, mu, v0, mv, depth + 1, acc, unbounded, cancel);
+    cell_union(is, mu, u1, v0, mv, depth + 1, acc, unbounded, cancel);
+    cell_union(is, u0, mu, mv, v1, depth + 1, acc, unbounded, cancel);
+    cell_union(is, mu, u1, mv, v1, depth + 1, acc, unbounded, cancel);
     return;
   }
   for (int k = 0; k < 3; ++k) {
@@ -239,12 +242,13 @@ void cell_union(Intersector& is, double u0, double u1, double v0, double v1, int
   }
 }
 
-std::array<double, 6> world_box(Intersector& is, const ObjectData& d, bool& maybe_nan) {
+std::array<double, 6> world_box(Intersector& is, const ObjectData& d, bool& maybe_nan,
+                                const std::atomic<bool>* cancel) {
   Box b;
   b.lo = {fp::kInf, fp::kInf, fp::kInf};
   b.hi = {-fp::kInf, -fp::kInf, -fp::kInf};
   bool unbounded = false;
-  cell_union(is, 0, 1, 0, 1, 0, b, unbounded);
+  cell_union(is, 0, 1, 0, 1, 0, b, unbounded, cancel);
   maybe_nan = b.maybe_nan;
   if (unbounded) return {-fp::kInf, -fp::kInf, -fp::kInf, fp::kInf, fp::kInf, fp::kInf};
   std::array<double, 6> w{fp::kInf, fp::kInf, fp::kInf, -fp::kInf, -fp::kInf, -fp::kInf};
@@ -269,10 +273,11 @@ std::array<double, 6> world_box(Intersector& is, const ObjectData& d, bool& mayb
 /// "u=..., v=..." (the first such point, v slowest); empty where none is.
 /// The bound saying "may be NaN" is not enough: loose bounds say it too
 /// (sqrt of a square whose range dips below 0).
-std::string nan_sample(Intersector& is) {
+std::string nan_sample(Intersector& is, const std::atomic<bool>* cancel) {
   constexpr double kStep = 1 / double(kNanSampleCells);
   for (int j = 0; j <= kNanSampleCells; ++j)
     for (int k = 0; k <= kNanSampleCells; ++k) {
+      if (cancel && cancel->load(std::memory_order_relaxed)) throw Cancelled();
       double u = k / double(kNanSampleCells), v = j / double(kNanSampleCells);
       const std::optional<Vec3<double>> p = is.try_point(u, v, kStep, kStep);
       if (!p) continue;  // over the instruction budget: no answer here
@@ -280,6 +285,20 @@ std::string nan_sample(Intersector& is) {
         return "u=" + std::to_string(u) + ", v=" + std::to_string(v);
     }
   return "";
+}
+
+/// Whether Embree may be handed this ray: every component of its origin and
+/// direction finite and within kMaxRayCoordinate, a direction that is not
+/// zero, and a tmax that is not NaN. A hit far out on a wild displacement,
+/// or a light that far away, makes rays that fail it: they miss.
+bool traceable(const WorldRay& ray, double tmax) {
+  bool nonzero = false;
+  for (int k = 0; k < 3; ++k) {
+    if (!(std::fabs(ray.origin[k]) <= kMaxRayCoordinate)) return false;
+    if (!(std::fabs(ray.dir[k]) <= kMaxRayCoordinate)) return false;
+    nonzero |= ray.dir[k] != 0;
+  }
+  return nonzero && !std::isnan(tmax);
 }
 
 BoundsDomain bounds_domain(const std::string& name) {
@@ -327,6 +346,8 @@ struct Renderer::Impl {
   // Construction, in order.
   void resolve_settings();
   void compile_objects();
+  /// Throws Cancelled when RenderOptions::setup_cancel is raised.
+  void check_setup_cancel() const;
   /// The objects' world boxes for the BVH, with a warning per object whose
   /// displacement is NaN somewhere.
   std::vector<std::array<double, 6>> world_boxes();
@@ -399,6 +420,7 @@ Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
   compile_objects();
   std::vector<std::array<double, 6>> boxes = world_boxes();
   std::vector<const Mesh*> meshes = tessellate_objects();
+  check_setup_cancel();
   bvh = std::make_unique<EmbreeScene>(boxes, meshes);
 }
 
@@ -417,20 +439,45 @@ void Renderer::Impl::resolve_settings() {
   tessellation_n = std::max(1, s.render.tessellation);
 }
 
+void Renderer::Impl::check_setup_cancel() const {
+  if (opt.setup_cancel && opt.setup_cancel->load(std::memory_order_relaxed)) throw Cancelled();
+}
+
+namespace {
+
+/// The object's shader in `slot`, compiled; its errors name the object, as
+/// the coordinator's check does ("objects[1].surface.params.Km: ...").
+shading::CompiledShader compile_slot(const scene::Scene& s, std::size_t i, const char* slot,
+                                     const scene::ShaderRef& ref, const char* fallback, int lights,
+                                     const Matrix4& to_object, lang::ShaderKind kind) {
+  try {
+    return compile_ref(s, ref, fallback, lights, to_object, kind);
+  } catch (const scene::ShaderCompileError& e) {
+    if (e.where.empty()) throw;
+    throw std::runtime_error("objects[" + std::to_string(i) + "]." + slot + e.where + ": " +
+                             e.what());
+  }
+}
+
+}  // namespace
+
 /// Every object's shaders, compiled once (specialized to its parameters),
 /// and its surface for the intersector.
 void Renderer::Impl::compile_objects() {
   const int shader_lights = static_cast<int>(lights.direct.size());
   objs = std::vector<ObjectData>(s.objects.size());
   for (std::size_t i = 0; i < s.objects.size(); ++i) {
+    check_setup_cancel();
     const scene::Object& o = s.objects[i];
     ObjectData& d = objs[i];
     d.to_world = Transform(o.transform.matrix());
     d.to_object = d.to_world.inverse();
     d.max_scale = std::max({std::fabs(o.transform.scale[0]), std::fabs(o.transform.scale[1]),
                             std::fabs(o.transform.scale[2])});
-    d.displacement = compile_ref(s, o.displacement, kNoDisplacement, 0, d.to_object.matrix());
-    d.shader = compile_ref(s, o.surface, kDefaultSurface, shader_lights, d.to_object.matrix());
+    d.displacement = compile_slot(s, i, "displacement", o.displacement, kNoDisplacement, 0,
+                                  d.to_object.matrix(), lang::ShaderKind::kDisplacement);
+    d.shader = compile_slot(s, i, "surface", o.surface, kDefaultSurface, shader_lights,
+                            d.to_object.matrix(), lang::ShaderKind::kSurface);
     d.slots = ShadeSlots(d.shader->shade, shader_lights);
     d.surface.shape = shape_of(o.shape);
     d.undisplaced = o.displacement.shader.empty();
@@ -446,9 +493,9 @@ std::vector<std::array<double, 6>> Renderer::Impl::world_boxes() {
   auto ts = make_state(false);
   for (std::size_t i = 0; i < objs.size(); ++i) {
     bool nan = false;
-    boxes.push_back(world_box(*ts->isect[i], objs[i], nan));
+    boxes.push_back(world_box(*ts->isect[i], objs[i], nan, opt.setup_cancel));
     if (!nan || objs[i].undisplaced) continue;
-    std::string where = nan_sample(*ts->isect[i]);
+    std::string where = nan_sample(*ts->isect[i], opt.setup_cancel);
     if (!where.empty()) {
       warnings.push_back("objects[" + std::to_string(i) + "]: the displacement is NaN at " + where +
                          " (e.g. sqrt or log of a negative number); where it is NaN the "
@@ -465,6 +512,7 @@ std::vector<const Mesh*> Renderer::Impl::tessellate_objects() {
   for (std::size_t i = 0; i < objs.size(); ++i) {
     ObjectData& d = objs[i];
     if (d.undisplaced) continue;
+    check_setup_cancel();
     d.tessellation = tessellate(d.surface.shape, d.displacement, d.to_world, tessellation_n);
     meshes[i] = &d.tessellation->mesh;
   }
@@ -518,6 +566,10 @@ void Renderer::Impl::render_tiles(Image& img, const Region& region,
     // pixels do not depend on it.
     tile_order(order, tw, th, ts.order);
     for (auto [ox, oy] : ts.order) {
+      // A pixel can take long (a shader near its budget): the cancel and an
+      // earlier failure are looked at before each, not only per tile.
+      if (failure.failed.load(std::memory_order_relaxed)) break;
+      if (cancel && cancel->load(std::memory_order_relaxed)) break;
       int x = tx + ox, y = ty + oy;
       try {
         std::uint64_t r0 = ts.rays;
@@ -677,6 +729,7 @@ bool Renderer::Impl::shadowed(ThreadState& ts, const WorldRay& ray, const Found&
 }
 
 std::optional<Found> Renderer::Impl::closest_hit(ThreadState& ts, const WorldRay& ray) const {
+  if (!traceable(ray, kUnlimitedT)) return std::nullopt;
   ts.ray = ray;
   auto h = bvh->intersect(ray.origin, ray.dir, ts.tmin, kUnlimitedT, ts);
   if (!h) return std::nullopt;
@@ -686,6 +739,7 @@ std::optional<Found> Renderer::Impl::closest_hit(ThreadState& ts, const WorldRay
 }
 
 bool Renderer::Impl::any_hit(ThreadState& ts, const WorldRay& ray, double tmax) const {
+  if (!traceable(ray, tmax)) return false;
   ts.ray = ray;
   return bvh->occluded(ray.origin, ray.dir, ts.tmin, tmax, ts);
 }

@@ -40,6 +40,11 @@ struct RenderOptions {
   int threads = 0;  ///< 0: all cores
   /// Study mode: no pruning beyond the closest hit (DisplacedSurface::all_hits).
   bool all_hits = false;
+  /// Checked by the Renderer's construction (between shader compiles, world
+  /// box cells and meshes): when it becomes true the construction stops and
+  /// throws Cancelled. A farm worker raises it when the lease goes or the
+  /// tile's wall-clock limit passes. nullptr: never cancelled.
+  const std::atomic<bool>* setup_cancel = nullptr;
 };
 
 /// What render() returns: the image target's nine-channel image
@@ -66,13 +71,21 @@ struct RenderStats {
   std::vector<std::string> warnings;
 };
 
+/// The largest magnitude of a traced ray's origin and direction components:
+/// Embree's rays are float and invalid past about 1.8e18.
+constexpr double kMaxRayCoordinate = 1e17;
+
 struct Cancelled : std::runtime_error {
   Cancelled() : std::runtime_error("render cancelled") {}
 };
 
 /// A scene compiled for rendering: shaders, intersectors, the BVH (and the
 /// tessellated meshes). Constructing it throws std::runtime_error when a
-/// shader does not compile. render() may be called many times, not
+/// shader does not compile or is refused (scene::compile_ref: the wrong kind
+/// for its slot, a bad parameter, a runaway loop), and Cancelled when
+/// RenderOptions::setup_cancel is raised. Rays whose origin or direction is
+/// not finite or past kMaxRayCoordinate are never traced (they miss).
+/// render() may be called many times, not
 /// concurrently; each call parallelizes over its region.
 class Renderer {
  public:
