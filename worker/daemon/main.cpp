@@ -44,6 +44,10 @@ int main(int argc, char** argv) {
   app.add_option("--max-jobs", o.max_jobs, "compiled jobs kept in memory (LRU, default 2)")
       ->check(CLI::PositiveNumber);
   app.add_option("--health-listen", health, "serve /healthz and /readyz on HOST:PORT");
+  app.add_option("--tile-time-limit", o.tile_time_limit_s,
+                 "wall-clock limit in seconds of one tile, the job's set-up included; past it "
+                 "the tile fails (default 300, 0: none)")
+      ->check(CLI::NonNegativeNumber);
   bool verbose = false;
   app.add_flag("-v,--verbose", verbose, "debug logging");
   app.footer(

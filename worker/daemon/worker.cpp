@@ -11,6 +11,7 @@
 #include <map>
 #include <mutex>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include "image/image.h"
@@ -92,21 +93,23 @@ std::string default_name() {
 bool retryable(const http::Response& r) { return r.transport_failed() || r.status >= 500; }
 
 /// Why a render was cancelled.
-enum class CancelReason { kNone, kLeaseGone, kHurry };
+enum class CancelReason { kNone, kLeaseGone, kHurry, kTimeLimit };
 
-/// Heartbeats for one lease from a second thread while its tile renders
-/// (every `interval_ms`, with the tile's progress), and the render's cancel
-/// flag: raised when the coordinator cancels the lease or forgets it, or when
-/// the worker is told to hurry. Stops (and joins) on stop() or destruction.
+/// Heartbeats for one lease from a second thread while its job is set up
+/// and its tile renders (every `interval_ms`, with the tile's progress), and
+/// the cancel flag of both: raised when the coordinator cancels the lease or
+/// forgets it, when the worker is told to hurry, or when `deadline` passes.
+/// Stops (and joins) on stop() or destruction.
 class LeaseHeartbeat {
  public:
   LeaseHeartbeat(Transport& t, std::string lease_id, std::string worker_id, int interval_ms,
-                 const std::atomic<int>& stop_level)
+                 const std::atomic<int>& stop_level, Clock::time_point deadline)
       : transport_(t),
         lease_id_(std::move(lease_id)),
         worker_id_(std::move(worker_id)),
         interval_ms_(interval_ms),
-        stop_level_(stop_level) {
+        stop_level_(stop_level),
+        deadline_(deadline) {
     thread_ = std::thread([this] { run(); });
   }
   ~LeaseHeartbeat() { stop(); }
@@ -135,6 +138,7 @@ class LeaseHeartbeat {
       cv_.wait_for(lock, std::chrono::milliseconds(kStopPollMs));
       if (done_) break;
       if (stop_level_.load() >= kStopHurry && !cancel_) cancel_for(CancelReason::kHurry);
+      if (Clock::now() >= deadline_ && !cancel_) cancel_for(CancelReason::kTimeLimit);
       if (Clock::now() < next) continue;
       lock.unlock();
       beat();
@@ -174,6 +178,7 @@ class LeaseHeartbeat {
   const std::string lease_id_, worker_id_;
   const int interval_ms_;
   const std::atomic<int>& stop_level_;
+  const Clock::time_point deadline_;
   std::atomic<bool> cancel_{false};
   std::atomic<CancelReason> cancel_reason_{CancelReason::kNone};
   std::atomic<double> progress_{0};
@@ -375,7 +380,29 @@ struct Worker::Impl {
   }
 
   // The job's compiled renderer, built on first use; LRU beyond max_jobs.
-  std::shared_ptr<Job> job_for(const std::string& hash, bool& transient_error, std::string& err) {
+  // The words of a lease's time-limit failure: the same on every worker
+  // with the same limit, so that the coordinator can tell that two workers
+  // failed a job's tiles for one reason.
+  std::string time_limit_message(const char* what) const {
+    std::ostringstream limit;
+    limit << opt.tile_time_limit_s;
+    return std::string(what) + " ran past the worker's wall-clock limit of " + limit.str() +
+           " s per tile (relief-worker --tile-time-limit)";
+  }
+
+  // When this lease's work must be done by.
+  Clock::time_point tile_deadline() const {
+    if (!(opt.tile_time_limit_s > 0)) return Clock::time_point::max();
+    return Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                              std::chrono::duration<double>(opt.tile_time_limit_s));
+  }
+
+  // `heartbeat` runs during the set-up: its flag cancels it. A set-up
+  // cancelled for the lease (gone, or the worker hurrying) is not kept: the
+  // job may be tried again; one past the time limit is kept as the job's
+  // error, so its other tiles fail at once.
+  std::shared_ptr<Job> job_for(const std::string& hash, bool& transient_error, std::string& err,
+                               const LeaseHeartbeat& heartbeat) {
     transient_error = false;
     for (auto it = jobs.begin(); it != jobs.end(); ++it) {
       if ((*it)->hash == hash) {
@@ -404,6 +431,7 @@ struct Worker::Impl {
       if (spec.tolerance_px() > 0) ro.tolerance_px = spec.tolerance_px();
       if (spec.spp() > 0) ro.spp = spec.spp();
       ro.threads = opt.threads;
+      ro.setup_cancel = &heartbeat.cancel_flag();
       if (opt.cache_bytes != -2) s->render.cache_bytes = opt.cache_bytes;
       try {
         auto t0 = Clock::now();
@@ -411,6 +439,13 @@ struct Worker::Impl {
         w.counters_.renderers_built++;
         spdlog::info("compiled job spec {} ({} bytes) in {:.3f} s", hash.substr(0, 12),
                      bytes.size(), std::chrono::duration<double>(Clock::now() - t0).count());
+      } catch (const render::Cancelled&) {
+        if (heartbeat.cancel_reason() != CancelReason::kTimeLimit) {
+          transient_error = true;
+          err = "the job's set-up was cancelled";
+          return nullptr;
+        }
+        job->error = time_limit_message("the job's set-up");
       } catch (const std::exception& e) {
         job->error = e.what();
       }
@@ -461,22 +496,33 @@ struct Worker::Impl {
       post_release(lease);
       return after_tile();
     }
-    if (std::shared_ptr<Job> job = renderable_job(lease)) render_tile(lease, *job);
+    // Heartbeats (and the time limit) cover the job's set-up as well as the
+    // tile: a set-up that runs long must neither lose the lease nor hang.
+    LeaseHeartbeat heartbeat(*t, lease.lease_id(), id(), heartbeat_ms, w.stop_level_,
+                             tile_deadline());
+    if (std::shared_ptr<Job> job = renderable_job(lease, heartbeat))
+      render_tile(lease, *job, heartbeat);
     after_tile();
   }
 
   // The lease's job with its compiled renderer, or nullptr when the tile
   // cannot be rendered (the failure reported where the tile should fail).
-  std::shared_ptr<Job> renderable_job(const wire::Lease& lease) {
+  std::shared_ptr<Job> renderable_job(const wire::Lease& lease, LeaseHeartbeat& heartbeat) {
     const auto& task = lease.task();
     bool transient = false;
     std::string err;
-    auto job = job_for(task.content_hash(), transient, err);
+    auto job = job_for(task.content_hash(), transient, err, heartbeat);
     if (!job) {
       // Spec unavailable: the coordinator is away or lost it; the lease
-      // expires and the tile is re-queued.
+      // expires and the tile is re-queued. A set-up cancelled for a hurry
+      // gives the lease back at once.
       spdlog::error("lease {}: {}", lease.lease_id(), err);
-      if (!transient) post_fail(lease, err);
+      heartbeat.stop();
+      if (heartbeat.cancel_reason() == CancelReason::kHurry) {
+        post_release(lease);
+      } else if (!transient) {
+        post_fail(lease, err);
+      }
       return nullptr;
     }
     if (!job->renderer) {
@@ -495,9 +541,8 @@ struct Worker::Impl {
   // Renders the leased crop with heartbeats running, then uploads it; a
   // cancelled render is released (hurry) or dropped (lease gone), a failed
   // one reported.
-  void render_tile(const wire::Lease& lease, Job& job) {
+  void render_tile(const wire::Lease& lease, Job& job, LeaseHeartbeat& heartbeat) {
     const auto& task = lease.task();
-    LeaseHeartbeat heartbeat(*t, lease.lease_id(), id(), heartbeat_ms, w.stop_level_);
     render::RenderStats stats;
     image::Image img;
     std::array<int, 4> crop{task.x0(), task.y0(), task.x1(), task.y1()};
@@ -513,6 +558,10 @@ struct Worker::Impl {
       if (heartbeat.cancel_reason() == CancelReason::kHurry) {
         spdlog::info("lease {}: render cancelled (shutting down)", lease.lease_id());
         post_release(lease);
+      } else if (heartbeat.cancel_reason() == CancelReason::kTimeLimit) {
+        const std::string why = time_limit_message("the tile");
+        spdlog::error("lease {}: {}", lease.lease_id(), why);
+        post_fail(lease, why);
       } else {
         w.counters_.tiles_cancelled++;
         spdlog::info("lease {}: tile dropped", lease.lease_id());

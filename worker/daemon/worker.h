@@ -49,6 +49,11 @@ struct Options {
   // Backoff when there is no work (204): initial, cap (ms).
   int idle_poll_initial_ms = 100;
   int idle_poll_max_ms = 1000;
+  /// The wall-clock limit of one lease's work, the job's set-up (the
+  /// Renderer's construction, on a job's first tile) and the tile's render
+  /// together (--tile-time-limit). Past it the render is cancelled and the
+  /// tile reported failed with a reason that names the limit. 0: none.
+  double tile_time_limit_s = 300;
   long request_timeout_ms = 30000;
   long upload_timeout_ms = 120000;
 };

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <deque>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -45,6 +46,7 @@ struct FakeCoordinator : Transport {
   std::map<std::string, int> fetches_by_hash;
   std::map<int, std::string> results;  // tile index -> pixels
   std::map<int, bool> checksum_ok;
+  std::vector<std::string> failures;  // TileFailure messages, in order
   int releases = 0, spec_fetches = 0, registrations = 0, empty_polls = 0, heartbeats = 0;
   int fail_next_transport = 0;  // the next N calls fail as if refused
   bool forget_worker_once = false;
@@ -68,6 +70,12 @@ struct FakeCoordinator : Transport {
     if (path.ends_with("/heartbeat")) return heartbeat();
     if (path.ends_with("/result")) return result(path, body);
     if (path.ends_with("/deregister")) return reply(200, "{}");
+    if (path.ends_with("/fail")) {
+      wire::TileFailure f;
+      EXPECT_TRUE(f.ParseFromString(body));
+      failures.push_back(f.message());
+      return reply(200, "{}");
+    }
     if (path.ends_with("/release")) {
       ++releases;
       return reply(200, "");
@@ -292,6 +300,93 @@ TEST(WorkerDaemon, AHeartbeatCancelDropsTheTile) {
     EXPECT_TRUE(h.fake->results.empty());
     EXPECT_EQ(h.fake->releases, 0);  // dropped, not released: the lease is already gone
   }
+}
+
+// ---- issue 14: specs the coordinator would refuse, fed to the worker ----
+
+/// The wave scene at 16 x 16 in one tile, edited by `edit`.
+std::string edited_wave(const std::function<void(nlohmann::json&)>& edit) {
+  auto j = nlohmann::json::parse(small_wave(16, 16));
+  edit(j);
+  return j.dump();
+}
+
+/// Runs a worker over one tile of `scene_text`; the failures it reported.
+std::vector<std::string> failures_for(const std::string& scene_text, Options o = fast_options()) {
+  Harness h(o, 16, 16);
+  h.fake->scene_text = scene_text;
+  EXPECT_EQ(h.w->run(), kExitOk);
+  EXPECT_TRUE(h.fake->results.empty());
+  return h.fake->failures;
+}
+
+TEST(WorkerDaemon, BadSpecsFailTheirTilesWithAReasonAndNeverCrash) {
+  struct Case {
+    const char* name;
+    std::function<void(nlohmann::json&)> edit;
+    const char* reason;
+  };
+  const std::string runaway =
+      "displacement wave(float Km = 0.1; float freq = 30) {\n"
+      "  float x = 0;\n"
+      "  while (1 > 0) { x += 1; }\n  P += Km * x * N;\n}";
+  const std::vector<Case> cases = {
+      {"a string for a float parameter",
+       [](nlohmann::json& j) { j["objects"][0]["displacement"]["params"]["Km"] = "x"; },
+       "objects[0].displacement.params.Km"},
+      {"a 3-vector for a float parameter",
+       [](nlohmann::json& j) {
+         j["objects"][0]["displacement"]["params"]["Km"] = {1, 2, 3};
+       },
+       "not 3 numbers"},
+      {"an unknown parameter",
+       [](nlohmann::json& j) { j["objects"][0]["displacement"]["params"]["Kx"] = 1; },
+       "has no parameter 'Kx'"},
+      {"a surface shader as displacement",
+       [](nlohmann::json& j) {
+         j["objects"][0]["displacement"]["shader"] = j["objects"][0]["surface"]["shader"];
+         j["objects"][0]["displacement"].erase("params");
+       },
+       "the displacement slot takes a displacement shader"},
+      {"an eye at 3e18",
+       [](nlohmann::json& j) {
+         j["camera"]["eye"] = {3e18, 0, 1};
+       },
+       "camera.eye[0]: must be in [-1e+09, 1e+09]"},
+      {"a runaway loop",
+       [&](nlohmann::json& j) {
+         j["shaders"]["wave"] = {{"source", runaway}};
+       },
+       "runs past the instruction budget"},
+  };
+  for (const Case& c : cases) {
+    auto f = failures_for(edited_wave(c.edit));
+    ASSERT_EQ(f.size(), 1u) << c.name;
+    EXPECT_NE(f[0].find(c.reason), std::string::npos) << c.name << ": " << f[0];
+  }
+  // Nesting 70,000 deep and an overflowing number, as raw text.
+  const std::string deep = "{\"x\": " + std::string(70000, '[') + std::string(70000, ']') + "}";
+  auto f = failures_for(deep);
+  ASSERT_EQ(f.size(), 1u);
+  EXPECT_NE(f[0].find("nested deeper than the limit of 64"), std::string::npos) << f[0];
+  std::string overflow = small_wave(16, 16);
+  overflow.replace(overflow.find("\"fov_deg\":"), 10, "\"fov_deg\":1e999,\"x\":");
+  f = failures_for(overflow);
+  ASSERT_EQ(f.size(), 1u);
+  EXPECT_NE(f[0].find("number out of range: 1e999"), std::string::npos) << f[0];
+}
+
+TEST(WorkerDaemon, ATileOverTheTimeLimitFailsWithAReasonNamingTheLimit) {
+  // 512 x 512 in one tile on one thread takes seconds; the limit is 0.2 s.
+  Options o = fast_options();
+  o.tile_time_limit_s = 0.2;
+  Harness h(o, 512, 512);
+  EXPECT_EQ(h.w->run(), kExitOk);
+  ASSERT_EQ(h.fake->failures.size(), 1u);
+  EXPECT_NE(h.fake->failures[0].find("ran past the worker's wall-clock limit of 0.2 s per tile"),
+            std::string::npos)
+      << h.fake->failures[0];
+  EXPECT_TRUE(h.fake->results.empty());
 }
 
 }  // namespace
