@@ -20,4 +20,12 @@ if(RELIEF_BUILD_TESTS)
                      --work ${CMAKE_CURRENT_BINARY_DIR}/work --case ${_case})
     set_tests_properties(e2e_${_case} PROPERTIES LABELS "e2e" TIMEOUT 180)
   endforeach()
+  # Bad input (issue 14): refused with its JSON path, never a crash or a hang.
+  foreach(_case IN ITEMS params kinds json ranges runaway timelimit render)
+    add_test(NAME e2e_input_${_case}
+             COMMAND ${RELIEF_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/input_e2e.py
+                     --bin ${CMAKE_BINARY_DIR}/bin --source ${PROJECT_SOURCE_DIR}
+                     --work ${CMAKE_CURRENT_BINARY_DIR}/work-input-${_case} --case ${_case})
+    set_tests_properties(e2e_input_${_case} PROPERTIES LABELS "e2e" TIMEOUT 180)
+  endforeach()
 endif()
