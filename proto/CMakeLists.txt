@@ -19,3 +19,23 @@ if(RELIEF_BUILD_TESTS)
     LIBS relief::proto nlohmann_json::nlohmann_json LABELS scene)
   target_compile_definitions(scene_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+# libFuzzer target for the scene and job parsers: clang only, -DRELIEF_FUZZ=ON
+# (with -DRELIEF_SANITIZE=address,undefined for the libraries it links). The
+# proto sources are instrumented for coverage; docs/scene-format.md has the
+# run command.
+if(RELIEF_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "RELIEF_FUZZ needs clang (CXX=clang++)")
+  endif()
+  set(RELIEF_SCENE_FUZZ_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer
+                              -fno-sanitize-recover=undefined)
+  target_compile_options(relief_proto PRIVATE -fsanitize=fuzzer-no-link ${RELIEF_SCENE_FUZZ_FLAGS})
+  add_executable(scene_fuzz scene_fuzz.cpp)
+  target_compile_options(scene_fuzz PRIVATE -fsanitize=fuzzer ${RELIEF_SCENE_FUZZ_FLAGS})
+  target_link_options(scene_fuzz PRIVATE -fsanitize=fuzzer ${RELIEF_SCENE_FUZZ_FLAGS})
+  target_link_libraries(scene_fuzz PRIVATE relief::proto relief::warnings)
+  # Replays the seed corpus once (no mutation) as a quick regression check.
+  add_test(NAME scene_fuzz_corpus COMMAND scene_fuzz -runs=0 ${PROJECT_SOURCE_DIR}/tests/fuzz/scene)
+  set_tests_properties(scene_fuzz_corpus PROPERTIES LABELS "fuzz;scene" TIMEOUT 300)
+endif()
