@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdio>
 #include <optional>
 
 #include "shaders/lang/frontend.h"
@@ -199,6 +200,26 @@ const lang::Stmt* runaway_loop(const lang::CheckedProgram& prog, const std::stri
   return first->second;
 }
 
+/// Room for a double in "%a" form and a comma.
+constexpr std::size_t kHexDoubleChars = 40;
+
+/// What makes two references probe alike: the slot, the shader's text and
+/// the parameter values (the object's transform aside).
+std::string probe_key(const std::string& source, const ShaderRef& ref, lang::ShaderKind slot,
+                      int lights) {
+  std::string key = std::string(lang::shader_kind_name(slot)) + "|" + std::to_string(lights) + "|";
+  for (const auto& [k, v] : ref.params) {
+    key += k + "=" + v.text + ":";
+    for (double x : v.v) {
+      char exact[kHexDoubleChars];  // every bit: close values must not share a key
+      std::snprintf(exact, sizeof exact, "%a,", x);
+      key += exact;
+    }
+    key += ";";
+  }
+  return key + "|" + source;
+}
+
 std::string fmt_point(const std::array<double, 2>& uv) {
   return "u=" + std::to_string(uv[0]) + ", v=" + std::to_string(uv[1]);
 }
@@ -208,7 +229,8 @@ std::string fmt_point(const std::array<double, 2>& uv) {
 std::uint64_t instruction_budget() { return tape::EvalOptions{}.instruction_budget; }
 
 shading::CompiledShader compile_ref(const Scene& s, const ShaderRef& ref, const char* fallback,
-                                    int lights, const Matrix4& to_object, lang::ShaderKind slot) {
+                                    int lights, const Matrix4& to_object, lang::ShaderKind slot,
+                                    std::set<std::string>* probed) {
   shading::CompileOptions co;
   co.lights = lights;
   for (const auto& [k, v] : ref.params) co.params[k] = shading::ParamValue{v.v, v.text};
@@ -233,6 +255,7 @@ shading::CompiledShader compile_ref(const Scene& s, const ShaderRef& ref, const 
   check_kind_and_params(*prog, ref, slot);
   auto sh = shading::compile_shader(file, source, lang::stock_library(), d, co);
   if (!sh) throw ShaderCompileError(d);
+  if (probed && !probed->insert(probe_key(source, ref, slot, lights)).second) return *sh;
   std::array<double, 2> where{};
   if (!probe_ok(*sh, lights, &where)) {
     const lang::Stmt* loop = runaway_loop(*prog, file, source, co);
@@ -249,6 +272,7 @@ shading::CompiledShader compile_ref(const Scene& s, const ShaderRef& ref, const 
 std::vector<ShaderError> check_shaders(const Scene& s) {
   std::vector<ShaderError> out;
   const int lights = non_ambient_lights(s);
+  std::set<std::string> probed;
   for (std::size_t i = 0; i < s.objects.size(); ++i) {
     const Object& o = s.objects[i];
     Matrix4 to_object = inverse4(o.transform.matrix());
@@ -257,7 +281,7 @@ std::vector<ShaderError> check_shaders(const Scene& s) {
       if (ref.shader.empty()) continue;
       try {
         compile_ref(s, ref, "", slot == Slot::kDisplacement ? 0 : lights, to_object,
-                    slot_kind(slot));
+                    slot_kind(slot), &probed);
       } catch (const ShaderCompileError& e) {
         out.push_back(shader_error("objects[" + std::to_string(i) + "]." + slot_name(slot), e));
       }

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -54,9 +55,13 @@ std::uint64_t instruction_budget();
 /// number or 3 numbers for point, vector, normal and color, a string for
 /// string), and when probe evaluations (a few points, in double, under
 /// instruction_budget()) run past the budget: then the diagnostic points at
-/// the loop that ran away.
+/// the loop that ran away. `probed` (nullptr: always probe) holds the
+/// references already probed, by shader, slot and parameters: objects that
+/// share them are probed once, so that 10,000 objects do not cost 50,000
+/// probe evaluations.
 shading::CompiledShader compile_ref(const Scene& s, const ShaderRef& ref, const char* fallback,
-                                    int lights, const Matrix4& to_object, lang::ShaderKind slot);
+                                    int lights, const Matrix4& to_object, lang::ShaderKind slot,
+                                    std::set<std::string>* probed = nullptr);
 
 /// Compiles every shader the scene's objects use, as render would (with
 /// their parameters, kinds and probes), without building any geometry.

@@ -122,5 +122,15 @@ TEST(SceneShaders, ARunawayLoopInsideAnotherIsTheOneNamed) {
   EXPECT_EQ(errs[0].line, 4);
 }
 
+TEST(SceneShaders, ObjectsSharingAShaderAreProbedOnce) {
+  // 2 objects with the same runaway shader and parameters: one probe, one
+  // error (the first object's); a different parameter value probes again.
+  Scene s = scene_with("w", "", "", "");
+  s.objects.push_back(s.objects[0]);
+  EXPECT_EQ(check_shaders(s).size(), 1u);
+  s.objects[1].displacement.params["Km"].v = {0.2};
+  EXPECT_EQ(check_shaders(s).size(), 2u);
+}
+
 }  // namespace
 }  // namespace relief::scene

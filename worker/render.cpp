@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <set>
 #include <stdexcept>
 
 #include "proto/scene_shaders.h"
@@ -449,9 +450,10 @@ namespace {
 /// the coordinator's check does ("objects[1].surface.params.Km: ...").
 shading::CompiledShader compile_slot(const scene::Scene& s, std::size_t i, const char* slot,
                                      const scene::ShaderRef& ref, const char* fallback, int lights,
-                                     const Matrix4& to_object, lang::ShaderKind kind) {
+                                     const Matrix4& to_object, lang::ShaderKind kind,
+                                     std::set<std::string>& probed) {
   try {
-    return compile_ref(s, ref, fallback, lights, to_object, kind);
+    return compile_ref(s, ref, fallback, lights, to_object, kind, &probed);
   } catch (const scene::ShaderCompileError& e) {
     if (e.where.empty()) throw;
     throw std::runtime_error("objects[" + std::to_string(i) + "]." + slot + e.where + ": " +
@@ -466,6 +468,7 @@ shading::CompiledShader compile_slot(const scene::Scene& s, std::size_t i, const
 void Renderer::Impl::compile_objects() {
   const int shader_lights = static_cast<int>(lights.direct.size());
   objs = std::vector<ObjectData>(s.objects.size());
+  std::set<std::string> probed;  // a shader shared by many objects is probed once
   for (std::size_t i = 0; i < s.objects.size(); ++i) {
     check_setup_cancel();
     const scene::Object& o = s.objects[i];
@@ -475,9 +478,9 @@ void Renderer::Impl::compile_objects() {
     d.max_scale = std::max({std::fabs(o.transform.scale[0]), std::fabs(o.transform.scale[1]),
                             std::fabs(o.transform.scale[2])});
     d.displacement = compile_slot(s, i, "displacement", o.displacement, kNoDisplacement, 0,
-                                  d.to_object.matrix(), lang::ShaderKind::kDisplacement);
+                                  d.to_object.matrix(), lang::ShaderKind::kDisplacement, probed);
     d.shader = compile_slot(s, i, "surface", o.surface, kDefaultSurface, shader_lights,
-                            d.to_object.matrix(), lang::ShaderKind::kSurface);
+                            d.to_object.matrix(), lang::ShaderKind::kSurface, probed);
     d.slots = ShadeSlots(d.shader->shade, shader_lights);
     d.surface.shape = shape_of(o.shape);
     d.undisplaced = o.displacement.shader.empty();
