@@ -19,14 +19,22 @@ constexpr double kCreaseCosine = 0.5;
 void sample_vertices(const geo::ShapeParams& shape, const shading::CompiledShader& displacement,
                      const Transform& to_world, int n, TessellatedSurface& out) {
   tape::Evaluator<Dual> ev(displacement.hit);
+  // Names are resolved once per surface, not per vertex: the name-resolving
+  // bind_globals builds a GlobalInputs (some 30 strings) on every call,
+  // which was a third of a tessellated render.
+  const geo::GlobalInputs inputs(displacement.hit);
   const auto& P = *displacement.hit.find_output("P");
   const auto& N = *displacement.hit.find_output("N");
+  const std::size_t vertices = static_cast<std::size_t>(n + 1) * (n + 1);
+  out.mesh.xyz.reserve(3 * vertices);
+  out.normals.reserve(3 * vertices);
+  out.uvs.reserve(2 * vertices);
   for (int j = 0; j <= n; ++j)
     for (int k = 0; k <= n; ++k) {
       double u = double(k) / n, v = double(j) / n;
       Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
       auto sp = geo::evaluate(shape, du, dv);
-      geo::bind_globals(ev, sp, du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
+      geo::bind_globals(ev, inputs, sp, du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
       ev.run();
       Vec3<double> p = to_world.point({ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v});
       Vec3<double> nn =
@@ -42,6 +50,7 @@ void sample_vertices(const geo::ShapeParams& shape, const shading::CompiledShade
 
 /// Two triangles per grid cell, both counter-clockwise in (u, v).
 void grid_triangles(int n, std::vector<unsigned>& indices) {
+  indices.reserve(static_cast<std::size_t>(6) * n * n);
   for (int j = 0; j < n; ++j)
     for (int k = 0; k < n; ++k) {
       unsigned a = j * (n + 1) + k, b = a + 1, c = a + (n + 1), e = c + 1;
