@@ -178,6 +178,9 @@ nlohmann::json stats_json(const render::RenderStats& st, const scene::RenderSett
             {"ray_order", settings.ray_order}}},
           {"geometry_bytes", st.geometry_bytes},
           {"unresolved_cells", st.unresolved_cells},
+          {"err_max_px", st.err_max_px},
+          {"err_mean_px", st.err_mean_px},
+          {"err_pixels", st.err_pixels},
           {"warnings", st.warnings}};
 }
 

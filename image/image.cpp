@@ -40,19 +40,41 @@ std::vector<unsigned char> tone_map(const Image& img) {
   return px;
 }
 
+/// The nine channels with the err plane interleaved after them (a tenth
+/// channel per pixel), for the writer.
+std::vector<float> with_err(const Image& img) {
+  const std::size_t n = static_cast<std::size_t>(img.width) * img.height;
+  std::vector<float> px(n * (Image::kChannels + 1));
+  for (std::size_t i = 0; i < n; ++i) {
+    std::copy_n(&img.pixels[i * Image::kChannels], Image::kChannels,
+                &px[i * (Image::kChannels + 1)]);
+    px[i * (Image::kChannels + 1) + Image::kChannels] = img.err[i];
+  }
+  return px;
+}
+
 }  // namespace
 
 void write_exr(const Image& img, const std::string& path) {
   auto out = OIIO::ImageOutput::create(path);
   if (!out) throw std::runtime_error("cannot create " + path + ": " + OIIO::geterror());
-  OIIO::ImageSpec spec(img.width, img.height, Image::kChannels, OIIO::TypeDesc::FLOAT);
+  std::vector<float> interleaved;
+  const float* data = img.pixels.data();
+  int channels = Image::kChannels;
+  if (img.has_err()) {
+    interleaved = with_err(img);
+    data = interleaved.data();
+    channels = Image::kChannels + 1;
+  }
+  OIIO::ImageSpec spec(img.width, img.height, channels, OIIO::TypeDesc::FLOAT);
   spec.channelnames = {"R", "G", "B", "A", "Z", "N.X", "N.Y", "N.Z", "cost"};
+  if (img.has_err()) spec.channelnames.push_back("err");
   spec.alpha_channel = 3;
   spec.z_channel = 4;
   spec.attribute("compression", "zip");
   if (!out->open(path, spec))
     throw std::runtime_error("cannot write " + path + ": " + out->geterror());
-  if (!out->write_image(OIIO::TypeDesc::FLOAT, img.pixels.data())) {
+  if (!out->write_image(OIIO::TypeDesc::FLOAT, data)) {
     throw std::runtime_error("cannot write " + path + ": " + out->geterror());
   }
   out->close();

@@ -466,7 +466,7 @@ void read_objects(Reader& top, Scene& s, const Limits& lim) {
 // ---- outputs ----
 
 void read_outputs(Reader& top, Scene& s) {
-  static const std::set<std::string> kOutputs = {"rgba", "z", "n", "cost"};
+  static const std::set<std::string> kOutputs = {"rgba", "z", "n", "cost", "err"};
   const json* outj = top.get("outputs");
   if (!outj) return;
   if (!outj->is_array()) return top.error("outputs", "must be an array");
@@ -474,7 +474,7 @@ void read_outputs(Reader& top, Scene& s) {
   for (std::size_t i = 0; i < outj->size(); ++i) {
     const json& v = (*outj)[i];
     if (!v.is_string() || !kOutputs.count(v.get<std::string>())) {
-      top.error_at(index("outputs", i), "must be one of rgba, z, n, cost");
+      top.error_at(index("outputs", i), "must be one of rgba, z, n, cost, err");
       continue;
     }
     s.outputs.push_back(v.get<std::string>());

@@ -281,8 +281,8 @@ TEST(Scene, ErrorsComeInTheirDocumentedOrder) {
       "objects[7].shape: is required",
       "objects[8]: must be an object",
       "objects[8].shape: is required",
-      "outputs[1]: must be one of rgba, z, n, cost",
-      "outputs[2]: must be one of rgba, z, n, cost",
+      "outputs[1]: must be one of rgba, z, n, cost, err",
+      "outputs[2]: must be one of rgba, z, n, cost, err",
       "bogus: unknown field",
   };
   EXPECT_EQ(all_errors(kBroken, ""), want);

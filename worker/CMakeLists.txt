@@ -13,7 +13,7 @@ target_link_libraries(relief_render PUBLIC relief::shaders relief::proto relief:
 
 if(RELIEF_BUILD_TESTS)
   relief_add_test(render_test SOURCES intersect_test.cpp cache_test.cpp analytic_test.cpp scene_shaders_test.cpp render_test.cpp
-    camera_test.cpp
+    camera_test.cpp render_err_test.cpp
     LIBS relief::render relief::proto OpenImageIO::OpenImageIO LABELS render)
   target_compile_definitions(render_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

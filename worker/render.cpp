@@ -11,15 +11,18 @@
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 
 #include "proto/scene_shaders.h"
 #include "shaders/compile/compile.h"
 #include "shaders/lang/stock_library.h"
+#include "shaders/range/fp.h"
 #include "shaders/range/transform.h"
 #include "shaders/tape/eval.h"
 #include "worker/analytic.h"
@@ -317,6 +320,26 @@ constexpr const char* kDefaultSurface =
     "surface defaultsurface() { normal Nf = faceforward(normalize(N), I); "
     "Oi = Os; Ci = Os * Cs * (ambient() + diffuse(Nf)); }";
 
+/// The err stats over the hit pixels, reduced in pixel order in one thread
+/// (the same for any thread count); NaN propagates (a pixel without a bound
+/// leaves the image without one).
+void error_stats(const image::Image& img, const std::vector<std::uint8_t>& hit,
+                 RenderStats& stats) {
+  double max = 0, sum = 0;
+  std::uint64_t n = 0;
+  for (std::size_t i = 0; i < hit.size(); ++i) {
+    if (!hit[i]) continue;
+    double e = img.err[i];
+    max = std::isnan(e) || std::isnan(max) ? std::numeric_limits<double>::quiet_NaN()
+                                           : std::max(max, e);
+    sum += e;
+    ++n;
+  }
+  stats.err_max_px = max;
+  stats.err_mean_px = n > 0 ? sum / n : 0.0;
+  stats.err_pixels = n;
+}
+
 }  // namespace
 
 struct Renderer::Impl {
@@ -336,13 +359,14 @@ struct Renderer::Impl {
   // A render call, in order.
   void report_setup_once(RenderStats& stats);
   Region checked_region(const std::optional<Region>& crop) const;
-  void render_tiles(Image& img, const Region& region, const ProgressCallback& progress,
-                    const std::atomic<bool>* cancel);
+  void render_tiles(Image& img, std::vector<std::uint8_t>& hit, const Region& region,
+                    const ProgressCallback& progress, const std::atomic<bool>* cancel);
   void collect_stats(RenderStats& stats, std::chrono::steady_clock::time_point start);
 
   // Tiles, pixels and samples.
   int tile_side(int width, int height) const;
-  void shade_pixel(ThreadState& ts, int x, int y, float* out) const;
+  void shade_pixel(ThreadState& ts, int x, int y, float* out, float& err, std::uint8_t& hit) const;
+  float error_px(const Found& found, const WorldRay& ray) const;
   ShadedSample shade_hit(ThreadState& ts, const WorldRay& ray, const Found& found) const;
   Vec3<double> surface_normal(ThreadState& ts, const Found& found) const;
   Vec3<double> displacement_normal(ThreadState& ts, const Found& found) const;
@@ -356,6 +380,7 @@ struct Renderer::Impl {
   BoundsDomain dom = BoundsDomain::kReducedAffine;
   bool use_tessellation = false;
   int tessellation_n = 256;  ///< the grid is N x N cells
+  bool err_output = false;   ///< the scene's outputs name "err"
   SceneLights lights;
   Camera camera;
   std::vector<ObjectData> objs;
@@ -415,6 +440,7 @@ void Renderer::Impl::resolve_settings() {
     throw std::runtime_error("render: ray_order must be scanline, morton or hilbert");
   use_tessellation = s.render.geometry == "tessellate";
   tessellation_n = std::max(1, s.render.tessellation);
+  err_output = std::find(s.outputs.begin(), s.outputs.end(), "err") != s.outputs.end();
 }
 
 /// Every object's shaders, compiled once (specialized to its parameters),
@@ -500,7 +526,7 @@ int Renderer::Impl::tile_side(int width, int height) const {
   return tile;
 }
 
-void Renderer::Impl::render_tiles(Image& img, const Region& region,
+void Renderer::Impl::render_tiles(Image& img, std::vector<std::uint8_t>& hit, const Region& region,
                                   const ProgressCallback& progress,
                                   const std::atomic<bool>* cancel) {
   tbb::global_control gc(tbb::global_control::max_allowed_parallelism, threads);
@@ -521,7 +547,8 @@ void Renderer::Impl::render_tiles(Image& img, const Region& region,
       int x = tx + ox, y = ty + oy;
       try {
         std::uint64_t r0 = ts.rays;
-        shade_pixel(ts, region[0] + x, region[1] + y, img.at(x, y));
+        const std::size_t i = static_cast<std::size_t>(y) * img.width + x;
+        shade_pixel(ts, region[0] + x, region[1] + y, img.at(x, y), img.err[i], hit[i]);
         rays_done += ts.rays - r0;
       } catch (const std::exception& e) {
         failure.record(e);
@@ -545,9 +572,10 @@ void Renderer::Impl::collect_stats(RenderStats& stats,
   stats.cache_limit_bytes = s.render.cache_bytes;
 }
 
-/// One pixel's channels: its camera samples' shading averaged; depth and
-/// normal from the first sample; the cost.
-void Renderer::Impl::shade_pixel(ThreadState& ts, int x, int y, float* out) const {
+/// One pixel's channels: its camera samples' shading averaged; depth,
+/// normal and err (with `hit`) from the first sample; the cost.
+void Renderer::Impl::shade_pixel(ThreadState& ts, int x, int y, float* out, float& err,
+                                 std::uint8_t& hit) const {
   // cost: the cell boxes the pixel's rays used, each a range evaluation
   // without the cache; read from it or not, the count is the same, so the
   // channel too is independent of cache, threads and crops.
@@ -565,6 +593,8 @@ void Renderer::Impl::shade_pixel(ThreadState& ts, int x, int y, float* out) cons
     if (k == 0) {
       out[Image::kDepth] = static_cast<float>(camera.depth(found->hit.t, ray.dir));
       for (int c = 0; c < 3; ++c) out[Image::kNormal + c] = static_cast<float>(sample.normal[c]);
+      err = error_px(*found, ray);
+      hit = 1;
     }
   }
   for (int c = 0; c < 4; ++c) out[c] = static_cast<float>(acc[c] / spp);
@@ -572,6 +602,19 @@ void Renderer::Impl::shade_pixel(ThreadState& ts, int x, int y, float* out) cons
   if (out[Image::kAlpha] == 0.0f && out[Image::kDepth] == 0.0f)
     out[Image::kDepth] = std::numeric_limits<float>::infinity();
   out[Image::kCost] = static_cast<float>(ts.boxes_used() - boxes_before);
+}
+
+/// The err channel at a camera ray's hit: Hit::error, a bound in object
+/// space, taken to world space through the largest scale of the object's
+/// transform, in pixel footprints at the hit, and rounded up (a double ulp,
+/// then to float) so that it stays a bound. A triangle of the tessellation
+/// baseline has no sound bound (nothing bounds the surface between its
+/// vertices): NaN.
+float Renderer::Impl::error_px(const Found& found, const WorldRay& ray) const {
+  const ObjectData& d = objs[found.object];
+  if (d.tessellation) return std::numeric_limits<float>::quiet_NaN();
+  double px = found.hit.error * d.max_scale / camera.footprint_at(found.hit.t, ray.dir);
+  return fp::to_float_up(std::nextafter(px, fp::kInf));
 }
 
 /// The surface shader, in double, at a camera ray's hit: the hit's globals,
@@ -700,9 +743,16 @@ Image Renderer::render(const std::optional<Region>& crop, RenderStats& stats,
   Image img;
   img.width = region[2] - region[0];
   img.height = region[3] - region[1];
-  img.pixels.assign(static_cast<std::size_t>(img.width) * img.height * Image::kChannels, 0.0f);
-  im.render_tiles(img, region, progress, cancel);
+  const std::size_t pixels = static_cast<std::size_t>(img.width) * img.height;
+  img.pixels.assign(pixels * Image::kChannels, 0.0f);
+  // The err plane is filled whether or not the scene asks for the channel:
+  // the stats report it either way.
+  img.err.assign(pixels, 0.0f);
+  std::vector<std::uint8_t> hit(pixels, 0);
+  im.render_tiles(img, hit, region, progress, cancel);
   im.collect_stats(stats, start);
+  error_stats(img, hit, stats);
+  if (!im.err_output) img.err = {};
   return img;
 }
 

@@ -43,7 +43,8 @@ struct RenderOptions {
 };
 
 /// What render() returns: the image target's nine-channel image
-/// (image/image.h, with the EXR and PNG writers).
+/// (image/image.h, with the EXR and PNG writers), with the err plane when
+/// the scene's outputs name "err".
 using image::Image;
 
 struct RenderStats {
@@ -61,6 +62,14 @@ struct RenderStats {
   /// Cells whose bound stayed unbounded or NaN however far they were split
   /// (a shader that overflows or divides by zero): left out, never hits.
   std::uint64_t unresolved_cells = 0;
+  /// The certified error (the err channel, docs/render.md) over this call's
+  /// pixels whose first camera ray hit: the bound on the distance from the
+  /// reported hit to the true surface, in pixel footprints, its maximum and
+  /// mean. NaN when a hit pixel has no bound (a tessellated mesh's triangle);
+  /// 0 with no hit pixel. Computed whether or not the scene asks for the
+  /// channel.
+  double err_max_px = 0, err_mean_px = 0;
+  std::uint64_t err_pixels = 0;  ///< the hit pixels they are over
   /// Things the user should know about the scene (e.g. a displacement that
   /// may be NaN), found while preparing it.
   std::vector<std::string> warnings;
