@@ -8,7 +8,18 @@
 // the tolerance of an edge may hit it in one image and the surface far behind
 // in the other: its depth error says nothing of the method's accuracy.
 //   build/bin/exr_compare TEST.exr REF.exr FOOTPRINT_PER_UNIT_DEPTH [--json]
+//       [--camera EX,EY,EZ,LX,LY,LZ,UX,UY,UZ,FOV_DEG[,SPP]]
 // Without --json it prints one CSV row: depth mean, depth max, hit/miss.
+//
+// With --camera (the scene's camera) and an `err` channel in both images,
+// --json adds the check of the certified error (docs/render.md): on every
+// interior pixel, the two hits' distance along the normal, |dZ| / (fp Z_ref)
+// x |cos(ray, N_ref)| in footprints at the reference's hit, must not exceed
+// err (scaled to the reference's footprint, Z_test / Z_ref) plus the
+// reference's err. Z is stored as float: the rounding of both Z values is
+// taken off |dZ| first, so the check resolves differences down to that
+// rounding (about 1e-7 of Z). A pixel whose err is NaN (no bound: a
+// tessellated triangle) is counted as unbounded and not checked.
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
@@ -25,7 +36,7 @@ namespace {
 
 struct Img {
   int w = 0, h = 0, nc = 0;
-  int r = -1, g = -1, b = -1, a = -1, z = -1, nx = -1, ny = -1, nz = -1;
+  int r = -1, g = -1, b = -1, a = -1, z = -1, nx = -1, ny = -1, nz = -1, err = -1;
   std::vector<float> px;
   float at(std::size_t i, int c) const { return px[i * nc + c]; }
 };
@@ -45,17 +56,89 @@ bool read(const char* path, Img& m) {
   m.nx = s.channelindex("N.X");
   m.ny = s.channelindex("N.Y");
   m.nz = s.channelindex("N.Z");
+  m.err = s.channelindex("err");
   if (m.z < 0 || m.a < 0 || m.r < 0 || m.g < 0 || m.b < 0) return false;
   m.px.resize(static_cast<std::size_t>(m.w) * m.h * m.nc);
   return in->read_image(0, 0, 0, m.nc, OIIO::TypeDesc::FLOAT, m.px.data());
 }
 
+/// The scene's camera, as worker/camera.cpp makes its primary rays: only
+/// the direction of a pixel's first sample matters here.
+struct CameraFrame {
+  double forward[3], right[3], up[3];
+  double pixel_angle = 0;
+  int grid = 1;
+  int width = 0, height = 0;
+};
+
+void unit(double v[3]) {
+  double l = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  if (l > 0)
+    for (int k = 0; k < 3; ++k) v[k] /= l;
+}
+
+void cross3(const double a[3], const double b[3], double c[3]) {
+  c[0] = a[1] * b[2] - a[2] * b[1];
+  c[1] = a[2] * b[0] - a[0] * b[2];
+  c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/// "EX,EY,EZ,LX,LY,LZ,UX,UY,UZ,FOV[,SPP]" for an image of w x h.
+bool parse_camera(const char* text, int w, int h, CameraFrame& cam) {
+  double v[11] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1};
+  int n = 0;
+  for (const char* p = text; n < 11 && *p;) {
+    char* end = nullptr;
+    v[n++] = std::strtod(p, &end);
+    if (end == p) return false;
+    p = *end == ',' ? end + 1 : end;
+  }
+  if (n < 10) return false;
+  for (int k = 0; k < 3; ++k) cam.forward[k] = v[3 + k] - v[k];
+  unit(cam.forward);
+  cross3(cam.forward, v + 6, cam.right);
+  unit(cam.right);
+  cross3(cam.right, cam.forward, cam.up);
+  cam.pixel_angle = 2.0 * std::tan(v[9] * M_PI / 360.0) / std::min(w, h);
+  cam.grid = static_cast<int>(std::ceil(std::sqrt(v[10])));
+  cam.width = w;
+  cam.height = h;
+  return true;
+}
+
+/// The unit direction of pixel (x, y)'s first camera sample.
+void ray_dir(const CameraFrame& cam, int x, int y, double d[3]) {
+  double s = 0.5 / cam.grid;
+  double ndc_x = (x + s - cam.width * 0.5) * cam.pixel_angle;
+  double ndc_y = -(y + s - cam.height * 0.5) * cam.pixel_angle;
+  for (int k = 0; k < 3; ++k) d[k] = cam.forward[k] + cam.right[k] * ndc_x + cam.up[k] * ndc_y;
+  unit(d);
+}
+
+/// Half a float ulp of |z|: how far the stored Z may be from the depth.
+double half_ulp(float z) {
+  float a = std::fabs(z);
+  return 0.5 * (double(std::nextafter(a, INFINITY)) - double(a));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool json = argc == 5 && std::strcmp(argv[4], "--json") == 0;
-  if (argc != 4 && !json) {
-    std::fprintf(stderr, "usage: exr_compare TEST.exr REF.exr FOOTPRINT_PER_UNIT_DEPTH [--json]\n");
+  bool json = false;
+  const char* camera = nullptr;
+  bool usage = argc < 4;
+  for (int i = 4; i < argc && !usage; ++i) {
+    if (std::strcmp(argv[i], "--json") == 0)
+      json = true;
+    else if (std::strcmp(argv[i], "--camera") == 0 && i + 1 < argc)
+      camera = argv[++i];
+    else
+      usage = true;
+  }
+  if (usage) {
+    std::fprintf(stderr,
+                 "usage: exr_compare TEST.exr REF.exr FOOTPRINT_PER_UNIT_DEPTH [--json] "
+                 "[--camera EX,EY,EZ,LX,LY,LZ,UX,UY,UZ,FOV_DEG[,SPP]]\n");
     return 2;
   }
   Img t, ref;
@@ -64,6 +147,17 @@ int main(int argc, char** argv) {
     return 2;
   }
   double fp = std::atof(argv[3]);
+  CameraFrame cam;
+  if (camera && !parse_camera(camera, t.w, t.h, cam)) {
+    std::fprintf(stderr, "exr_compare: --camera wants 10 or 11 numbers\n");
+    return 2;
+  }
+  const bool check_err = camera && t.err >= 0 && ref.err >= 0 && ref.nx >= 0;
+  // The err check's counters: pixels checked, violations, pixels without a
+  // bound, the largest ratio of the distance to its bound (and where).
+  long err_checked = 0, err_violations = 0, err_unbounded = 0;
+  double err_max_ratio = 0;
+  long err_worst = -1;
   std::vector<double> depth;
   double sum = 0, mx = 0, mx_interior = 0, nsum = 0, nmax = 0, se = 0;
   std::size_t interior = 0;
@@ -115,6 +209,30 @@ int main(int argc, char** argv) {
     if (is_interior(static_cast<int>(i % t.w), static_cast<int>(i / t.w))) {
       ++interior;
       mx_interior = std::max(mx_interior, e);
+      if (check_err) {
+        double et = t.at(i, t.err), er = ref.at(i, ref.err);
+        if (std::isnan(et) || std::isnan(er)) {
+          ++err_unbounded;
+        } else {
+          double d[3];
+          ray_dir(cam, static_cast<int>(i % t.w), static_cast<int>(i / t.w), d);
+          double n3[3] = {ref.at(i, ref.nx), ref.at(i, ref.ny), ref.at(i, ref.nz)};
+          unit(n3);
+          double cosine = std::fabs(d[0] * n3[0] + d[1] * n3[1] + d[2] * n3[2]);
+          float zt = t.at(i, t.z), zr = ref.at(i, ref.z);
+          double dz =
+              std::max(0.0, std::fabs(double(zt) - double(zr)) - half_ulp(zt) - half_ulp(zr));
+          double distance = dz / (fp * double(zr)) * cosine;
+          double bound = et * (double(zt) / double(zr)) + er;
+          double ratio = bound > 0 ? distance / bound : (distance > 0 ? INFINITY : 0.0);
+          ++err_checked;
+          err_violations += distance > bound;
+          if (ratio > err_max_ratio || err_worst < 0) {
+            err_max_ratio = std::max(err_max_ratio, ratio);
+            err_worst = static_cast<long>(i);
+          }
+        }
+      }
     }
     if (t.nx >= 0 && ref.nx >= 0) {
       double a[3] = {t.at(i, t.nx), t.at(i, t.ny), t.at(i, t.nz)};
@@ -159,8 +277,17 @@ int main(int argc, char** argv) {
       "{\"depth_mean_px\":%.6g,\"depth_p99_px\":%.6g,\"depth_max_px\":%.6g,"
       "\"normal_mean_deg\":%.6g,\"normal_max_deg\":%.6g,\"rmse\":%.6g,\"psnr_db\":%.4g,"
       "\"hit_miss_differ\":%.6g,\"nonfinite_rgba\":%ld,\"pixels_both_hit\":%zu,"
-      "\"depth_max_interior_px\":%.6g,\"pixels_interior\":%zu}\n",
+      "\"depth_max_interior_px\":%.6g,\"pixels_interior\":%zu",
       mean, p99, mx, normals ? nsum / normals : 0.0, nmax, rmse, psnr, hm, nonfinite, depth.size(),
       mx_interior, interior);
+  if (check_err) {
+    std::printf(
+        ",\"err_checked\":%ld,\"err_violations\":%ld,\"err_unbounded\":%ld,"
+        "\"err_max_ratio\":%.6g,\"err_worst_x\":%ld,\"err_worst_y\":%ld",
+        err_checked, err_violations, err_unbounded,
+        std::isfinite(err_max_ratio) ? err_max_ratio : 1e308, err_worst < 0 ? -1 : err_worst % t.w,
+        err_worst < 0 ? -1 : err_worst / t.w);
+  }
+  std::printf("}\n");
   return 0;
 }

@@ -14,7 +14,15 @@ this one run, on this machine:
    (Fig. 8), closest hit against all hits (Fig. 7), and the cache table
    (Table 2, from docs/results/cache.md);
 4. what a scene does not need: DCE per pass, analytic undisplaced objects,
-   shadow rays, shipping only the referenced shaders.
+   shadow rays, shipping only the referenced shaders;
+5. the summary: direct with its defaults against the coarsest tessellation
+   of no worse mean depth error, time and memory ratios side by side, at
+   512 x 512 (and the same summary from section 1's size), and the check of
+   the certified error (the `err` channel) on every scene.
+
+`--section summary` runs section 5 alone (its 512 x 512 part and the error
+check there), writing docs/results/error-vs-time-summary.md instead of the
+whole report.
 """
 import argparse
 import csv
@@ -78,10 +86,32 @@ def footprint(scene):
     return 2 * math.tan(math.radians(cam.get("fov_deg", 40)) / 2) / min(cam["width"], cam["height"])
 
 
-def compare(exr, ref, fp):
-    p = subprocess.run([os.path.join(BIN, "exr_compare"), exr, ref, repr(fp), "--json"],
-                       capture_output=True, text=True, check=True)
+def camera_arg(scene):
+    """The scene's camera for exr_compare --camera (the err check)."""
+    cam = scene["camera"]
+    vals = (list(cam.get("eye", [0, 0, 0])) + list(cam.get("look_at", [0, 0, -1])) +
+            list(cam.get("up", [0, 1, 0])) + [cam.get("fov_deg", 40), cam.get("spp", 1)])
+    return ",".join(repr(float(v)) for v in vals)
+
+
+def compare(exr, ref, fp, scene=None):
+    """exr_compare's metrics; with `scene`, the err check too (where both
+    images have the err channel)."""
+    cmd = [os.path.join(BIN, "exr_compare"), exr, ref, repr(fp), "--json"]
+    if scene is not None:
+        cmd += ["--camera", camera_arg(scene)]
+    p = subprocess.run(cmd, capture_output=True, text=True, check=True)
     return json.loads(p.stdout)
+
+
+def with_err(scene):
+    """The scene asking for the err channel too (the other channels are the
+    same with or without it)."""
+    outs = list(scene.get("outputs", ["rgba", "z", "n", "cost"]))
+    if "err" not in outs:
+        outs.append("err")
+    scene["outputs"] = outs
+    return scene
 
 
 def median_time(runner, scene, args, tag, reps):
@@ -101,7 +131,7 @@ def error_vs_time(runner, cfg, out):
     rows = []
     cross = []
     for name in cfg["scenes"]:
-        scene = load_scene(os.path.join(ROOT, "scenes", name + ".json"))
+        scene = with_err(load_scene(os.path.join(ROOT, "scenes", name + ".json")))
         scene["camera"]["width"] = scene["camera"]["height"] = cfg["size"]
         fp = footprint(scene)
         ref, ref_stats, status, ref_t = median_time(
@@ -132,10 +162,12 @@ def error_vs_time(runner, cfg, out):
             row = {"scene": name, "size": cfg["size"], "method": method, "param": param,
                    "status": status}
             if status == "ok":
-                m = compare(exr, ref, fp)
+                m = compare(exr, ref, fp, scene)
                 row.update({"time_s": t, "peak_rss_bytes": stats["peak_rss_bytes"],
                             "geometry_bytes": stats["geometry_bytes"],
-                            "range_evals": stats["range_evals"], **m})
+                            "range_evals": stats["range_evals"],
+                            "err_max_px": stats.get("err_max_px"),
+                            "err_mean_px": stats.get("err_mean_px"), **m})
                 if method == "tessellate":
                     finest = (param, stats["peak_rss_bytes"], m)
             rows.append(row)
@@ -148,7 +180,8 @@ def error_vs_time(runner, cfg, out):
             "geometry_bytes", "range_evals", "depth_mean_px", "depth_p99_px", "depth_max_px",
             "depth_max_interior_px",
             "normal_mean_deg", "normal_max_deg", "rmse", "psnr_db", "hit_miss_differ",
-            "nonfinite_rgba"]
+            "nonfinite_rgba", "err_max_px", "err_mean_px", "err_checked", "err_violations",
+            "err_max_ratio"]
     with open(os.path.join(RESULTS, "error-vs-time.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
@@ -483,6 +516,195 @@ def savings(runner, cfg, out):
     out.append("")
 
 
+# ---------------------------------------------------------------- section 5
+def matching(direct, tess_rows):
+    """The coarsest tessellation row of no worse mean depth error than
+    `direct`, or (None, the finest) when none is as good."""
+    ok = sorted((r for r in tess_rows if r.get("status") == "ok"), key=lambda r: r["param"])
+    for r in ok:
+        if r["depth_mean_px"] <= direct["depth_mean_px"]:
+            return r, None
+    return None, (ok[-1] if ok else None)
+
+
+def ratio_cells(direct, match, finest):
+    """Time and memory ratios (direct / tessellation) as table cells: `<=`
+    where no tessellation matched and the finest stands in (a matching one
+    would be finer, slower and larger)."""
+    other = match or finest
+    if other is None:
+        return "none ran", "", "", ""
+    mark = "" if match else "<= "
+    n = f"{other['param']}" if match else f"none up to {other['param']}"
+    t = f"{mark}{direct['time_s'] / other['time_s']:.2f}x"
+    g = f"{mark}{direct['geometry_bytes'] / max(other['geometry_bytes'], 1):.3f}"
+    return n, f"{other['time_s']:.3f}", t, g
+
+
+def err_check_cells(r):
+    if "err_checked" not in r:
+        return "n/a", "", ""
+    return (f"{r['err_checked']}", f"{r['err_violations']}", f"{r['err_max_ratio']:.3g}")
+
+
+def summary_from_section1(rows, cfg, out):
+    """The summary at section 1's size, from its rows (medians of
+    `reps`, taken in turn rather than side by side), and the err check of
+    every direct render there."""
+    size = cfg["size"]
+    out.append(f"### At {size} x {size}, from section 1\n")
+    out.append(f"Direct with the scenes' defaults (reduced-affine, 0.5 px) against the coarsest "
+               f"tessellation of section 1 (N = {', '.join(str(n) for n in cfg['tess'])}) whose "
+               "mean depth error is no worse; ratios are direct / tessellation (time below 1 "
+               "means direct is faster), geometry is `geometry_bytes`.\n")
+    out.append("| scene | direct s | direct depth mean px | tessellation N | tess s | "
+               "time ratio | geometry ratio |")
+    out.append("|---|---|---|---|---|---|---|")
+    for name in cfg["summary_scenes"]:
+        direct = [r for r in rows if r["scene"] == name and r["method"] == "direct-reduced-affine"
+                  and r["param"] == 0.5 and r["status"] == "ok"]
+        if not direct:
+            out.append(f"| {name} | not run | | | | | |")
+            continue
+        d = direct[0]
+        match, finest = matching(d, [r for r in rows if r["scene"] == name and
+                                     r["method"] == "tessellate"])
+        n, tt, t, g = ratio_cells(d, match, finest)
+        out.append(f"| {name} | {d['time_s']:.3f} | {d['depth_mean_px']:.4f} | {n} | {tt} | {t} | "
+                   f"{g} |")
+    out.append("")
+    out.append("### The certified error, checked (section 1's renders)\n")
+    out.append("Every direct render of section 1 against its reference, both with the `err` "
+               "channel (docs/render.md): on interior pixels the two hits' distance along the "
+               "normal, |Z - Z_ref| x |cos(ray, N)| in footprints, must not exceed `err` plus the "
+               "reference's own `err` (after the float rounding of both Z values; "
+               "`bench/exr_compare --camera`). `violations` must be 0; `max ratio` is the "
+               "largest distance / bound. Tessellated renders have no bound (`err` is NaN) and "
+               "are not checked.\n")
+    out.append("| scene | direct renders | pixels checked | violations | max ratio | at (method, "
+               "tol) | err max px | err mean px (default render) |")
+    out.append("|---|---|---|---|---|---|---|---|")
+    for name in cfg["scenes"]:
+        sub = [r for r in rows if r["scene"] == name and r["method"].startswith("direct")
+               and r["status"] == "ok" and "err_checked" in r]
+        if not sub:
+            out.append(f"| {name} | 0 | | | | | | |")
+            continue
+        worst = max(sub, key=lambda r: r["err_max_ratio"])
+        dflt = [r for r in sub if r["method"] == "direct-reduced-affine" and r["param"] == 0.5]
+        emax = max((r["err_max_px"] for r in sub if r.get("err_max_px") is not None), default=0)
+        emean = f"{dflt[0]['err_mean_px']:.3g}" if dflt and dflt[0].get("err_mean_px") is not None else ""
+        out.append(f"| {name} | {len(sub)} | {sum(r['err_checked'] for r in sub)} | "
+                   f"{sum(r['err_violations'] for r in sub)} | {worst['err_max_ratio']:.3g} | "
+                   f"{worst['method']} {worst['param']} | {emax:.3g} | {emean} |")
+    out.append("")
+
+
+def summary_side_by_side(runner, cfg, out):
+    """The summary at cfg["summary_size"] (512): per scene a reference, direct
+    with its defaults, the coarsest tessellation of no worse mean depth error
+    (searched upwards), then the two timed side by side, in turn."""
+    size = cfg["summary_size"]
+    rows = []
+    out.append(f"### At {size} x {size}, side by side\n")
+    out.append(f"Per scene: a reference (direct {cfg['ref_bounds']} at {cfg['summary_ref_tol']} "
+               "px), direct with the scene's defaults (reduced-affine, 0.5 px), and tessellations "
+               f"at N = {', '.join(str(n) for n in cfg['summary_tess'])} in turn until one's mean "
+               "depth error is no worse than direct's (the coarsest such N). The two are then "
+               f"rendered {cfg['reps']} times each, alternately, and the median `time_s` of "
+               "each gives the ratio (direct / tessellation; below 1, direct is faster; the "
+               "tessellation's time includes its sampling and BVH build). Geometry is "
+               "`geometry_bytes` (direct: the BVH and the box cache's peak; tessellation: BVH "
+               "and mesh). `<=` marks a scene where no N matched: the finest stands in, and a "
+               "matching one would be finer, slower and larger. The err columns check the "
+               "direct render's certified error against the reference (see below).\n")
+    out.append("| scene | direct s | depth mean px | tessellation N | its depth mean px | tess s | "
+               "time ratio | geometry ratio | peak RSS MiB (d / t) | err checked | violations | "
+               "max ratio |")
+    out.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name in cfg["summary_scenes"]:
+        scene = with_err(load_scene(os.path.join(ROOT, "scenes", name + ".json")))
+        scene["camera"]["width"] = scene["camera"]["height"] = size
+        fp = footprint(scene)
+        ref, _, rs, _ = median_time(runner, scene, ["--bounds", cfg["ref_bounds"], "--tolerance",
+                                                    str(cfg["summary_ref_tol"])],
+                                    f"sum-{name}-ref", 1)
+        exr, dstats, ds, dt = median_time(runner, scene, [], f"sum-{name}-direct", 1)
+        if rs != "ok" or ds != "ok":
+            out.append(f"| {name} | reference {rs}, direct {ds} | | | | | | | | | | |")
+            continue
+        d = {"scene": name, "method": "direct", "param": "defaults", "status": "ok",
+             "time_s": dt, "geometry_bytes": dstats["geometry_bytes"],
+             "peak_rss_bytes": dstats["peak_rss_bytes"], "err_max_px": dstats.get("err_max_px"),
+             "err_mean_px": dstats.get("err_mean_px"), **compare(exr, ref, fp, scene)}
+        tess_rows, finest_rss = [], None
+        for n in cfg["summary_tess"]:
+            if finest_rss and finest_rss[1] * (n / finest_rss[0]) ** 2 > cfg["mem_limit"]:
+                break
+            args = ["--geometry", "tessellate", "--tessellation", str(n)]
+            texr, tstats, ts, tt = median_time(runner, scene, args, f"sum-{name}-tess", 1)
+            if ts != "ok":
+                break
+            r = {"scene": name, "method": "tessellate", "param": n, "status": "ok", "time_s": tt,
+                 "geometry_bytes": tstats["geometry_bytes"],
+                 "peak_rss_bytes": tstats["peak_rss_bytes"], "args": args,
+                 **compare(texr, ref, fp)}
+            tess_rows.append(r)
+            finest_rss = (n, tstats["peak_rss_bytes"])
+            print(f"[summary] {name} tessellate {n}: {tt:.2f} s depth mean "
+                  f"{r['depth_mean_px']:.4f} (direct {d['depth_mean_px']:.4f})", flush=True)
+            if r["depth_mean_px"] <= d["depth_mean_px"]:
+                break
+        match, finest = matching(d, tess_rows)
+        other = match or finest
+        if other is not None and cfg["reps"] > 1:
+            # Side by side: the first render of each is already timed above.
+            dts, tts = [d["time_s"]], [other["time_s"]]
+            for _ in range(cfg["reps"] - 1):
+                _, st1, s1, t1 = median_time(runner, scene, [], f"sum-{name}-direct", 1)
+                _, st2, s2, t2 = median_time(runner, scene, other["args"], f"sum-{name}-tess", 1)
+                if s1 == "ok" and s2 == "ok":
+                    dts.append(t1)
+                    tts.append(t2)
+            d["time_s"], other["time_s"] = statistics.median(dts), statistics.median(tts)
+        n, tt, t, g = ratio_cells(d, match, finest)
+        oc, ov, om = err_check_cells(d)
+        rss = (f"{d['peak_rss_bytes'] / 2**20:.0f} / {other['peak_rss_bytes'] / 2**20:.0f}"
+               if other else "")
+        tmean = f"{other['depth_mean_px']:.4f}" if other else ""
+        out.append(f"| {name} | {d['time_s']:.3f} | {d['depth_mean_px']:.4f} | {n} | {tmean} | "
+                   f"{tt} | {t} | {g} | {rss} | {oc} | {ov} | {om} |")
+        rows.append({"scene": name, "size": size, "direct_s": d["time_s"],
+                     "direct_depth_mean_px": d["depth_mean_px"],
+                     "tess_n": other["param"] if other else "", "matched": bool(match),
+                     "tess_s": other["time_s"] if other else "",
+                     "tess_depth_mean_px": other["depth_mean_px"] if other else "",
+                     "time_ratio": d["time_s"] / other["time_s"] if other else "",
+                     "geometry_ratio": (d["geometry_bytes"] / max(other["geometry_bytes"], 1)
+                                        if other else ""),
+                     "err_max_px": d.get("err_max_px"), "err_mean_px": d.get("err_mean_px"),
+                     "err_checked": d.get("err_checked"), "err_violations": d.get("err_violations"),
+                     "err_max_ratio": d.get("err_max_ratio")})
+        print(f"[summary] {name}: direct {d['time_s']:.2f} s, tessellation {n}: {t}", flush=True)
+    out.append("")
+    keys = ["scene", "size", "direct_s", "direct_depth_mean_px", "tess_n", "matched", "tess_s",
+            "tess_depth_mean_px", "time_ratio", "geometry_ratio", "err_max_px", "err_mean_px",
+            "err_checked", "err_violations", "err_max_ratio"]
+    with open(os.path.join(RESULTS, "error-vs-time-summary.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow(r)
+    return rows
+
+
+def summary(runner, cfg, out, section1_rows=None):
+    out.append("## 5. Summary: direct against the matching tessellation\n")
+    summary_side_by_side(runner, cfg, out)
+    if section1_rows is not None:
+        summary_from_section1(section1_rows, cfg, out)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
@@ -490,23 +712,35 @@ def main():
     ap.add_argument("--size", type=int, help="image width and height (quick: 128, full: 256)")
     ap.add_argument("--mem-limit-gib", type=float, default=8.0,
                     help="skip a tessellation whose predicted peak memory passes this")
+    ap.add_argument("--section", choices=["all", "summary"], default="all",
+                    help="summary: only section 5's side-by-side part "
+                         "(docs/results/error-vs-time-summary.md)")
+    ap.add_argument("--summary-size", type=int,
+                    help="section 5's side-by-side size (quick: 128, full: 512)")
     a = ap.parse_args()
     if a.quick:
         # Affine16 is 3-10x slower than the reduced form: fewer tolerances
         # of it keep this under 10 minutes.
         tols = [4, 2, 1, 0.5, 0.25, 0.1]
-        cfg = dict(scenes=["wave", "nail", "ufo", "multi", "spikes"], size=128, reps=1,
-                   ref_bounds="affine", ref_tol=0.05,
-                   domains={"reduced-affine": tols, "affine": [2, 0.5], "interval": tols},
+        cfg = dict(scenes=["wave", "nail", "smooth", "ufo", "multi", "spikes"], size=128,
+                   reps=1, ref_bounds="affine", ref_tol=0.05,
+                   domains={"reduced-affine": tols, "affine": [2, 0.5], "interval": [2, 0.5]},
                    tess=[64, 128, 256, 512, 1024], stress_tess=256,
-                   stress_ref_tol=0.1, dce_iters=5000, timeout=120)
+                   stress_ref_tol=0.1, dce_iters=5000, timeout=120,
+                   summary_size=128, summary_ref_tol=0.05,
+                   summary_tess=[32, 64, 128, 256, 512, 1024])
     else:
         tols = [4, 2, 1, 0.5, 0.25, 0.1]
-        cfg = dict(scenes=["wave", "nail", "ufo", "multi", "spikes"], size=256, reps=3,
-                   ref_bounds="affine", ref_tol=0.02,
+        cfg = dict(scenes=["wave", "nail", "smooth", "ufo", "multi", "spikes"], size=256,
+                   reps=3, ref_bounds="affine", ref_tol=0.02,
                    domains={"reduced-affine": tols, "affine": tols, "interval": tols},
                    tess=[64, 128, 256, 512, 1024, 2048, 4096], stress_tess=1024,
-                   stress_ref_tol=0.05, dce_iters=50000, timeout=600)
+                   stress_ref_tol=0.05, dce_iters=50000, timeout=600,
+                   summary_size=512, summary_ref_tol=0.05,
+                   summary_tess=[64, 96, 128, 192, 256, 384, 512, 768, 1024, 1536, 2048])
+    cfg["summary_scenes"] = ["wave", "nail", "smooth", "ufo", "multi", "spikes"]
+    if a.summary_size:
+        cfg["summary_size"] = a.summary_size
     if a.size:
         cfg["size"] = a.size
     cfg["mem_limit"] = a.mem_limit_gib * 2**30
@@ -520,16 +754,23 @@ def main():
            f"{datetime.date.today()}: a 2-core shared machine, RelWithDebInfo build. Timings "
            "are comparable only within this run (the machine is noisy); ratios measured side "
            "by side are what count.\n"]
-    error_vs_time(runner, cfg, out)
-    stress(runner, cfg, out)
-    paper(runner, cfg, out)
-    savings(runner, cfg, out)
+    if a.section == "summary":
+        out[0] = "# Direct against the matching tessellation (the report's section 5)\n"
+        summary(runner, cfg, out)
+        target = "error-vs-time-summary.md"
+    else:
+        rows = error_vs_time(runner, cfg, out)
+        stress(runner, cfg, out)
+        paper(runner, cfg, out)
+        savings(runner, cfg, out)
+        summary(runner, cfg, out, rows)
+        target = "error-vs-time.md"
     out.append(f"---\n{runner.n} renders in {(datetime.datetime.now() - t0).total_seconds():.0f} s.")
-    with open(os.path.join(RESULTS, "error-vs-time.md"), "w") as f:
+    with open(os.path.join(RESULTS, target), "w") as f:
         f.write("\n".join(out) + "\n")
     if not a.keep:
         shutil.rmtree(work, ignore_errors=True)
-    print("wrote docs/results/error-vs-time.md")
+    print(f"wrote docs/results/{target}")
 
 
 if __name__ == "__main__":
