@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
 # The error-against-time report: docs/results/error-vs-time.md, its CSV and
 # plots, regenerated in one run (bench/report.py holds the study).
-#   bench/report.sh [--quick] [--size N] [--mem-limit-gib G]
-#     full: 256x256, median of 3, every setting (about 35 minutes on 2 cores)
-#     --quick: 128x128, fewer settings (< 10 min)
+#   bench/report.sh [--quick] [--size N] [--mem-limit-gib G] [--section all|summary]
+#                   [--summary-size N]
+#     full: 256x256, median of 3, every setting (about 35 minutes on 2 cores),
+#       and section 5's summary at 512x512
+#     --quick: 128x128, fewer settings (< 10 min); its summary at 128x128
+#     --section summary: section 5's side-by-side summary alone, written to
+#       docs/results/error-vs-time-summary.md (with --quick: at 128x128)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -13,6 +17,7 @@ if [ ! -f build/build.ninja ]; then
 fi
 cmake --build build --target relief exr_compare dce_bench >/dev/null
 # Plots need matplotlib (bench only; the tests do not).
-python3 -c "import matplotlib" 2>/dev/null || python3 -m pip install -q matplotlib ||
+# A machine without the index would wait on pip for long: it gets a minute.
+python3 -c "import matplotlib" 2>/dev/null || timeout 60 python3 -m pip install -q matplotlib ||
   echo "report: matplotlib unavailable, the report will have no plots" >&2
 exec python3 bench/report.py "$@"

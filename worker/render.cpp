@@ -491,7 +491,8 @@ std::vector<const Mesh*> Renderer::Impl::tessellate_objects() {
   for (std::size_t i = 0; i < objs.size(); ++i) {
     ObjectData& d = objs[i];
     if (d.undisplaced) continue;
-    d.tessellation = tessellate(d.surface.shape, d.displacement, d.to_world, tessellation_n);
+    d.tessellation =
+        tessellate(d.surface.shape, d.displacement, d.to_world, tessellation_n, threads);
     meshes[i] = &d.tessellation->mesh;
   }
   return meshes;

@@ -3,6 +3,11 @@
 // bit, so the float/double mix of the interpolation is deliberate.
 #include "worker/tessellate.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
 #include <cmath>
 
 #include "shaders/tape/eval.h"
@@ -14,11 +19,16 @@ namespace {
 /// A vertex normal further than this from its triangle's normal marks a
 /// crease: cos 60 degrees.
 constexpr double kCreaseCosine = 0.5;
+/// Grid rows per sampling task: enough work to amortize an evaluator's
+/// construction, small enough to balance the threads.
+constexpr int kRowsPerTask = 8;
 
-/// Vertices (j, k) of the grid, k fastest: (u, v) = (k / n, j / n).
+/// Vertices (j, k) of the grid, k fastest: (u, v) = (k / n, j / n). Rows
+/// are sampled in parallel on up to `threads` threads, each with its own
+/// evaluator; every vertex is computed alone into its own slots, so the
+/// mesh is the same for any thread count.
 void sample_vertices(const geo::ShapeParams& shape, const shading::CompiledShader& displacement,
-                     const Transform& to_world, int n, TessellatedSurface& out) {
-  tape::Evaluator<Dual> ev(displacement.hit);
+                     const Transform& to_world, int n, int threads, TessellatedSurface& out) {
   // Names are resolved once per surface, not per vertex: the name-resolving
   // bind_globals builds a GlobalInputs (some 30 strings) on every call,
   // which was a third of a tessellated render.
@@ -26,26 +36,32 @@ void sample_vertices(const geo::ShapeParams& shape, const shading::CompiledShade
   const auto& P = *displacement.hit.find_output("P");
   const auto& N = *displacement.hit.find_output("N");
   const std::size_t vertices = static_cast<std::size_t>(n + 1) * (n + 1);
-  out.mesh.xyz.reserve(3 * vertices);
-  out.normals.reserve(3 * vertices);
-  out.uvs.reserve(2 * vertices);
-  for (int j = 0; j <= n; ++j)
-    for (int k = 0; k <= n; ++k) {
-      double u = double(k) / n, v = double(j) / n;
-      Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
-      auto sp = geo::evaluate(shape, du, dv);
-      geo::bind_globals(ev, inputs, sp, du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
-      ev.run();
-      Vec3<double> p = to_world.point({ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v});
-      Vec3<double> nn =
-          unit_or_zero(to_world.normal({ev.reg(N[0]).v, ev.reg(N[1]).v, ev.reg(N[2]).v}));
-      for (int c = 0; c < 3; ++c) {
-        out.mesh.xyz.push_back(static_cast<float>(p[c]));
-        out.normals.push_back(static_cast<float>(nn[c]));
+  out.mesh.xyz.resize(3 * vertices);
+  out.normals.resize(3 * vertices);
+  out.uvs.resize(2 * vertices);
+  auto rows = [&](const tbb::blocked_range<int>& r) {
+    tape::Evaluator<Dual> ev(displacement.hit);
+    for (int j = r.begin(); j != r.end(); ++j)
+      for (int k = 0; k <= n; ++k) {
+        const std::size_t i = static_cast<std::size_t>(j) * (n + 1) + k;
+        double u = double(k) / n, v = double(j) / n;
+        Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
+        auto sp = geo::evaluate(shape, du, dv);
+        geo::bind_globals(ev, inputs, sp, du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
+        ev.run();
+        Vec3<double> p = to_world.point({ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v});
+        Vec3<double> nn =
+            unit_or_zero(to_world.normal({ev.reg(N[0]).v, ev.reg(N[1]).v, ev.reg(N[2]).v}));
+        for (int c = 0; c < 3; ++c) {
+          out.mesh.xyz[3 * i + c] = static_cast<float>(p[c]);
+          out.normals[3 * i + c] = static_cast<float>(nn[c]);
+        }
+        out.uvs[2 * i] = static_cast<float>(u);
+        out.uvs[2 * i + 1] = static_cast<float>(v);
       }
-      out.uvs.push_back(static_cast<float>(u));
-      out.uvs.push_back(static_cast<float>(v));
-    }
+  };
+  tbb::task_arena arena(std::max(1, threads));
+  arena.execute([&] { tbb::parallel_for(tbb::blocked_range<int>(0, n + 1, kRowsPerTask), rows); });
 }
 
 /// Two triangles per grid cell, both counter-clockwise in (u, v).
@@ -62,9 +78,9 @@ void grid_triangles(int n, std::vector<unsigned>& indices) {
 
 TessellatedSurface tessellate(const geo::ShapeParams& shape,
                               const shading::CompiledShader& displacement,
-                              const Transform& to_world, int n) {
+                              const Transform& to_world, int n, int threads) {
   TessellatedSurface out;
-  sample_vertices(shape, displacement, to_world, n, out);
+  sample_vertices(shape, displacement, to_world, n, threads, out);
   grid_triangles(n, out.mesh.indices);
   return out;
 }

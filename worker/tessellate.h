@@ -31,9 +31,10 @@ struct TessellatedSurface {
 };
 
 /// Samples the displaced surface of `shape` under `displacement` (its hit
-/// tape) on an (n+1) x (n+1) grid, mapped to world by `to_world`.
+/// tape) on an (n+1) x (n+1) grid, mapped to world by `to_world`, on up to
+/// `threads` threads (the render's; the mesh is the same for any count).
 TessellatedSurface tessellate(const geo::ShapeParams& shape,
                               const shading::CompiledShader& displacement,
-                              const Transform& to_world, int n);
+                              const Transform& to_world, int n, int threads = 1);
 
 }  // namespace relief::render
