@@ -611,7 +611,7 @@ def summary_side_by_side(runner, cfg, out):
                "px), direct with the scene's defaults (reduced-affine, 0.5 px), and tessellations "
                f"at N = {', '.join(str(n) for n in cfg['summary_tess'])} in turn until one's mean "
                "depth error is no worse than direct's (the coarsest such N). The two are then "
-               f"rendered {cfg['reps']} times each, alternately, and the median `time_s` of "
+               f"rendered {cfg['reps']} time(s) each, alternately, and the median `time_s` of "
                "each gives the ratio (direct / tessellation; below 1, direct is faster; the "
                "tessellation's time includes its sampling and BVH build). Geometry is "
                "`geometry_bytes` (direct: the BVH and the box cache's peak; tessellation: BVH "
