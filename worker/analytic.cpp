@@ -60,6 +60,7 @@ std::optional<Hit> hit_at(const Ray& r, double t, double u, double v) {
   double size = std::fabs(o.x) + std::fabs(o.y) + std::fabs(o.z) +
                 t * (std::fabs(d.x) + std::fabs(d.y) + std::fabs(d.z));
   h.error = kClosedFormRounding * (1.0 + size);
+  h.first_error = h.error;
   return h;
 }
 

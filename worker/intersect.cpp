@@ -705,9 +705,16 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
         double hu = 0.5 * (c.u1 - c.u0), hv = 0.5 * (c.v1 - c.v0);
         h.u = 0.5 * (c.u0 + c.u1) + hu * fs.eu;
         h.v = 0.5 * (c.v0 + c.v1) + hv * fs.ev;
+        h.first_error = h.error;
         Hit start = h;
         start.t = fs.t;
-        if (refine(r, c.u0, c.u1, c.v0, c.v1, start, h.u, h.v)) h = start;
+        // Newton's root counts only inside the window, where the cell's
+        // roots are: one behind it could lie past a root of this cell.
+        if (refine(r, c.u0, c.u1, c.v0, c.v1, start, h.u, h.v) &&
+            std::fabs(start.t - fs.t) <= fs.dt) {
+          h = start;
+          h.first_error = h.error + 2.0 * fs.dt * length(r.d);
+        }
         double limit = h.refined ? h.t : std::min(fs.t + fs.dt, r.tmax);
         if (take_hit(h, limit)) {
           if (any) return best;
@@ -745,7 +752,10 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       h.wall = wall && !small;
       if (h.wall) h.cell = {c.u0, c.u1, c.v0, c.v1};
       h.error = kBoxDiagonalPerSide * size;  // until Newton refines it
-      if (!h.wall) refine(r, c.u0, c.u1, c.v0, c.v1, h);
+      h.first_error = h.error;
+      double entry = h.t;
+      if (!h.wall && refine(r, c.u0, c.u1, c.v0, c.v1, h))
+        h.first_error = h.error + std::max(0.0, h.t - entry) * length(r.d);
       if (spurious && !h.refined) {
         ++stats.spurious_walls;
         continue;

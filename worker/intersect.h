@@ -46,6 +46,13 @@ struct Hit {
   /// (object space): the Newton residual when refined, the leaf box's
   /// diagonal otherwise.
   double error = 0.0;
+  /// Bound on the distance from the reported point to the first point where
+  /// the ray meets the surface (object space; the `err` channel): `error`
+  /// plus how far behind that first point the reported one may lie. A leaf's
+  /// Newton root may be the back of a feature smaller than the leaf, with
+  /// the front between the box's entry and the root; the flat-cell rule's
+  /// roots all lie within its window along the ray.
+  double first_error = 0.0;
   unsigned prim = 0;     ///< tessellated meshes: the triangle
   float b1 = 0, b2 = 0;  ///< and its barycentric coordinates
 };

@@ -660,16 +660,16 @@ void Renderer::Impl::shade_pixel(ThreadState& ts, int x, int y, float* out, floa
   out[Image::kCost] = static_cast<float>(ts.boxes_used() - boxes_before);
 }
 
-/// The err channel at a camera ray's hit: Hit::error, a bound in object
-/// space, taken to world space through the largest scale of the object's
-/// transform, in pixel footprints at the hit, and rounded up (a double ulp,
-/// then to float) so that it stays a bound. A triangle of the tessellation
+/// The err channel at a camera ray's hit: Hit::first_error, a bound in
+/// object space on the distance to where the ray first meets the surface, taken to world space
+/// through the largest scale of the object's transform, in pixel footprints at the hit, and rounded
+/// up (a double ulp, then to float) so that it stays a bound. A triangle of the tessellation
 /// baseline has no sound bound (nothing bounds the surface between its
 /// vertices): NaN.
 float Renderer::Impl::error_px(const Found& found, const WorldRay& ray) const {
   const ObjectData& d = objs[found.object];
   if (d.tessellation) return std::numeric_limits<float>::quiet_NaN();
-  double px = found.hit.error * d.max_scale / camera.footprint_at(found.hit.t, ray.dir);
+  double px = found.hit.first_error * d.max_scale / camera.footprint_at(found.hit.t, ray.dir);
   return fp::to_float_up(std::nextafter(px, fp::kInf));
 }
 

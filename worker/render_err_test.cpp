@@ -122,7 +122,7 @@ TEST(RenderErr, BoundsTheDistanceToTheTrueSurfaceUnderAScaledTransform) {
   double up[3] = {right[1] * f[2] - right[2] * f[1], right[2] * f[0] - right[0] * f[2],
                   right[0] * f[1] - right[1] * f[0]};
   const double px = 2 * std::tan(45 * M_PI / 360) / 40;
-  int checked = 0, boxes = 0;
+  int checked = 0, wide = 0;
   for (int y = 0; y < 40; ++y)
     for (int x = 0; x < 40; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * 40 + x;
@@ -151,12 +151,14 @@ TEST(RenderErr, BoundsTheDistanceToTheTrueSurfaceUnderAScaledTransform) {
       double bound = double(img.err[i]) * footprint + rounding + 8 * gap * gap;
       EXPECT_LE(distance, bound) << x << "," << y << " err " << img.err[i] << " px";
       ++checked;
-      boxes += img.err[i] > 1e-3f;  // a leaf box's diagonal, not a Newton residual
+      wide += img.err[i] > 4.0f;
     }
   EXPECT_GT(checked, 300);
-  // Most hits are Newton-refined (a residual far below a footprint).
-  EXPECT_LT(boxes, checked / 4);
-  EXPECT_LT(st.err_mean_px, 0.5);
+  // The bound covers where the ray first meets the surface, so a Newton
+  // root counts the stretch of its cell in front of it: a few leaf sizes
+  // at most, along the ray, and mostly far less.
+  EXPECT_LT(wide, checked / 20);
+  EXPECT_LT(st.err_mean_px, 2.0);
 }
 
 TEST(RenderErr, TessellatedHitsHaveNoCertifiedBound) {
