@@ -737,7 +737,7 @@ def main():
                    tess=[64, 128, 256, 512, 1024, 2048, 4096], stress_tess=1024,
                    stress_ref_tol=0.05, dce_iters=50000, timeout=600,
                    summary_size=512, summary_ref_tol=0.05,
-                   summary_tess=[64, 96, 128, 192, 256, 384, 512, 768, 1024, 1536, 2048])
+                   summary_tess=[64, 128, 256, 512, 1024, 2048])
     cfg["summary_scenes"] = ["wave", "nail", "smooth", "ufo", "multi", "spikes"]
     if a.summary_size:
         cfg["summary_size"] = a.summary_size
