@@ -374,6 +374,13 @@ bool separating_angle(const GridSides& side, double u0, double u1, double v0, do
 }  // namespace
 
 std::optional<Vec3<double>> Intersector::wall_normal(double u0, double u1, double v0, double v1) {
+  auto plane = wall_plane(u0, u1, v0, v1);
+  if (!plane) return std::nullopt;
+  return plane->second;
+}
+
+std::optional<std::pair<Vec3<double>, Vec3<double>>> Intersector::wall_plane(double u0, double u1,
+                                                                             double v0, double v1) {
   // The surface over the cell, split in two by 2-means (the two sides of the
   // jump). The wall joins the sides: it contains the jump between their
   // centres and the world tangent of the curve in parameter space that
@@ -398,7 +405,21 @@ std::optional<Vec3<double>> Intersector::wall_normal(double u0, double u1, doubl
   double len = length(n);
   if (!(len > kDegenerateWallNormal * length(tangent) * length(jump)) || !std::isfinite(len))
     return std::nullopt;
-  return n / len;
+  // A point of the wall: the mean of the midpoints of the grid neighbours
+  // on its two sides.
+  Vec3<double> sum;
+  int pairs = 0;
+  for (int j = 0; j < kGridSide; ++j)
+    for (int i = 0; i < kGridSide; ++i) {
+      int n0 = j * kGridSide + i;
+      for (int n1 : {i + 1 < kGridSide ? n0 + 1 : -1, j + 1 < kGridSide ? n0 + kGridSide : -1}) {
+        if (n1 < 0 || side[n0] == side[n1]) continue;
+        sum = sum + 0.5 * (p[n0] + p[n1]);
+        ++pairs;
+      }
+    }
+  if (pairs == 0) return std::nullopt;
+  return std::make_pair(sum / double(pairs), n / len);
 }
 
 bool Intersector::nan_at(double u0, double u1, double v0, double v1) {
@@ -829,6 +850,16 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       have_next = true;
     } else {
       push(c);
+    }
+  }
+  // A wall's hit is where the ray meets the wall's fitted plane, when that
+  // lies within the wall's box along the ray (its entry otherwise): the
+  // same bound, and the position the wall has in finer renders.
+  if (best && best->wall && !any) {
+    if (auto plane = wall_plane(best->cell[0], best->cell[1], best->cell[2], best->cell[3])) {
+      double along = dot(r.d, plane->second);
+      double t = dot(plane->first - r.o, plane->second) / along;
+      if (std::isfinite(t) && t >= best->t && t <= best_limit) best->t = t;
     }
   }
   return best;

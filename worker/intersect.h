@@ -11,6 +11,7 @@
 #include <memory>
 #include <numbers>
 #include <optional>
+#include <utility>
 
 #include "shaders/compile/compile.h"
 #include "shaders/range/vec3.h"
@@ -150,6 +151,10 @@ class Intersector {
   /// across the cell, from surface samples on its two sides; none when the
   /// samples show no clear jump.
   std::optional<Vec3<double>> wall_normal(double u0, double u1, double v0, double v1);
+  /// The wall's plane: a point of it (between the samples on its two sides)
+  /// and its normal, as wall_normal fits them.
+  std::optional<std::pair<Vec3<double>, Vec3<double>>> wall_plane(double u0, double u1, double v0,
+                                                                  double v1);
   /// The cell's cache node: its bound rounded outward to float, with the
   /// discontinuity flag and the split direction (one range evaluation).
   CacheNode node(double u0, double u1, double v0, double v1, LinearModel* model = nullptr);
