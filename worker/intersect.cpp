@@ -802,14 +802,15 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     double low_u1 = split_u ? mid_u : c.u1, low_v1 = split_u ? c.v1 : mid_v;
     double high_u0 = split_u ? mid_u : c.u0, high_v0 = split_u ? c.v0 : mid_v;
     CacheNode low_node, high_node;
+    LinearModel low_model, high_model;  // the flat-cell rule's, when evaluated here
     std::uint32_t children = c.node != kNone ? cache->children(c.node) : kNone;
     if (children != kNone) {
       low_node = cache->node(children);
       high_node = cache->node(children + 1);
       stats.cache_hits += 2;
     } else {
-      low_node = node(c.u0, low_u1, c.v0, low_v1);
-      high_node = node(high_u0, c.u1, high_v0, c.v1);
+      low_node = node(c.u0, low_u1, c.v0, low_v1, &low_model);
+      high_node = node(high_u0, c.u1, high_v0, c.v1, &high_model);
       stats.range_evals += 2;
       stats.cache_misses += 2;
       // A cell within a few leaf sizes of its leaves is seldom shared by the
@@ -828,6 +829,8 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     Cell low, high;
     bool ray_meets_low = load_cell(low, c.u0, low_u1, c.v0, low_v1, low_node);
     bool ray_meets_high = load_cell(high, high_u0, c.u1, high_v0, c.v1, high_node);
+    low.model = low_model;  // invalid when the node came from the cache
+    high.model = high_model;
     low.node = children;
     high.node = children == kNone ? kNone : children + 1;
     for (Cell* child : {&low, &high}) {
