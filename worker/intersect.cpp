@@ -340,6 +340,18 @@ bool split_two_means(const GridPoints& p, GridSides& side, Vec3<double>& centre_
   return true;
 }
 
+/// Calls f(i0, j0, i1, j1) for each pair of grid neighbours (right, then
+/// below) on different sides of the jump, in grid order.
+template <class F>
+void for_each_straddling_pair(const GridSides& side, F&& f) {
+  for (int j = 0; j < kGridSide; ++j)
+    for (int i = 0; i < kGridSide; ++i) {
+      bool here = side[j * kGridSide + i];
+      if (i + 1 < kGridSide && side[j * kGridSide + i + 1] != here) f(i, j, i + 1, j);
+      if (j + 1 < kGridSide && side[(j + 1) * kGridSide + i] != here) f(i, j, i, j + 1);
+    }
+}
+
 /// The direction, as an angle in the plane of (u lu, v lv), of the curve
 /// that separates the two sides: the principal direction of the midpoints
 /// of the grid neighbours on different sides. False with fewer than two.
@@ -347,16 +359,10 @@ bool separating_angle(const GridSides& side, double u0, double u1, double v0, do
                       double lv, double& theta) {
   std::array<std::array<double, 2>, 2 * kGridSide*(kGridSide - 1)> mid;
   int mids = 0;
-  auto straddle = [&](int i0, int j0, int i1, int j1) {
-    if (side[j0 * kGridSide + i0] == side[j1 * kGridSide + i1]) return;
+  for_each_straddling_pair(side, [&](int i0, int j0, int i1, int j1) {
     auto a = grid_uv(u0, u1, v0, v1, i0, j0), b = grid_uv(u0, u1, v0, v1, i1, j1);
     mid[mids++] = {0.5 * (a[0] + b[0]) * lu, 0.5 * (a[1] + b[1]) * lv};
-  };
-  for (int j = 0; j < kGridSide; ++j)
-    for (int i = 0; i < kGridSide; ++i) {
-      if (i + 1 < kGridSide) straddle(i, j, i + 1, j);
-      if (j + 1 < kGridSide) straddle(i, j, i, j + 1);
-    }
+  });
   if (mids < 2) return false;
   double mean_x = 0, mean_y = 0;
   for (int k = 0; k < mids; ++k) mean_x += mid[k][0], mean_y += mid[k][1];
@@ -409,15 +415,10 @@ std::optional<std::pair<Vec3<double>, Vec3<double>>> Intersector::wall_plane(dou
   // on its two sides.
   Vec3<double> sum;
   int pairs = 0;
-  for (int j = 0; j < kGridSide; ++j)
-    for (int i = 0; i < kGridSide; ++i) {
-      int n0 = j * kGridSide + i;
-      for (int n1 : {i + 1 < kGridSide ? n0 + 1 : -1, j + 1 < kGridSide ? n0 + kGridSide : -1}) {
-        if (n1 < 0 || side[n0] == side[n1]) continue;
-        sum = sum + 0.5 * (p[n0] + p[n1]);
-        ++pairs;
-      }
-    }
+  for_each_straddling_pair(side, [&](int i0, int j0, int i1, int j1) {
+    sum = sum + 0.5 * (p[j0 * kGridSide + i0] + p[j1 * kGridSide + i1]);
+    ++pairs;
+  });
   if (pairs == 0) return std::nullopt;
   return std::make_pair(sum / double(pairs), n / len);
 }
@@ -562,11 +563,12 @@ struct FlatSolution {
 /// cell (kMiss). Strictly inside, y -> y* - A^-1 e(y) maps that box into
 /// itself, so a root exists (Brouwer); with the box's extent along the ray
 /// within the tolerance, the cell needs no more splitting (kHit).
-FlatCell flat_cell(const Ray& r, const LinearModel& m, double tolerance, FlatSolution& out) {
+FlatCell flat_cell(const Ray& r, double dir_length, const LinearModel& m, double tolerance,
+                   FlatSolution& out) {
   const Vec3<double> c0 = m.xu, c1 = m.xv, c2 = -r.d;
   Vec3<double> r0 = cross(c1, c2), r1 = cross(c2, c0), r2 = cross(c0, c1);
   double det = dot(c0, r0);
-  double scale = length(c0) * length(c1) * length(c2);
+  double scale = length(c0) * length(c1) * dir_length;
   if (!(std::fabs(det) > kFlatMinSine * scale) || !std::isfinite(det)) return FlatCell::kUnknown;
   const Vec3<double> b = r.o - m.x0;
   const Vec3<double>* rows[3] = {&r0, &r1, &r2};
@@ -589,7 +591,7 @@ FlatCell flat_cell(const Ray& r, const LinearModel& m, double tolerance, FlatSol
   for (int i = 0; i < 2; ++i)
     if (!(std::fabs(y[i]) + delta[i] < 1.0)) return FlatCell::kUnknown;
   if (!(y[2] - delta[2] >= r.tmin && y[2] + delta[2] <= r.tmax)) return FlatCell::kUnknown;
-  double along = 2.0 * delta[2] * length(r.d);
+  double along = 2.0 * delta[2] * dir_length;
   double footprint = r.footprint0 + r.footprint1 * std::max(y[2] - delta[2], 0.0);
   if (!(along <= tolerance * footprint)) return FlatCell::kUnknown;
   out = {y[0], y[1], y[2], delta[2]};
@@ -614,6 +616,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
   // it fetched from the cache or just evaluated: the image does not depend
   // on the cache.
   const SlabRay slab_ray(r);
+  const double dir_length = length(r.d);  // hit errors are along the ray
   auto load_cell = [&](Cell& c, double u0, double u1, double v0, double v1, const CacheNode& n) {
     c.u0 = u0;
     c.u1 = u1;
@@ -712,8 +715,8 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
         ++stats.flat_evals;
       }
       FlatSolution fs;
-      FlatCell verdict =
-          c.model.valid ? flat_cell(r, c.model, s_.tolerance_px, fs) : FlatCell::kUnknown;
+      FlatCell verdict = c.model.valid ? flat_cell(r, dir_length, c.model, s_.tolerance_px, fs)
+                                       : FlatCell::kUnknown;
       if (verdict == FlatCell::kMiss) {
         ++stats.flat_misses;
         continue;
@@ -722,7 +725,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
         ++stats.flat_hits;
         Hit h;
         h.t = std::max(fs.t - fs.dt, r.tmin);
-        h.error = 2.0 * fs.dt * length(r.d);  // until Newton refines it
+        h.error = 2.0 * fs.dt * dir_length;  // until Newton refines it
         double hu = 0.5 * (c.u1 - c.u0), hv = 0.5 * (c.v1 - c.v0);
         h.u = 0.5 * (c.u0 + c.u1) + hu * fs.eu;
         h.v = 0.5 * (c.v0 + c.v1) + hv * fs.ev;
@@ -734,7 +737,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
         if (refine(r, c.u0, c.u1, c.v0, c.v1, start, h.u, h.v) &&
             std::fabs(start.t - fs.t) <= fs.dt) {
           h = start;
-          h.first_error = h.error + 2.0 * fs.dt * length(r.d);
+          h.first_error = h.error + 2.0 * fs.dt * dir_length;
         }
         double limit = h.refined ? h.t : std::min(fs.t + fs.dt, r.tmax);
         if (take_hit(h, limit)) {
@@ -776,7 +779,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       h.first_error = h.error;
       double entry = h.t;
       if (!h.wall && refine(r, c.u0, c.u1, c.v0, c.v1, h))
-        h.first_error = h.error + std::max(0.0, h.t - entry) * length(r.d);
+        h.first_error = h.error + std::max(0.0, h.t - entry) * dir_length;
       if (spurious && !h.refined) {
         ++stats.spurious_walls;
         continue;

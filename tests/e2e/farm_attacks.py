@@ -570,29 +570,7 @@ def case_poison_job():
 
 
 def main():
-    import argparse
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--bin", required=True)
-    ap.add_argument("--source", required=True)
-    ap.add_argument("--work", required=True)
-    ap.add_argument("--case", required=True)
-    args = ap.parse_args()
-    args.work, args.source, args.bin = (os.path.abspath(args.work), os.path.abspath(args.source),
-                                        os.path.abspath(args.bin))
-    os.makedirs(args.work, exist_ok=True)
-    fe.ARGS = args
-    fn = globals().get("case_" + args.case)
-    if not fn:
-        print("unknown case " + args.case)
-        return 2
-    t0 = time.monotonic()
-    try:
-        fn()
-    except Fail as e:
-        print("FAIL %s: %s" % (args.case, e))
-        return 1
-    print("PASS %s (%.1f s)" % (args.case, time.monotonic() - t0))
-    return 0
+    return fe.run_cases(globals())
 
 
 if __name__ == "__main__":

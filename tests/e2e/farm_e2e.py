@@ -564,7 +564,9 @@ def case_drain():
         assert_identical(fetch(c, jid, os.path.join(c.dir, "farm.exr")), ref)
 
 
-def main():
+def run_cases(cases):
+    """The main of every e2e script: parses --bin --source --work --case
+    into ARGS and runs case_<name> from `cases` (the script's globals())."""
     global ARGS
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", required=True)
@@ -575,7 +577,8 @@ def main():
     ARGS.work = os.path.abspath(ARGS.work)
     ARGS.source = os.path.abspath(ARGS.source)
     ARGS.bin = os.path.abspath(ARGS.bin)
-    fn = globals().get("case_" + ARGS.case)
+    os.makedirs(ARGS.work, exist_ok=True)
+    fn = cases.get("case_" + ARGS.case)
     if not fn:
         print("unknown case " + ARGS.case)
         return 2
@@ -587,6 +590,10 @@ def main():
         return 1
     print("PASS %s (%.1f s)" % (ARGS.case, time.monotonic() - t0))
     return 0
+
+
+def main():
+    return run_cases(globals())
 
 
 if __name__ == "__main__":

@@ -19,13 +19,11 @@ coordinator serving; a good job submitted after the attacks must finish.
 Standard library only. Waits are bounded so that a hang fails; no timing
 thresholds."""
 
-import argparse
 import copy
 import json
 import os
 import subprocess
 import sys
-import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import farm_e2e as fe  # noqa: E402  (Cluster, http, check, ...)
@@ -243,29 +241,7 @@ def case_render():
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--bin", required=True)
-    ap.add_argument("--source", required=True)
-    ap.add_argument("--work", required=True)
-    ap.add_argument("--case", required=True)
-    args = ap.parse_args()
-    args.work = os.path.abspath(args.work)
-    args.source = os.path.abspath(args.source)
-    args.bin = os.path.abspath(args.bin)
-    os.makedirs(args.work, exist_ok=True)
-    fe.ARGS = args
-    fn = globals().get("case_" + args.case)
-    if not fn:
-        print("unknown case " + args.case)
-        return 2
-    t0 = time.monotonic()
-    try:
-        fn()
-    except Fail as e:
-        print("FAIL %s: %s" % (args.case, e))
-        return 1
-    print("PASS %s (%.1f s)" % (args.case, time.monotonic() - t0))
-    return 0
+    return fe.run_cases(globals())
 
 
 if __name__ == "__main__":
