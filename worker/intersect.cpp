@@ -780,6 +780,19 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       double entry = h.t;
       if (!h.wall && refine(r, c.u0, c.u1, c.v0, c.v1, h))
         h.first_error = h.error + std::max(0.0, h.t - entry) * dir_length;
+      // A wall's hit is where the ray crosses the surface in its box (the
+      // box's bound stays its error); a crossing is a point of the surface,
+      // as a refined hit is. A wall box the ray passes through on one side
+      // of the surface all along (sampled at steps within the tolerance)
+      // holds no hit: a grazing ray goes on to the cell where it does cross.
+      if (h.wall) {
+        WallCrossing crossing = wall_crossing(r, h, std::min(c.t1, r.tmax));
+        if (crossing == WallCrossing::kNone) {
+          ++stats.uncrossed_walls;
+          continue;
+        }
+        if (crossing == WallCrossing::kCrossed) h.refined = true;
+      }
       if (spurious && !h.refined) {
         ++stats.spurious_walls;
         continue;
@@ -858,10 +871,10 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       push(c);
     }
   }
-  // A wall's hit is where the ray meets the wall's fitted plane, when that
-  // lies within the wall's box along the ray (its entry otherwise): the
-  // same bound, and the position the wall has in finer renders.
-  if (best && best->wall && !any) {
+  // A wall the ray was not seen to cross in its box: its hit is where the
+  // ray meets the wall's fitted plane, when that lies within the box along
+  // the ray (its entry otherwise). Either keeps the box's bound.
+  if (best && best->wall && !best->refined && !any) {
     if (auto plane = wall_plane(best->cell[0], best->cell[1], best->cell[2], best->cell[3])) {
       double along = dot(r.d, plane->second);
       double t = dot(plane->first - r.o, plane->second) / along;
@@ -869,6 +882,86 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     }
   }
   return best;
+}
+
+namespace {
+/// wall_crossing samples the ray across the wall's box at steps of at most
+/// the tolerance (at least kWallMinSamples of them, at most
+/// kWallMaxSamples), then bisects the first step whose ends lie on
+/// different sides of the surface...
+constexpr int kWallMinSamples = 8;
+constexpr int kWallMaxSamples = 64;
+/// ...down to this fraction of the pixel footprint along the ray.
+constexpr double kWallPrecision = 1e-3;
+constexpr int kWallMaxBisections = 60;
+}  // namespace
+
+WallCrossing Intersector::wall_crossing(const Ray& r, Hit& h, double limit) {
+  const std::array<double, 4>& c = h.cell;
+  const double du_width = c[1] - c[0], dv_width = c[3] - c[2];
+  const std::array<double, 2> guess = {0.5 * (c[0] + c[1]), 0.5 * (c[2] + c[3])};
+  const double dir_length = length(r.d);
+  auto footprint_at = [&](double t) { return r.footprint0 + r.footprint1 * std::max(t, 0.0); };
+  // The side of the displaced surface a point of the ray lies on: the sign
+  // of its height over the base surface (along the base normal, at its
+  // foot) less the displaced surface's height there. A jump in the height
+  // is where the ray passes through the wall. 0: cannot tell (off the
+  // domain, over budget, not finite, or a displacement with a tangential
+  // part beyond the tolerance, for which the foot's height says nothing).
+  auto side = [&](double t, std::array<double, 3>& uvl) {
+    if (!geo::base_foot(s_.shape, r.o + r.d * t, uvl, guess)) return 0;
+    if (!(uvl[0] >= 0.0 && uvl[0] <= 1.0 && uvl[1] >= 0.0 && uvl[1] <= 1.0)) return 0;
+    auto q = try_point(uvl[0], uvl[1], du_width, dv_width);
+    if (!q) return 0;
+    geo::SurfacePoint<double> sp =
+        geo::evaluate(s_.shape, uvl[0], uvl[1], geo::SurfaceNeeds{true, true, false, false});
+    Vec3<double> disp = *q - sp.P;
+    double height = dot(disp, sp.N);
+    if (!(length(disp - sp.N * height) <= s_.tolerance_px * footprint_at(t))) return 0;
+    double g = uvl[2] - height;
+    if (!std::isfinite(g)) return 0;
+    return g > 0.0 ? 1 : -1;
+  };
+  double lo = h.t, hi = limit;
+  if (!std::isfinite(lo) || !std::isfinite(hi) || !(hi > lo)) return WallCrossing::kUnknown;
+  double steps = std::ceil((hi - lo) * dir_length / (s_.tolerance_px * footprint_at(lo)));
+  const int samples = int(std::clamp(steps, double(kWallMinSamples), double(kWallMaxSamples)));
+  std::array<double, 3> uvl_lo, uvl_hi;
+  const int start = side(lo, uvl_lo);
+  if (start == 0) return WallCrossing::kUnknown;
+  bool found = false;
+  const double entry = lo, step = (hi - lo) / samples;
+  for (int k = 1; k <= samples && !found; ++k) {
+    double t = k == samples ? limit : entry + step * k;
+    int s = side(t, uvl_hi);
+    if (s == 0) return WallCrossing::kUnknown;
+    if (s != start) {
+      hi = t;
+      found = true;
+    } else {
+      lo = t;
+    }
+  }
+  if (!found) return WallCrossing::kNone;
+  for (int it = 0; it < kWallMaxBisections; ++it) {
+    if ((hi - lo) * dir_length <= kWallPrecision * footprint_at(lo)) break;
+    double mid = 0.5 * (lo + hi);
+    std::array<double, 3> uvl;
+    int s = side(mid, uvl);
+    if (s == 0) return WallCrossing::kUnknown;
+    if (s == start) {
+      lo = mid;
+    } else {
+      hi = mid;
+      uvl_hi = uvl;
+    }
+  }
+  // The first point found past the crossing: on the surface's far side by
+  // less than the precision, within the box along the ray.
+  h.t = hi;
+  h.u = uvl_hi[0];
+  h.v = uvl_hi[1];
+  return WallCrossing::kCrossed;
 }
 
 std::optional<Hit> Intersector::closest(const Ray& ray, IntersectStats& stats) {

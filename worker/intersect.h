@@ -40,7 +40,9 @@ struct Ray {
 struct Hit {
   double t = 0.0;
   double u = 0.0, v = 0.0;
-  bool refined = false;          ///< Newton converged inside the leaf cell
+  /// A point where the ray crosses the surface: Newton converged inside the
+  /// leaf cell, or (on a wall) the crossing was bracketed (wall_crossing).
+  bool refined = false;
   bool wall = false;             ///< reported by the discontinuity rule
   std::array<double, 4> cell{};  ///< a wall's cell: u0, u1, v0, v1
   /// Bound on the distance from the reported point to the true surface
@@ -65,6 +67,8 @@ struct IntersectStats {
   std::uint64_t unresolved = 0;
   /// Flagged cells whose samples showed no jump and Newton no hit: dropped.
   std::uint64_t spurious_walls = 0;
+  /// Wall leaves the ray passes on one side of the surface: dropped.
+  std::uint64_t uncrossed_walls = 0;
   /// Leaves dropped because the shader is NaN there (holes, see traverse).
   std::uint64_t nan_cells = 0;
   std::uint64_t cache_hits = 0;    ///< cell boxes read from the box cache
@@ -118,6 +122,8 @@ struct LinearModel {
   bool valid = false;
 };
 
+enum class WallCrossing { kCrossed, kNone, kUnknown };
+
 /// Per-thread intersector: owns the evaluators (no allocation per ray).
 class Intersector {
  public:
@@ -167,6 +173,11 @@ class Intersector {
   tape::Evaluator<Dual>& bind_point(double u, double v, double du_width, double dv_width);
   /// P from the Dual evaluator after a run.
   Vec3<double> point_of(const tape::Evaluator<Dual>& ev) const;
+  /// A wall's hit (h.wall, h.cell) moved to where the ray crosses the
+  /// displaced surface between h.t and `limit` (kCrossed); kNone when every
+  /// sample lies on one side, kUnknown when a sample cannot tell (h
+  /// unchanged in both).
+  WallCrossing wall_crossing(const Ray& ray, Hit& h, double limit);
   /// Newton from (start_u, start_v) and h.t, the cell's centre when NaN.
   bool refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h,
               double start_u = std::numeric_limits<double>::quiet_NaN(),

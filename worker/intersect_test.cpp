@@ -201,6 +201,64 @@ TEST(Intersect, AWallHitLiesOnTheFittedWall) {
   EXPECT_GT(walls, 0);
 }
 
+TEST(Intersect, AShaftsWallIsHitWhereTheRayCrossesIt) {
+  // The nail: a disk whose displacement jumps by 1.5 at radius 0.1, so its
+  // shaft is a round wall, x^2 + y^2 = 0.01. Horizontal and oblique rays at
+  // the shaft, grazing ones near its silhouette included, must hit it where
+  // they meet that cylinder: a wall's leaf box is thin across the wall but
+  // as tall as the jump, and its entry (or a plane fitted to it) lies up to
+  // a footprint off the round wall; a grazing ray may pass through a leaf's
+  // box without crossing the wall in it at all. Rays beside the shaft miss.
+  auto sh = compile(R"(displacement nail(float shaft_radius = 0.1) {
+      float r = 1 - v;
+      float h = 0.05 * (1 - r * r);
+      if (r < shaft_radius) h += 1.5;
+      P += h * normalize(N);
+    })");
+  DisplacedSurface s;
+  s.shader = &sh;
+  s.shape.type = geo::ShapeParams::Type::kDisk;
+  Intersector it(s);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> offset(-0.0995, 0.0995), height(0.3, 1.3),
+      slope(-0.3, 0.3), angle(0.0, 2 * M_PI);
+  int hits = 0;
+  for (int i = 0; i < 300; ++i) {
+    double a = angle(rng), x = offset(rng);
+    // A ray towards the axis from 3 away, turned by a, passing x beside it.
+    Vec3<double> side(std::cos(a), std::sin(a), 0.0), ahead(-std::sin(a), std::cos(a), 0.0);
+    Ray r;
+    r.o = side * x - ahead * 3.0 + Vec3<double>(0.0, 0.0, height(rng));
+    r.d = ahead + Vec3<double>(0.0, 0.0, slope(rng));
+    r.footprint1 = 1e-3;
+    // The cylinder's nearer root: |o_xy + t d_xy| = 0.1.
+    double A = r.d.x * r.d.x + r.d.y * r.d.y, B = 2 * (r.o.x * r.d.x + r.o.y * r.d.y),
+           C = r.o.x * r.o.x + r.o.y * r.o.y - 0.01;
+    double t_true = (-B - std::sqrt(B * B - 4 * A * C)) / (2 * A);
+    double z = r.o.z + t_true * r.d.z;
+    if (z < 0.1 || z > 1.5) continue;  // over the head or past the shaft's top
+    IntersectStats st;
+    auto h = it.closest(r, st);
+    ASSERT_TRUE(h) << i << ": the ray " << x << " beside the axis misses the shaft";
+    double footprint = r.footprint1 * t_true;
+    EXPECT_LE(std::fabs(h->t - t_true) * length(r.d), 0.01 * footprint)
+        << i << ": " << x << " beside the axis, " << (h->t - t_true) * length(r.d) / footprint
+        << " footprints off the wall";
+    ++hits;
+  }
+  EXPECT_GT(hits, 200);
+  std::uniform_real_distribution<double> beside(0.102, 0.2);
+  for (int i = 0; i < 100; ++i) {
+    double x = (i % 2 ? 1 : -1) * beside(rng);
+    Ray r;
+    r.o = {x, -3.0, height(rng)};
+    r.d = {0.0, 1.0, 0.0};
+    r.footprint1 = 1e-3;
+    IntersectStats st;
+    EXPECT_FALSE(it.closest(r, st)) << x << " beside the axis: a hit beside the shaft";
+  }
+}
+
 TEST(Intersect, NarrowSpikesAreAllHit) {
   // 100 cones of base radius 0.002 and height 0.5 on a 10 x 10 lattice.
   auto sh = compile(R"(displacement spikes(float w = 0.002; float H = 0.5) {

@@ -4,6 +4,7 @@
 // `relief shader eval|bounds` tools evaluate shapes through these.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <string>
@@ -99,6 +100,69 @@ SurfacePoint<T> evaluate(const ShapeParams& s, const T& u, const T& v, SurfaceNe
     }
   }
   return sp;
+}
+
+/// Where p lies over the base surface: (u, v, lambda) with
+/// P(u, v) + lambda N(u, v) = p, the foot of p along the base normal (for a
+/// surface displaced along N, lambda is the height of p over the base). The
+/// quadrics in closed form (u from the angle in [0, 2 pi), outside [0, 1]
+/// past thetamax); a patch by Newton from (u, v) = `guess`, with N's own
+/// derivatives left out. False where it is not defined (on the axis of a
+/// quadric, at a sphere's centre) or Newton does not settle.
+inline bool base_foot(const ShapeParams& s, const Vec3<double>& p, std::array<double, 3>& uvl,
+                      std::array<double, 2> guess = {0.5, 0.5}) {
+  const double tmax = s.thetamax * M_PI / 180.0;
+  auto angle_u = [&](double x, double y) {
+    double theta = std::atan2(y, x);
+    if (theta < 0) theta += 2 * M_PI;
+    return theta / tmax;
+  };
+  switch (s.type) {
+    case ShapeParams::Type::kDisk: {
+      double rr = std::hypot(p.x, p.y);
+      if (!(rr > 0) || !(s.radius > 0)) return false;
+      uvl = {angle_u(p.x, p.y), 1.0 - rr / s.radius, p.z - s.height};
+      return true;
+    }
+    case ShapeParams::Type::kCylinder: {
+      double rr = std::hypot(p.x, p.y);
+      if (!(rr > 0) || !(s.zmax != s.zmin)) return false;
+      uvl = {angle_u(p.x, p.y), (p.z - s.zmin) / (s.zmax - s.zmin), rr - s.radius};
+      return true;
+    }
+    case ShapeParams::Type::kSphere: {
+      double r = s.radius, len = std::sqrt(p.x * p.x + p.y * p.y + p.z * p.z);
+      if (!(len > 0) || !(r > 0)) return false;
+      double pmin = s.zmin > -r ? std::asin(std::clamp(s.zmin / r, -1.0, 1.0)) : -M_PI / 2;
+      double pmax = s.zmax < r ? std::asin(std::clamp(s.zmax / r, -1.0, 1.0)) : M_PI / 2;
+      if (!(pmax > pmin)) return false;
+      double phi = std::asin(std::clamp(p.z / len, -1.0, 1.0));
+      uvl = {angle_u(p.x, p.y), (phi - pmin) / (pmax - pmin), len - r};
+      return true;
+    }
+    case ShapeParams::Type::kPatch: {
+      double u = guess[0], v = guess[1], lambda = 0.0;
+      for (int it = 0; it < 30; ++it) {
+        SurfacePoint<double> sp = evaluate(s, u, v);
+        Vec3<double> f = sp.P + sp.N * lambda - p;
+        const Vec3<double> c0 = sp.dPdu, c1 = sp.dPdv, c2 = sp.N;
+        double det = dot(c0, cross(c1, c2));
+        if (!std::isfinite(det) || det == 0.0) return false;
+        double du = dot(f, cross(c1, c2)) / det, dv = dot(c0, cross(f, c2)) / det,
+               dl = dot(c0, cross(c1, f)) / det;
+        u -= du;
+        v -= dv;
+        lambda -= dl;
+        if (!std::isfinite(u) || !std::isfinite(v) || !std::isfinite(lambda)) return false;
+        if (std::fabs(du) + std::fabs(dv) < 1e-13) {
+          uvl = {u, v, lambda};
+          return true;
+        }
+      }
+      return false;
+    }
+  }
+  return false;
 }
 
 /// "patch", "sphere", "disk" or "cylinder"; false for anything else.
