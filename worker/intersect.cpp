@@ -74,13 +74,61 @@ double reciprocal(double d) {
 }  // namespace
 
 SlabRay::SlabRay(const Ray& r)
-    : o(r.o), d(r.d), inv{reciprocal(r.d.x), reciprocal(r.d.y), reciprocal(r.d.z)} {}
+    : o(r.o), d(r.d), inv{reciprocal(r.d.x), reciprocal(r.d.y), reciprocal(r.d.z)} {
+  for (int k = 0; k < 3; ++k)
+    mode[k] = d[k] == 0.0 ? kParallel : inv[k] == 0 ? kDivide : inv[k] > 0 ? kPositive : kNegative;
+}
+
+namespace {
+/// slab_axis with the ray's mode: with the reciprocal's sign known, the end
+/// the ray meets first is known too, and min / max are not needed (the
+/// same values: (lo - o) * inv <= (hi - o) * inv for inv > 0, rounding
+/// being monotone).
+[[gnu::always_inline]] inline bool slab_axis_mode(SlabRay::Mode mode, double o, double d,
+                                                  double inv_d, double box_lo, double box_hi,
+                                                  double& lo, double& hi) {
+  double near, far;
+  switch (mode) {
+    case SlabRay::kPositive:
+      near = (box_lo - o) * inv_d;
+      far = (box_hi - o) * inv_d;
+      break;
+    case SlabRay::kNegative:
+      near = (box_hi - o) * inv_d;
+      far = (box_lo - o) * inv_d;
+      break;
+    case SlabRay::kParallel:
+      return !(o < box_lo || o > box_hi);
+    default:
+      return slab_axis(o, d, inv_d, box_lo, box_hi, lo, hi);
+  }
+  near = near - (std::fabs(near) * kSlabRelativeWidening + kSlabAbsoluteWidening);
+  far = far + (std::fabs(far) * kSlabRelativeWidening + kSlabAbsoluteWidening);
+  lo = std::max(lo, near);
+  hi = std::min(hi, far);
+  return !(lo > hi);
+}
+
+/// slab() on a box given by its float ends (a cache node's, exactly).
+[[gnu::always_inline]] inline bool slab_floats(const SlabRay& r, double tmin, double tmax,
+                                               const float* box_lo, const float* box_hi, double& t0,
+                                               double& t1) {
+  double lo = tmin, hi = tmax;
+  if (!slab_axis_mode(r.mode[0], r.o.x, r.d.x, r.inv.x, box_lo[0], box_hi[0], lo, hi) ||
+      !slab_axis_mode(r.mode[1], r.o.y, r.d.y, r.inv.y, box_lo[1], box_hi[1], lo, hi) ||
+      !slab_axis_mode(r.mode[2], r.o.z, r.d.z, r.inv.z, box_lo[2], box_hi[2], lo, hi))
+    return false;
+  t0 = lo;
+  t1 = hi;
+  return true;
+}
+}  // namespace
 
 bool slab(const SlabRay& r, double tmin, double tmax, const Box& b, double& t0, double& t1) {
   double lo = tmin, hi = tmax;
-  if (!slab_axis(r.o.x, r.d.x, r.inv.x, b.lo.x, b.hi.x, lo, hi) ||
-      !slab_axis(r.o.y, r.d.y, r.inv.y, b.lo.y, b.hi.y, lo, hi) ||
-      !slab_axis(r.o.z, r.d.z, r.inv.z, b.lo.z, b.hi.z, lo, hi))
+  if (!slab_axis_mode(r.mode[0], r.o.x, r.d.x, r.inv.x, b.lo.x, b.hi.x, lo, hi) ||
+      !slab_axis_mode(r.mode[1], r.o.y, r.d.y, r.inv.y, b.lo.y, b.hi.y, lo, hi) ||
+      !slab_axis_mode(r.mode[2], r.o.z, r.d.z, r.inv.z, b.lo.z, b.hi.z, lo, hi))
     return false;
   t0 = lo;
   t1 = hi;
@@ -102,7 +150,16 @@ struct Cell {
   bool parent_flagged;
   int depth;
   std::uint32_t node;  ///< its node in the cache, or BoxCache::kNone
-  LinearModel model;   ///< when it was just evaluated (reduced affine only)
+  /// Its linear model in the ray's model arena when it was just evaluated
+  /// (reduced affine and affine), kNoModel otherwise.
+  std::int32_t model;
+};
+constexpr std::int32_t kNoModel = -1;
+/// The traversal's heap holds where the ray enters a cell and the cell's
+/// place in the ray's cell arena: sifting moves 16 bytes, not a cell.
+struct Pending {
+  double t0;
+  std::uint32_t cell;
 };
 }  // namespace
 
@@ -119,9 +176,13 @@ struct Intersector::Impl {
       cell_surface;  ///< the base surface as the bounding tape reads it (cells and Newton's points)
   const std::vector<tape::Reg>* bound_P;  ///< P's registers in the bounding tape
   const std::vector<tape::Reg>* dual_P;   ///< P's registers in `dual`, resolved once
-  std::vector<Cell> stack;                ///< the traversal heap, reused by every ray
-  BoxCache* cache = nullptr;              ///< the thread's pool (not owned)
-  std::uint32_t root = BoxCache::kNone;   ///< this object's root node in it
+  /// The traversal's heap and the cells and linear models it refers to,
+  /// reused by every ray (no allocation once they have grown).
+  std::vector<Pending> heap;
+  std::vector<Cell> cells;
+  std::vector<LinearModel> models;
+  BoxCache* cache = nullptr;             ///< the thread's pool (not owned)
+  std::uint32_t root = BoxCache::kNone;  ///< this object's root node in it
   Impl(const shading::CompiledShader& sh, const geo::ShapeParams& shape)
       : ra(sh.bound),
         af(sh.bound),
@@ -628,18 +689,28 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     c.box.maybe_nan = n.maybe_nan();
     c.split_u = n.split_u();
     ++stats.boxes_tested;
-    return slab(slab_ray, r.tmin, r.tmax, c.box, c.t0, c.t1);
+    return slab_floats(slab_ray, r.tmin, r.tmax, n.lo, n.hi, c.t0, c.t1);
   };
   // Best first: the cells that may hold a hit, in a heap on where the ray
   // enters their box. Under boxes that enter before the ray starts (t0 at
   // tmin), depth-first order loses front to back; the heap keeps it, and
   // the first cell past the closest hit ends the traversal.
-  std::vector<Cell>& stack = impl_->stack;
-  stack.clear();
-  auto farther = [](const Cell& a, const Cell& b) { return a.t0 > b.t0; };
+  std::vector<Pending>& heap = impl_->heap;
+  std::vector<Cell>& cells = impl_->cells;
+  std::vector<LinearModel>& models = impl_->models;
+  heap.clear();
+  cells.clear();
+  std::int32_t models_used = 0;
+  auto farther = [](const Pending& a, const Pending& b) { return a.t0 > b.t0; };
   auto push = [&](const Cell& c) {
-    stack.push_back(c);
-    std::push_heap(stack.begin(), stack.end(), farther);
+    heap.push_back({c.t0, std::uint32_t(cells.size())});
+    cells.push_back(c);
+    std::push_heap(heap.begin(), heap.end(), farther);
+  };
+  // A slot of the model arena; its contents are the next evaluation's.
+  auto new_model = [&]() {
+    if (models_used == std::int32_t(models.size())) models.emplace_back();
+    return models_used++;
   };
   std::optional<Hit> best;
   double best_limit = r.tmax;
@@ -659,6 +730,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
   root.parent_size = root.grand_size = fp::kInf;
   root.parent_flagged = false;
   root.depth = 0;
+  root.model = kNoModel;
   // A leaf's hit against the best so far. A refined hit is exact; an
   // unrefined one is the box's entry, and the surface it stands for lies
   // somewhere up to `limit` (the box's exit). A refined hit before that
@@ -686,10 +758,10 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
   bool have_next = true;
   while (true) {
     if (!have_next) {
-      if (stack.empty()) break;
-      std::pop_heap(stack.begin(), stack.end(), farther);
-      c = stack.back();
-      stack.pop_back();
+      if (heap.empty()) break;
+      std::pop_heap(heap.begin(), heap.end(), farther);
+      c = cells[heap.back().cell];
+      heap.pop_back();
     }
     have_next = false;
     if (c.t0 > r.tmax) break;  // this cell and every one left lie beyond the closest hit
@@ -709,14 +781,16 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     // is the cell's, not the cache's).
     if (s_.domain != BoundsDomain::kInterval && !c.box.discontinuous && !c.box.maybe_nan &&
         size <= kFlatCellLeaves * s_.tolerance_px * footprint) {
-      if (!c.model.valid) {
-        node(c.u0, c.u1, c.v0, c.v1, &c.model);
+      if (c.model == kNoModel || !models[c.model].valid) {
+        if (c.model == kNoModel) c.model = new_model();
+        node(c.u0, c.u1, c.v0, c.v1, &models[c.model]);
         ++stats.range_evals;
         ++stats.flat_evals;
       }
+      const LinearModel& model = models[c.model];
       FlatSolution fs;
-      FlatCell verdict = c.model.valid ? flat_cell(r, dir_length, c.model, s_.tolerance_px, fs)
-                                       : FlatCell::kUnknown;
+      FlatCell verdict =
+          model.valid ? flat_cell(r, dir_length, model, s_.tolerance_px, fs) : FlatCell::kUnknown;
       if (verdict == FlatCell::kMiss) {
         ++stats.flat_misses;
         continue;
@@ -818,25 +892,30 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     double low_u1 = split_u ? mid_u : c.u1, low_v1 = split_u ? c.v1 : mid_v;
     double high_u0 = split_u ? mid_u : c.u0, high_v0 = split_u ? c.v0 : mid_v;
     CacheNode low_node, high_node;
-    LinearModel low_model, high_model;  // the flat-cell rule's, when evaluated here
+    // The flat-cell rule's models, when the children are evaluated here.
+    std::int32_t low_model = kNoModel, high_model = kNoModel;
     std::uint32_t children = c.node != kNone ? cache->children(c.node) : kNone;
     if (children != kNone) {
       low_node = cache->node(children);
       high_node = cache->node(children + 1);
       stats.cache_hits += 2;
     } else {
-      low_node = node(c.u0, low_u1, c.v0, low_v1, &low_model);
-      high_node = node(high_u0, c.u1, high_v0, c.v1, &high_model);
+      low_model = new_model();
+      high_model = new_model();
+      low_node = node(c.u0, low_u1, c.v0, low_v1, &models[low_model]);
+      high_node = node(high_u0, c.u1, high_v0, c.v1, &models[high_model]);
       stats.range_evals += 2;
       stats.cache_misses += 2;
       // A cell within a few leaf sizes of its leaves is seldom shared by the
       // next ray: a bounded kClock pool does not store its children.
       if (c.node != kNone && !(size <= cache->admit_leaves() * s_.tolerance_px * footprint)) {
         // The current ray's blocks are never evicted, so the handles on the
-        // stack stay valid; checked all the same.
+        // heap stay valid; checked all the same.
         if (cache->make_room()) {
-          for (Cell& pending : stack)
+          for (const Pending& p : heap) {
+            Cell& pending = cells[p.cell];
             if (pending.node != kNone && !cache->live(pending.node)) pending.node = kNone;
+          }
           if (!cache->live(c.node)) c.node = kNone;
         }
         if (c.node != kNone) children = cache->attach(c.node, low_node, high_node);
@@ -845,7 +924,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     Cell low, high;
     bool ray_meets_low = load_cell(low, c.u0, low_u1, c.v0, low_v1, low_node);
     bool ray_meets_high = load_cell(high, high_u0, c.u1, high_v0, c.v1, high_node);
-    low.model = low_model;  // invalid when the node came from the cache
+    low.model = low_model;  // none when the node came from the cache
     high.model = high_model;
     low.node = children;
     high.node = children == kNone ? kNone : children + 1;
@@ -865,7 +944,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       continue;
     }
     // The heap's front is its nearest cell.
-    if (stack.empty() || c.t0 <= stack.front().t0) {
+    if (heap.empty() || c.t0 <= heap.front().t0) {
       have_next = true;
     } else {
       push(c);

@@ -110,6 +110,9 @@ bool slab(const Ray& r, const Box& b, double& t0, double& t1);
 struct SlabRay {
   explicit SlabRay(const Ray& r);
   Vec3<double> o, d, inv;
+  /// Per axis: which end of a box the ray meets first, or how it is tested.
+  enum Mode : unsigned char { kPositive, kNegative, kParallel, kDivide };
+  std::array<Mode, 3> mode;
 };
 /// The same test over [tmin, tmax].
 bool slab(const SlabRay& r, double tmin, double tmax, const Box& b, double& t0, double& t1);
