@@ -717,6 +717,8 @@ def main():
                          "(docs/results/error-vs-time-summary.md)")
     ap.add_argument("--summary-size", type=int,
                     help="section 5's side-by-side size (quick: 128, full: 512)")
+    ap.add_argument("--scenes", help="with --section summary: these scenes only (comma-"
+                    "separated), written to error-vs-time-summary-<scenes>.md")
     a = ap.parse_args()
     if a.quick:
         # Affine16 is 3-10x slower than the reduced form: fewer tolerances
@@ -739,6 +741,10 @@ def main():
                    summary_size=512, summary_ref_tol=0.05,
                    summary_tess=[64, 128, 256, 512, 1024, 2048])
     cfg["summary_scenes"] = ["wave", "nail", "smooth", "ufo", "multi", "spikes"]
+    if a.scenes:
+        if a.section != "summary":
+            sys.exit("report: --scenes needs --section summary")
+        cfg["summary_scenes"] = a.scenes.split(",")
     if a.summary_size:
         cfg["summary_size"] = a.summary_size
     if a.size:
@@ -757,7 +763,8 @@ def main():
     if a.section == "summary":
         out[0] = "# Direct against the matching tessellation (the report's section 5)\n"
         summary(runner, cfg, out)
-        target = "error-vs-time-summary.md"
+        target = ("error-vs-time-summary-" + "-".join(cfg["summary_scenes"]) + ".md"
+                  if a.scenes else "error-vs-time-summary.md")
     else:
         rows = error_vs_time(runner, cfg, out)
         stress(runner, cfg, out)

@@ -2,12 +2,13 @@
 # The error-against-time report: docs/results/error-vs-time.md, its CSV and
 # plots, regenerated in one run (bench/report.py holds the study).
 #   bench/report.sh [--quick] [--size N] [--mem-limit-gib G] [--section all|summary]
-#                   [--summary-size N]
+#                   [--summary-size N] [--scenes a,b]
 #     full: 256x256, median of 3, every setting (about 35 minutes on 2 cores),
 #       and section 5's summary at 512x512
 #     --quick: 128x128, fewer settings (< 10 min); its summary at 128x128
 #     --section summary: section 5's side-by-side summary alone, written to
-#       docs/results/error-vs-time-summary.md (with --quick: at 128x128)
+#       docs/results/error-vs-time-summary.md (with --quick: at 128x128);
+#       with --scenes, those scenes only, to error-vs-time-summary-<scenes>.md
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
