@@ -867,9 +867,17 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
         }
         if (crossing == WallCrossing::kCrossed) h.refined = true;
       }
+      // A spurious wall's cell where Newton failed may still hold the
+      // surface (a steep one, as at the foot of ufo's dome, where sqrt's
+      // slope is unbounded): the ray's crossing of it, when sampling finds
+      // one, is the hit; otherwise the cell is dropped.
       if (spurious && !h.refined) {
-        ++stats.spurious_walls;
-        continue;
+        h.cell = {c.u0, c.u1, c.v0, c.v1};
+        if (wall_crossing(r, h, std::min(c.t1, r.tmax)) != WallCrossing::kCrossed) {
+          ++stats.spurious_walls;
+          continue;
+        }
+        h.refined = true;
       }
       // Where the shader is NaN there is no surface: a leaf that may be NaN,
       // where Newton failed and the surface at its centre is NaN, is a hole,

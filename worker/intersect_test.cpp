@@ -174,15 +174,16 @@ TEST(Intersect, FlatCellRuleEndsSmoothCellsWithExactHits) {
   }
 }
 
-TEST(Intersect, AWallHitLiesOnTheFittedWall) {
+TEST(Intersect, AStepsWallIsHitOnTheWall) {
   // A step of 0.2 at u = 0.5: a ray along +x at z = 0.1 meets the wall at
   // x = 0.5. The wall's leaf is a box thinner than the tolerance; its hit is
-  // where the ray meets the wall's fitted plane, well inside that box.
+  // where the ray crosses the wall, well inside that box (its entry lies up
+  // to a tolerance in front), whether the cell counts as a wall or as a
+  // spurious one that the ray is seen to cross.
   auto sh = compile("displacement d() { P += 0.2 * step(0.5, u) * N; }");
   DisplacedSurface s;
   s.shader = &sh;
   Intersector it(s);
-  int walls = 0;
   for (double y : {0.3, 0.41, 0.5, 0.62, 0.77}) {
     Ray r;
     r.o = {0.1, y, 0.1};
@@ -193,12 +194,8 @@ TEST(Intersect, AWallHitLiesOnTheFittedWall) {
     ASSERT_TRUE(h) << y;
     double x = r.o.x + h->t * r.d.x;
     double tolerance = s.tolerance_px * r.footprint1 * h->t;
-    EXPECT_LE(std::fabs(x - 0.5), tolerance) << y;
-    if (!h->wall) continue;
-    ++walls;
     EXPECT_LE(std::fabs(x - 0.5), 0.25 * tolerance) << y << ": the box's entry, not the wall";
   }
-  EXPECT_GT(walls, 0);
 }
 
 TEST(Intersect, AShaftsWallIsHitWhereTheRayCrossesIt) {

@@ -11,6 +11,7 @@
 #include <cstring>
 
 #include "proto/test_scenes.h"
+#include "worker/camera.h"
 
 namespace relief::render {
 namespace {
@@ -485,6 +486,62 @@ TEST(Render, HeightFieldDepthMatchesARayMarchedReferenceOnEveryPixel) {
       ++compared;
     }
   EXPECT_GT(compared, 300);
+}
+
+TEST(Render, UfoDomesFootIsHitWhereTheRayFirstMeetsIt) {
+  // At 512 x 512, row 162 crosses the foot of ufo's dome, where sqrt gives
+  // the profile an unbounded slope and the if a flagged (small) jump. Its
+  // cells once looked like spurious walls: the samples' spread was small
+  // against the bound, Newton did not converge on the steep foot, and the
+  // cells were dropped, so 18 rays went on to the saucer's far side, 299
+  // footprints behind. The reference here is independent of the renderer:
+  // the ray marched in steps of 1e-5 through ufo's profile, a function of
+  // the sphere's t alone (P = (1 + h(t)) N on the unit sphere).
+  std::vector<scene::Error> errs;
+  auto s = scene::load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/ufo.json", errs);
+  ASSERT_TRUE(s);
+  s->camera.width = s->camera.height = 512;
+  s->render.shadows = false;
+  const int y = 162, x0 = 240, x1 = 272;
+  RenderStats st;
+  Image img = render(*s, RenderOptions{}, st, Region{x0, y, x1, y + 1});
+  auto smooth = [](double a, double b, double x) {
+    double t = std::clamp((x - a) / (b - a), 0.0, 1.0);
+    return t * t * (3 - 2 * t);
+  };
+  auto profile = [&](double t) {  // ufo.sl with its defaults
+    double d = std::fabs(t - 0.5);
+    double h = -0.45 * smooth(0.05, 0.5, d) + 0.3 * (1 - smooth(0, 0.06, d));
+    if (t > 0.82) {
+      double x = (t - 0.82) / (1 - 0.82);
+      h += 0.35 * std::sqrt(x * (2 - x));
+    } else {
+      h -= 0.008 * std::fabs(std::sin(80 * t)) * smooth(0.06, 0.12, d);
+    }
+    return h;
+  };
+  Camera camera(s->camera, 1);
+  for (int x = x0; x < x1; ++x) {
+    WorldRay ray = camera.primary(x, y, 0);
+    double t_ref = std::nan("");
+    for (double t = 2.5; t < 6.0; t += 1e-5) {
+      Vec3<double> p = ray.origin + ray.dir * t;
+      double len = length(p);
+      double sphere_t = (std::asin(std::clamp(p.z / len, -1.0, 1.0)) + M_PI / 2) / M_PI;
+      if (len < 1 + profile(sphere_t)) {
+        t_ref = t;
+        break;
+      }
+    }
+    ASSERT_TRUE(std::isfinite(t_ref)) << x << ": the reference ray misses";
+    const float* px = img.at(x - x0, 0);
+    ASSERT_GT(px[3], 0) << x << ": no hit";
+    double z_ref = camera.depth(t_ref, ray.dir);
+    double footprint = camera.footprint_at(t_ref, ray.dir);
+    EXPECT_LE(std::fabs(px[4] - z_ref), footprint)
+        << x << ": depth " << px[4] << " against " << z_ref << " (" << (px[4] - z_ref) / footprint
+        << " footprints)";
+  }
 }
 
 TEST(Render, ExrHasTheContractChannels) {
