@@ -75,28 +75,63 @@ int fail(std::ostream& err, const http::Response& r, const std::string& what,
   return 1;
 }
 
+/// One image (a frame's when `frame` is set): `route` is image.exr or
+/// image.png under the job (or under its frame).
+int download_image(const http::Client& c, const std::string& id, std::optional<int> frame,
+                   const std::string& name, const std::string& path, std::string& complete,
+                   bool quiet, std::ostream& out, std::ostream& err) {
+  const std::string route =
+      "/v1/jobs/" + id + (frame ? "/frames/" + std::to_string(*frame) : std::string()) + "/" + name;
+  auto r = c.download(route, path);
+  if (!r.ok()) return fail(err, r, "fetching " + route);
+  if (complete.empty() || r.header("x-relief-complete") == "false")
+    complete = r.header("x-relief-complete");
+  if (!quiet) out << "wrote " << path << "\n";
+  return 0;
+}
+
 int download_images(const http::Client& c, const std::string& id, const std::string& exr,
                     const std::string& png, bool quiet, std::ostream& out, std::ostream& err) {
-  std::string complete;
-  if (!exr.empty()) {
-    auto r = c.download("/v1/jobs/" + id + "/image.exr", exr);
-    if (!r.ok()) return fail(err, r, "fetching " + id + " image.exr");
-    complete = r.header("x-relief-complete");
+  // A frame sequence is written as OUT.NNNN.exr, one file per frame.
+  auto s = c.get("/v1/jobs/" + id);
+  if (!s.ok()) return fail(err, s, "status of " + id);
+  const json j = json::parse(s.body, nullptr, false);
+  std::vector<std::optional<int>> frames{std::nullopt};
+  if (j.is_object() && dnum(j, "frame_step") > 0) {
+    frames.clear();
+    const int step = static_cast<int>(dnum(j, "frame_step"));
+    for (int f = static_cast<int>(dnum(j, "frame_start")); f <= dnum(j, "frame_end"); f += step)
+      frames.push_back(f);
   }
-  if (!png.empty()) {
-    auto r = c.download("/v1/jobs/" + id + "/image.png", png);
-    if (!r.ok()) return fail(err, r, "fetching " + id + " image.png");
-    if (complete.empty()) complete = r.header("x-relief-complete");
+  std::string complete;
+  for (const std::optional<int>& f : frames) {
+    if (!exr.empty()) {
+      const std::string path = f ? frame_path(exr, *f) : exr;
+      if (int rc = download_image(c, id, f, "image.exr", path, complete, quiet, out, err))
+        return rc;
+    }
+    if (!png.empty()) {
+      const std::string path = f ? frame_path(png, *f) : png;
+      if (int rc = download_image(c, id, f, "image.png", path, complete, quiet, out, err))
+        return rc;
+    }
   }
   if (complete == "false") err << "warning: job " << id << " is not done: the image is partial\n";
-  if (!quiet) {
-    if (!exr.empty()) out << "wrote " << exr << "\n";
-    if (!png.empty()) out << "wrote " << png << "\n";
-  }
   return 0;
 }
 
 }  // namespace
+
+std::string frame_path(const std::string& path, int frame) {
+  char num[16];
+  std::snprintf(num, sizeof num, "%04d", frame);
+  const std::size_t slash = path.find_last_of('/');
+  const std::size_t dot = path.find_last_of('.');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash) ||
+      dot == (slash == std::string::npos ? 0 : slash + 1))
+    return path + "." + num;
+  return path.substr(0, dot) + "." + num + path.substr(dot);
+}
 
 FarmOptions resolve(FarmOptions o) {
   if (o.coordinator.empty()) {

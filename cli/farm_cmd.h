@@ -22,6 +22,10 @@ struct SubmitOptions {
   bool wait = false;
 };
 
+/// A frame's file of a sequence: "out/image.exr", 7 -> "out/image.0007.exr"
+/// (at least 4 digits; no extension: the number is appended).
+std::string frame_path(const std::string& path, int frame);
+
 /// The coordinator URL and token after defaults from the environment.
 FarmOptions resolve(FarmOptions o);
 

@@ -25,6 +25,8 @@ CLI::App* add_render_command(CLI::App& app, relief::cli::RenderToolOptions& ro) 
   rend->add_option("--threads", ro.threads, "render threads (default: all cores)");
   rend->add_option("--spp", ro.spp, "samples per pixel");
   rend->add_option("--crop", ro.crop, "X0,Y0,X1,Y1 (X1, Y1 exclusive)");
+  rend->add_option("--frame", ro.frame,
+                   "render the scene at frame N (keyframes, the shader global time)");
   rend->add_flag("--all-hits", ro.all_hits,
                  "study mode: no pruning beyond the closest hit (same image, more work)");
   rend->add_flag("-q,--quiet", ro.quiet, "print nothing on success");

@@ -201,7 +201,10 @@ void print_warnings(const render::RenderStats& st, std::ostream& err) {
 
 int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& err) {
   std::vector<scene::Error> errors;
-  auto s = scene::load_scene(o.scene, errors);
+  std::string text, dir;
+  std::optional<scene::Scene> s;
+  if (scene::read_scene_file(o.scene, text, dir, errors))
+    s = scene::parse_scene_at(text, dir, o.frame, errors);
   if (!s) {
     for (const auto& e : errors) err << o.scene << ": " << e.to_string() << "\n";
     return kExitFailure;

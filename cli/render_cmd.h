@@ -12,6 +12,8 @@ struct RenderToolOptions {
   std::optional<std::string> bounds, geometry, crop;
   std::optional<double> tolerance;
   std::optional<int> spp, tessellation;
+  /// --frame N: the scene at frame N (keyframes and `time`); default its start frame.
+  std::optional<int> frame;
   std::optional<std::string> cache, cache_policy, ray_order;
   int threads = 0;
   bool quiet = false;

@@ -9,7 +9,21 @@ find_package(PkgConfig REQUIRED)
 # the CPPHTTPLIB_*_SUPPORT macros it was built with (without them: crashes).
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
-add_library(relief_coordinator db.cpp store.cpp coordinator.cpp http_front.cpp server.cpp process.cpp)
+# The dashboard's static files, embedded at build time (no network, no tool
+# beyond CMake): coordinator/ui/* becomes ui_files.cpp in the build tree.
+set(RELIEF_UI_FILES ${CMAKE_CURRENT_SOURCE_DIR}/ui/index.html ${CMAKE_CURRENT_SOURCE_DIR}/ui/app.js
+                    ${CMAKE_CURRENT_SOURCE_DIR}/ui/style.css)
+string(REPLACE ";" "|" RELIEF_UI_FILES_ARG "${RELIEF_UI_FILES}")
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/ui_files.cpp
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/ui_files.cpp
+          -DFILES=${RELIEF_UI_FILES_ARG} -P ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
+  DEPENDS ${RELIEF_UI_FILES} ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
+  COMMENT "Embedding the dashboard's files"
+  VERBATIM)
+
+add_library(relief_coordinator db.cpp store.cpp coordinator.cpp http_front.cpp server.cpp process.cpp
+            ${CMAKE_CURRENT_BINARY_DIR}/ui_files.cpp)
 add_library(relief::coordinator ALIAS relief_coordinator)
 target_include_directories(relief_coordinator PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(relief_coordinator PUBLIC relief::proto relief::image

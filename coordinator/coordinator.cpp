@@ -218,17 +218,40 @@ void check_job_size(const scene::Scene& sc, std::int64_t max_samples) {
   }
 }
 
-/// The job's tile grid, refused when empty or over the per-job limit.
-std::vector<job::TileRect> job_tiles(const scene::Scene& sc, int max_tiles_per_job) {
+/// The job's tile grid (of one frame), refused when empty or when its
+/// tiles over all `frames` are over the per-job limit.
+std::vector<job::TileRect> job_tiles(const scene::Scene& sc, int max_tiles_per_job, int frames) {
   std::vector<job::TileRect> grid =
       job::tile_grid(sc.camera.width, sc.camera.height, sc.render.tile);
   if (grid.empty()) throw scene_error({{"render.tile", "the image has no tiles"}});
-  if (static_cast<long long>(grid.size()) > max_tiles_per_job) {
+  const long long total = static_cast<long long>(grid.size()) * frames;
+  if (total > max_tiles_per_job) {
     throw scene_error(
-        {{"render.tile", std::to_string(grid.size()) + " tiles; a job may have " +
-                             std::to_string(max_tiles_per_job) + " (use a larger tile)"}});
+        {{frames > 1 ? "frames" : "render.tile",
+          std::to_string(total) + " tiles (" + std::to_string(grid.size()) + " per frame x " +
+              std::to_string(frames) + " frames); a job may have " +
+              std::to_string(max_tiles_per_job) + " (use a larger tile or fewer frames)"}});
   }
   return grid;
+}
+
+/// The frames of a job (one entry, 0, without "frames"). Every frame is
+/// parsed, so a keyframed value that leaves its range at some frame (a
+/// scale through 0) is refused at submission with the frame named, not on
+/// the workers.
+std::vector<int> job_frames(const scene::Scene& sc, const std::string& canonical,
+                            const scene::Limits& limits) {
+  if (!sc.frames) return {0};
+  std::vector<int> frames = sc.frames->list();
+  for (int f : frames) {
+    if (f == sc.frames->start) continue;  // parsed already
+    std::vector<scene::Error> errors;
+    if (!scene::parse_scene_at(canonical, "", f, errors, limits)) {
+      for (scene::Error& e : errors) e.message += " (at frame " + std::to_string(f) + ")";
+      throw scene_error(errors);
+    }
+  }
+  return frames;
 }
 
 // ----- result's steps
@@ -354,6 +377,7 @@ struct Coordinator::Impl {
   void record_failure(const LeaseRow& l, const std::string& message) {
     store.set_lease_state(l.id, LeaseState::kFailed);
     store.requeue_failed_tile(l.job, l.tile);
+    store.set_tile_error(l.job, l.tile, l.worker + ": " + escape_text(message, kMaxReasonBytes));
     store.count_worker_failure(l.job, l.worker);
     const std::optional<TileRow> t = store.tile(l.job, l.tile);
     const int failures = t ? t->failures : 0;
@@ -474,7 +498,27 @@ struct Coordinator::Impl {
     }
     if (best_a < 0) return -1;
     if (best_a == 0 || st[best_a - 1] != TileState::kLeased) return best_a;
-    return best_a + best_len / 2;
+    const int mid = best_a + best_len / 2;
+    // A frame sequence: steal at the frame boundary nearest the middle when
+    // the run spans one, so each worker stays on whole frames (its renderer
+    // and box caches are per frame).
+    const int per_frame = tiles_per_frame(job);
+    if (per_frame > 0) {
+      const int lo = (best_a + per_frame - 1) / per_frame * per_frame;  // first boundary in the run
+      if (lo < best_a + best_len) {
+        int b = (mid + per_frame / 2) / per_frame * per_frame;
+        b = std::clamp(b, lo, (best_a + best_len - 1) / per_frame * per_frame);
+        return b;
+      }
+    }
+    return mid;
+  }
+
+  /// A frame sequence's tiles per frame; 0 for a single image.
+  int tiles_per_frame(const std::string& job) {
+    const std::optional<JobRow> j = store.job(job);
+    if (!j || j->frame_step <= 0 || j->tile <= 0) return 0;
+    return ((j->width + j->tile - 1) / j->tile) * ((j->height + j->tile - 1) / j->tile);
   }
 
   /// Leases `tile` of `job` to `worker`: the tile leased, the lease stored
@@ -493,6 +537,7 @@ struct Coordinator::Impl {
     task->set_x1(t->x1);
     task->set_y1(t->y1);
     task->set_content_hash(job.content_hash);
+    if (tiles_per_frame(job.id) > 0) task->set_frame(store.tile_frame(job.id, tile));
     l.set_attempt(t->attempts);
     const std::int64_t granted = now();
     l.set_deadline_unix_ms(granted + opt.lease_timeout_ms);
@@ -530,6 +575,12 @@ struct Coordinator::Impl {
     out.latency_ms = std::max<std::int64_t>(0, t_now - l.granted_ms);
     store.put_result(l.job, l.tile, r.pixels(), r.checksum());
     store.mark_tile_done(l.job, l.tile, l.worker, out.latency_ms);
+    if (r.has_stats()) {
+      store.set_tile_stats(l.job, l.tile, r.stats().time_s(),
+                           static_cast<std::int64_t>(r.stats().range_evals()),
+                           static_cast<std::int64_t>(r.stats().cache_hits()),
+                           static_cast<std::int64_t>(r.stats().cache_misses()));
+    }
     store.set_lease_state(l.id, LeaseState::kDone);
     out.job_done = store.count_unfinished_tiles(l.job) == 0;
     if (out.job_done) store.mark_job_done(l.job, t_now);
@@ -572,6 +623,11 @@ struct Coordinator::Impl {
     s.set_created_unix_ms(j.created_ms);
     s.set_started_unix_ms(j.started_ms.value_or(0));
     s.set_finished_unix_ms(j.finished_ms.value_or(0));
+    s.set_owner(j.owner);
+    s.set_frame_start(j.frame_start);
+    s.set_frame_end(j.frame_end);
+    s.set_frame_step(j.frame_step);
+    s.set_frames(j.frame_step > 0 ? (j.frame_end - j.frame_start) / j.frame_step + 1 : 1);
     return s;
   }
 
@@ -649,7 +705,9 @@ wire::JobStatus Coordinator::submit(const std::string& body, const Submitter& wh
   if (!sc) throw scene_error(errors);
   check_scene_shaders(*sc);
   check_job_size(*sc, opt_.max_job_samples);
-  const std::vector<job::TileRect> grid = job_tiles(*sc, opt_.max_tiles_per_job);
+  const std::vector<int> frames = job_frames(*sc, *canonical, opt_.limits);
+  const std::vector<job::TileRect> grid =
+      job_tiles(*sc, opt_.max_tiles_per_job, static_cast<int>(frames.size()));
   wire::JobSpec spec;
   spec.set_scene(*canonical);
 
@@ -663,6 +721,11 @@ wire::JobStatus Coordinator::submit(const std::string& body, const Submitter& wh
   job.height = sc->camera.height;
   job.tile = sc->render.tile;
   job.owner = who.owner;
+  if (sc->frames) {
+    job.frame_start = sc->frames->start;
+    job.frame_end = sc->frames->end;
+    job.frame_step = sc->frames->step;
+  }
 
   std::lock_guard lock(impl_->mu);
   impl_->check_writable();
@@ -670,11 +733,15 @@ wire::JobStatus Coordinator::submit(const std::string& body, const Submitter& wh
   Txn t = impl_->store.transaction();
   job.created_ms = impl_->now();
   impl_->store.insert_job(job);
-  impl_->store.insert_tiles(job.id, grid);
+  if (sc->frames) {
+    impl_->store.insert_frame_tiles(job.id, grid, frames);
+  } else {
+    impl_->store.insert_tiles(job.id, grid);
+  }
   t.commit();
-  spdlog::info("job {} '{}' queued: {}x{}, {} tiles of {}, priority {}, spec {} bytes", job.id,
-               job.name, job.width, job.height, grid.size(), job.tile, job.priority,
-               spec.ByteSizeLong());
+  spdlog::info("job {} '{}' queued: {}x{}, {} tiles of {} x {} frames, priority {}, spec {} bytes",
+               job.id, job.name, job.width, job.height, grid.size(), job.tile, frames.size(),
+               job.priority, spec.ByteSizeLong());
   return impl_->status(job.id);
 }
 
@@ -722,7 +789,7 @@ wire::JobStatus Coordinator::cancel(const std::string& id) {
   return impl_->status(id);
 }
 
-Assembled Coordinator::assemble(const std::string& id) {
+Assembled Coordinator::assemble(const std::string& id, std::optional<int> frame) {
   std::vector<TilePixels> pieces;
   Assembled out;
   {
@@ -733,7 +800,20 @@ Assembled Coordinator::assemble(const std::string& id) {
     out.image.height = j->height;
     out.complete = j->state == JobState::kDone;
     out.state = j->state;
-    pieces = impl_->store.results(id);
+    if (j->frame_step > 0) {
+      // A sequence's image.exr is its first frame.
+      const int f = frame.value_or(j->frame_start);
+      if (f < j->frame_start || f > j->frame_end || (f - j->frame_start) % j->frame_step != 0) {
+        throw ApiError(404, "not_found",
+                       "job '" + id + "' has no frame " + std::to_string(f) + " (frames " +
+                           std::to_string(j->frame_start) + " to " + std::to_string(j->frame_end) +
+                           " step " + std::to_string(j->frame_step) + ")");
+      }
+      pieces = impl_->store.results_of_frame(id, f);
+    } else {
+      if (frame) throw ApiError(404, "not_found", "job '" + id + "' has no frames");
+      pieces = impl_->store.results(id);
+    }
     out.tiles_done = static_cast<int>(pieces.size());
   }
   // Stored pixels are checked again: a blob changed on disk is never served.
@@ -1046,6 +1126,36 @@ Metrics Coordinator::metrics() {
   out.read_only = !m.read_only.empty();
   out.jobs_purged_total = m.purged;
   return out;
+}
+
+// ----- the dashboard's calls (farm-ui)
+
+std::vector<TileDetail> Coordinator::tile_details(const std::string& id) {
+  std::lock_guard lock(impl_->mu);
+  if (!impl_->store.job_state(id)) throw not_found_job(id);
+  return impl_->store.tile_details(id);
+}
+
+std::vector<WorkerRow> Coordinator::workers() {
+  std::lock_guard lock(impl_->mu);
+  return impl_->store.workers(opt_.max_worker_failures);
+}
+
+wire::JobStatus Coordinator::retry(const std::string& id) {
+  std::lock_guard lock(impl_->mu);
+  impl_->check_writable();
+  Txn t = impl_->store.transaction();
+  const std::optional<JobState> st = impl_->store.job_state(id);
+  if (!st) throw not_found_job(id);
+  if (*st != JobState::kFailed && *st != JobState::kCancelled) {
+    throw ApiError(409, "conflict",
+                   "job '" + id + "' is " + std::string(to_string(*st)) +
+                       "; only a failed or cancelled job's tiles can be queued again");
+  }
+  const int n = impl_->store.requeue_unfinished_tiles(id);
+  t.commit();
+  spdlog::info("job {}: {} failed or cancelled tiles queued again", id, n);
+  return impl_->status(id);
 }
 
 }  // namespace relief::coordinator

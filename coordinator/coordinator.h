@@ -18,6 +18,7 @@
 
 #include "coordinator/db.h"
 #include "coordinator/states.h"
+#include "coordinator/store.h"
 #include "image/image.h"
 #include "proto/relief.pb.h"
 #include "proto/scene.h"
@@ -125,7 +126,18 @@ class Coordinator {
   wire::JobStatus cancel(const std::string& id);
   /// Throws ApiError 503 `corrupt_tile` when a stored tile fails its
   /// checksum (the tile is queued to render again).
-  Assembled assemble(const std::string& id);
+  /// `frame`: one frame of a sequence (nullopt: its first; 404 for a frame
+  /// it does not have, or any frame of a job without frames).
+  Assembled assemble(const std::string& id, std::optional<int> frame = std::nullopt);
+
+  // ----- the dashboard's calls
+  /// Every tile with its frame, rectangle, state, leaseholder, last failure
+  /// and statistics.
+  std::vector<TileDetail> tile_details(const std::string& id);
+  std::vector<WorkerRow> workers();
+  /// A failed or cancelled job: its failed and cancelled tiles queued
+  /// again, the job active again (409 for any other state).
+  wire::JobStatus retry(const std::string& id);
 
   // ----- worker API
   wire::RegistrationReply register_worker(const wire::WorkerRegistration& reg);

@@ -515,14 +515,14 @@ TEST(Coordinator, ExpiredLeaseIsRequeuedAndItsLateResultStillCounts) {
 TEST(Coordinator, WorkerOfAnotherProtocolVersionIsRefused) {
   Farm f;
   wire::WorkerRegistration reg;
-  reg.set_protocol_version(2);
+  reg.set_protocol_version(wire::PROTOCOL_VERSION + 1);
   std::string body;
   wire::RegistrationReply reply;
   EXPECT_EQ(f.call("/v1/workers/register", reg, &reply, &body), 409);
   json e = json::parse(body)["error"];
   EXPECT_EQ(e["code"], "protocol_version");
+  EXPECT_NE(e["message"].get<std::string>().find("version 3"), std::string::npos);
   EXPECT_NE(e["message"].get<std::string>().find("version 2"), std::string::npos);
-  EXPECT_NE(e["message"].get<std::string>().find("version 1"), std::string::npos);
   // An unknown worker is told so (it registers again).
   wire::Lease l;
   EXPECT_EQ(f.lease("wnobody", &l), 404);
@@ -782,4 +782,169 @@ TEST(CoordinatorStore, RowsSurviveAReopen) {
   EXPECT_EQ(s.scene_by_hash("h"), "{}");
   EXPECT_FALSE(s.job_state("jnone"));
   fs::remove_all(dir);
+}
+
+// ----- frames and the dashboard (issue 17)
+
+namespace {
+/// wave_scene with 3 frames and a keyframed camera.
+json frames_scene() {
+  json j = wave_scene(64, 32, 32);  // 2 tiles per frame
+  j["frames"] = {{"start", 10}, {"end", 14}, {"step", 2}};
+  j["camera"]["eye"] = {{"keys", {{10, {0.5, -1.1, 1.3}}, {14, {0.9, -1.0, 1.2}}}}};
+  return j;
+}
+}  // namespace
+
+TEST(CoordinatorFrames, TilesCarryTheirFrameAndEachFrameAssemblesApart) {
+  Farm f;
+  json st = f.submit(frames_scene());
+  const std::string id = st["id"];
+  EXPECT_EQ(st["tiles_total"], 6);
+  EXPECT_EQ(st["frames"], 3);
+  EXPECT_EQ(st["frame_start"], 10);
+  EXPECT_EQ(st["frame_step"], 2);
+  EXPECT_EQ(st["owner"].get<std::string>().substr(0, 1), "c");
+  const std::string w = f.register_worker();
+  wire::Lease l;
+  std::vector<int> frames;
+  wire::TileResultReply reply;
+  while (f.lease(w, &l) == 200) {
+    ASSERT_TRUE(l.task().has_frame());
+    frames.push_back(l.task().frame());
+    wire::TileResult r = synthetic_tile(l.task());
+    // Each frame's pixels differ, so a frame assembled from another's tiles shows.
+    std::vector<float> px;
+    ASSERT_TRUE(job::decode_floats(r.pixels(), px));
+    for (float& v : px) v += static_cast<float>(l.task().frame());
+    r.set_pixels(job::encode_floats(px.data(), px.size()));
+    r.set_checksum(job::checksum(r.pixels()));
+    r.mutable_stats()->set_range_evals(1000 + l.task().tile_index());
+    r.mutable_stats()->set_time_s(0.5);
+    ASSERT_EQ(f.post_result(w, l, r, &reply), 200);
+  }
+  // One worker walks the frames in order, a frame's tiles together.
+  EXPECT_EQ(frames, (std::vector<int>{10, 10, 12, 12, 14, 14}));
+  EXPECT_EQ(f.status(id)["state"], "done");
+  for (int frame : {10, 12, 14}) {
+    auto r = f.client().Get("/v1/jobs/" + id + "/frames/" + std::to_string(frame) + "/image.exr");
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 200) << r->body;
+    image::Image img = read_exr_bytes(r->body, f.dir);
+    ASSERT_EQ(img.width, 64);
+    // Pixel (3, 2) channel 0: x * 1000 + y + frame.
+    EXPECT_EQ(img.at(3, 2)[0], 3000.0f + 2 + frame) << frame;
+  }
+  auto missing = f.client().Get("/v1/jobs/" + id + "/frames/11/image.exr");
+  ASSERT_TRUE(missing);
+  EXPECT_EQ(missing->status, 404);
+  EXPECT_EQ(error_of(missing)["code"], "not_found");
+  // The job's image.exr is its first frame.
+  auto first = f.client().Get("/v1/jobs/" + id + "/image.exr");
+  ASSERT_TRUE(first && first->status == 200);
+  EXPECT_EQ(read_exr_bytes(first->body, f.dir).at(3, 2)[0], 3012.0f);
+  // The tile map: frame, rectangle, who rendered it and its statistics.
+  auto tr = f.client().Get("/v1/jobs/" + id + "/tiles");
+  ASSERT_TRUE(tr && tr->status == 200);
+  json tiles = json::parse(tr->body)["tiles"];
+  ASSERT_EQ(tiles.size(), 6u);
+  EXPECT_EQ(tiles[5]["frame"], 14);
+  EXPECT_EQ(tiles[5]["x0"], 32);
+  EXPECT_EQ(tiles[5]["done_by"], w);
+  EXPECT_EQ(tiles[5]["range_evals"], 1005);
+  EXPECT_EQ(tiles[5]["time_s"], 0.5);
+  // A job without frames has none to serve.
+  const std::string plain = f.submit(wave_scene(32, 32, 32))["id"];
+  auto none = f.client().Get("/v1/jobs/" + plain + "/frames/1/image.png");
+  ASSERT_TRUE(none);
+  EXPECT_EQ(none->status, 404);
+}
+
+TEST(CoordinatorFrames, AFrameWhoseKeyedValueIsInvalidIsRefusedAtSubmission) {
+  Farm f;
+  json j = frames_scene();
+  // The scale passes through 0 at frame 12.
+  j["objects"][0]["transform"] = {{"scale", {{"keys", {{10, {1, 1, 1}}, {14, {-1, 1, 1}}}}}}};
+  json e = f.submit(j, 400)["error"];
+  EXPECT_EQ(e["code"], "invalid_scene");
+  EXPECT_NE(e["message"].get<std::string>().find("objects[0].transform.scale: must not be 0 (at "
+                                                 "frame 12)"),
+            std::string::npos)
+      << e["message"];
+}
+
+TEST(CoordinatorDashboard, WorkersTileErrorsAndRetryOfAFailedJob) {
+  Farm f;
+  const std::string id = f.submit(wave_scene(32, 32, 32))["id"];  // 1 tile
+  const std::string a = f.register_worker("alpha");
+  wire::Lease l;
+  ASSERT_EQ(f.lease(a, &l), 200);
+  // The worker list shows the tile it holds.
+  auto wr = f.client().Get("/v1/workers");
+  ASSERT_TRUE(wr && wr->status == 200) << (wr ? wr->body : "");
+  json workers = json::parse(wr->body)["workers"];
+  ASSERT_EQ(workers.size(), 1u);
+  EXPECT_EQ(workers[0]["name"], "alpha");
+  EXPECT_EQ(workers[0]["state"], "alive");
+  EXPECT_EQ(workers[0]["current"]["job"], id);
+  EXPECT_EQ(workers[0]["current"]["tile"], 0);
+  // The worker token does not list workers; no token neither.
+  auto wt = f.worker().Get("/v1/workers");
+  ASSERT_TRUE(wt);
+  EXPECT_EQ(wt->status, 401);
+  // Three failures fail the tile and the job; the tile keeps the reason.
+  wire::TileResultReply unused;
+  for (int i = 0; i < 3; ++i) {
+    if (i > 0) {
+      ASSERT_EQ(f.lease(a, &l), 200);
+    }
+    wire::TileFailure tf;
+    tf.set_worker_id(a);
+    tf.set_message("shader blew up");
+    ASSERT_EQ(f.call("/v1/leases/" + l.lease_id() + "/fail", tf, &unused), 200);
+  }
+  EXPECT_EQ(f.status(id)["state"], "failed");
+  json tiles = json::parse(f.client().Get("/v1/jobs/" + id + "/tiles")->body)["tiles"];
+  const json& failed = tiles[0];
+  EXPECT_EQ(failed["state"], "failed");
+  EXPECT_NE(failed["last_error"].get<std::string>().find("shader blew up"), std::string::npos);
+  workers = json::parse(f.client().Get("/v1/workers")->body)["workers"];
+  EXPECT_EQ(workers[0]["failures"], 3);
+  EXPECT_EQ(workers[0]["blocklisted_jobs"], 1);
+  // Retry: the failed and cancelled tiles are queued again, the worker may
+  // lease them again, and the job finishes.
+  auto rr = f.client().Post("/v1/jobs/" + id + "/retry", "", "application/json");
+  ASSERT_TRUE(rr);
+  ASSERT_EQ(rr->status, 200) << rr->body;
+  EXPECT_EQ(json::parse(rr->body)["tiles_queued"], 1);
+  while (f.lease(a, &l) == 200)
+    ASSERT_EQ(f.post_result(a, l, synthetic_tile(l.task()), &unused), 200);
+  EXPECT_EQ(f.status(id)["state"], "done");
+  // A done job cannot be retried.
+  auto again = f.client().Post("/v1/jobs/" + id + "/retry", "", "application/json");
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->status, 409);
+  workers = json::parse(f.client().Get("/v1/workers")->body)["workers"];
+  EXPECT_EQ(workers[0]["tiles_done"], 1);
+}
+
+TEST(CoordinatorDashboard, StaticFilesAreServedWithSecurityHeadersAndNoToken) {
+  Farm f;
+  for (const char* path : {"/", "/ui/index.html", "/ui/app.js", "/ui/style.css"}) {
+    auto r = f.http("").Get(path);
+    ASSERT_TRUE(r) << path;
+    EXPECT_EQ(r->status, 200) << path;
+    EXPECT_FALSE(r->body.empty()) << path;
+    EXPECT_EQ(r->get_header_value("X-Content-Type-Options"), "nosniff") << path;
+    EXPECT_NE(r->get_header_value("Content-Security-Policy").find("script-src 'self'"),
+              std::string::npos)
+        << path;
+    // The files carry no token.
+    EXPECT_EQ(r->body.find(f.sopt.client_token), std::string::npos) << path;
+  }
+  EXPECT_EQ(f.http("").Get("/")->get_header_value("Content-Type"), "text/html; charset=utf-8");
+  EXPECT_EQ(f.http("").Get("/ui/nothere.js")->status, 404);
+  EXPECT_EQ(f.http("").Get("/ui/../server.cpp")->status, 404);
+  // Data still needs the token.
+  EXPECT_EQ(f.http("").Get("/v1/jobs")->status, 401);
 }

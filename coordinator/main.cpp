@@ -112,6 +112,10 @@ void add_flags(CLI::App& app, Flags& f) {
                  "live leases one worker may hold (0: no limit)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--max-tiles-per-job", f.opt.max_tiles_per_job,
+                 "a job's tiles at most, over all its frames")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000000));
   app.add_option("--retain-days", f.opt.retain_days,
                  "finished jobs are deleted with their pixels this long after they end (0: kept)")
       ->capture_default_str()

@@ -24,6 +24,7 @@
 #include <thread>
 #include <vector>
 
+#include "coordinator/ui_files.h"
 #include "proto/job.h"
 
 namespace relief::coordinator {
@@ -97,7 +98,12 @@ json status_json(const wire::JobStatus& s) {
               {"created_unix_ms", s.created_unix_ms()},
               {"started_unix_ms", s.started_unix_ms()},
               {"finished_unix_ms", s.finished_unix_ms()},
-              {"workers", s.workers()}};
+              {"workers", s.workers()},
+              {"owner", s.owner()},
+              {"frame_start", s.frame_start()},
+              {"frame_end", s.frame_end()},
+              {"frame_step", s.frame_step()},
+              {"frames", s.frames()}};
 }
 
 /// Constant-time comparison: a token check must not leak how much matched.
@@ -319,6 +325,14 @@ struct Server::Impl {
         {"GET", "/v1/jobs/" + id, Auth::kClient, &Impl::get_job, 0},
         {"DELETE", "/v1/jobs/" + id, Auth::kClient, &Impl::cancel_job, small},
         {"GET", "/v1/jobs/" + id + "/image\\.(exr|png)", Auth::kClient, &Impl::job_image, 0},
+        // ----- frames and the dashboard (docs/http-api.md, "Frames" and "Dashboard")
+        {"GET", "/v1/jobs/" + id + "/frames/(-?[0-9]{1,7})/image\\.(exr|png)", Auth::kClient,
+         &Impl::frame_image, 0},
+        {"GET", "/v1/jobs/" + id + "/tiles", Auth::kClient, &Impl::job_tiles, 0},
+        {"POST", "/v1/jobs/" + id + "/retry", Auth::kClient, &Impl::retry_job, small},
+        {"GET", "/v1/workers", Auth::kClient, &Impl::list_workers, 0},
+        {"GET", "/", Auth::kNone, &Impl::ui_file, 0},
+        {"GET", "/ui/([a-z0-9_-]{1,64}\\.(html|js|css|svg))", Auth::kNone, &Impl::ui_file, 0},
         // ----- worker routes
         {"POST", "/v1/workers/register", Auth::kWorker, &Impl::register_worker, small},
         {"POST", "/v1/workers/" + id + "/deregister", Auth::kWorker, &Impl::deregister_worker,
@@ -424,7 +438,12 @@ struct Server::Impl {
   /// read back. An image that cannot be written is an error, never 200 with
   /// no bytes.
   void job_image(Request, Response res, Match m, Body, const Caller&) {
-    const std::string id = m[1], ext = m[2], key = id + "." + ext;
+    send_image(res, m[1], m[2], std::nullopt);
+  }
+
+  void send_image(Response res, const std::string& id, const std::string& ext,
+                  std::optional<int> frame) {
+    const std::string key = id + (frame ? "." + std::to_string(*frame) : "") + "." + ext;
     const wire::JobStatus st = c.job(id);  // 404 for an unknown job
     if (serve_cached(res, key, st.state(), st.tiles_done(), ext)) return;
     AssemblySlot slot(assembling, opt.max_image_assemblies);
@@ -435,7 +454,7 @@ struct Server::Impl {
           503, "busy",
           std::to_string(opt.max_image_assemblies) + " images are being assembled; retry later");
     }
-    Assembled a = c.assemble(id);
+    Assembled a = c.assemble(id, frame);
     const std::string tmp = c.options().data_dir + "/tmp-" + std::to_string(++tmp_seq) + "." + ext;
     RemoveOnExit remove{tmp};
     std::string bytes;
@@ -495,6 +514,81 @@ struct Server::Impl {
       cache_bytes -= cache.back().bytes.size();
       cache.pop_back();
     }
+  }
+
+  // ----- frames and the dashboard
+
+  void frame_image(Request, Response res, Match m, Body, const Caller&) {
+    send_image(res, m[1], m[3], std::stoi(m[2]));
+  }
+
+  void job_tiles(Request, Response res, Match m, Body, const Caller&) {
+    json tiles = json::array();
+    for (const TileDetail& t : c.tile_details(m[1])) {
+      json j = {{"index", t.index},
+                {"frame", t.frame},
+                {"x0", t.x0},
+                {"y0", t.y0},
+                {"x1", t.x1},
+                {"y1", t.y1},
+                {"state", std::string(to_string(t.state))},
+                {"attempts", t.attempts},
+                {"failures", t.failures},
+                {"done_by", t.done_by},
+                {"leased_to", t.leased_to},
+                {"last_error", t.last_error}};
+      if (t.time_s) j["time_s"] = *t.time_s;
+      if (t.range_evals) j["range_evals"] = *t.range_evals;
+      if (t.cache_hits) j["cache_hits"] = *t.cache_hits;
+      if (t.cache_misses) j["cache_misses"] = *t.cache_misses;
+      if (t.latency_ms) j["latency_ms"] = *t.latency_ms;
+      tiles.push_back(j);
+    }
+    res.set_content(dump(json{{"id", std::string(m[1])}, {"tiles", tiles}}), kJson);
+  }
+
+  void retry_job(Request, Response res, Match m, Body, const Caller&) {
+    res.set_content(dump(status_json(c.retry(m[1]))), kJson);
+  }
+
+  void list_workers(Request, Response res, Match, Body, const Caller&) {
+    json out = json::array();
+    const std::int64_t now = c.options().clock();
+    for (const WorkerRow& w : c.workers()) {
+      json j = {{"id", w.id},
+                {"name", w.name},
+                {"state", std::string(to_string(w.state))},
+                {"threads", w.threads},
+                {"build", w.build},
+                {"registered_unix_ms", w.registered_ms},
+                {"last_seen_unix_ms", w.last_seen_ms},
+                {"last_seen_s_ago", std::max<std::int64_t>(0, now - w.last_seen_ms) / 1000.0},
+                {"tiles_done", w.tiles_done},
+                {"failures", w.failures},
+                {"blocklisted_jobs", w.blocklisted_jobs},
+                {"rendering", !w.current_job.empty()}};
+      if (!w.current_job.empty()) j["current"] = {{"job", w.current_job}, {"tile", w.current_tile}};
+      out.push_back(j);
+    }
+    res.set_content(dump(json{{"workers", out}}), kJson);
+  }
+
+  /// The dashboard's static files (coordinator/ui/, embedded at build time).
+  /// They hold no data and no secret: every datum comes from the API with
+  /// the client token the page keeps in sessionStorage.
+  void ui_file(Request, Response res, Match m, Body, const Caller&) {
+    const std::string name = m.size() > 1 && m[1].matched ? std::string(m[1]) : "index.html";
+    const UiFile* f = find_ui_file(name);
+    if (!f) throw ApiError(404, "not_found", "no dashboard file '" + name + "'");
+    res.set_header("Content-Security-Policy",
+                   "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' blob:; "
+                   "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors "
+                   "'none'");
+    res.set_header("X-Content-Type-Options", "nosniff");
+    res.set_header("X-Frame-Options", "DENY");
+    res.set_header("Referrer-Policy", "no-referrer");
+    res.set_header("Cache-Control", "no-cache");
+    res.set_content(std::string(f->data, f->size), f->content_type);
   }
 
   // ----- worker routes

@@ -98,6 +98,24 @@ UPDATE meta SET value='2' WHERE key='schema_version';
 )sql";
 constexpr const char* kSchemaVersion2Name = "2";
 
+/// Schema version 3, run once on a version-2 store: a job's frame range
+/// (frame_step 0: a single image), each tile's frame, and what the
+/// dashboard shows of a tile (its last failure, its render statistics).
+constexpr const char* kSchemaVersion3 = R"sql(
+ALTER TABLE jobs ADD COLUMN frame_start INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN frame_end INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN frame_step INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE tiles ADD COLUMN frame INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE tiles ADD COLUMN last_error TEXT NOT NULL DEFAULT '';
+ALTER TABLE tiles ADD COLUMN time_s REAL;
+ALTER TABLE tiles ADD COLUMN range_evals INTEGER;
+ALTER TABLE tiles ADD COLUMN cache_hits INTEGER;
+ALTER TABLE tiles ADD COLUMN cache_misses INTEGER;
+CREATE INDEX IF NOT EXISTS tiles_done_by ON tiles(done_by);
+UPDATE meta SET value='3' WHERE key='schema_version';
+)sql";
+constexpr const char* kSchemaVersion3Name = "3";
+
 constexpr const char* kLeaseColumns =
     "id, job, tile, worker, deadline_ms, attempt, granted_ms, state";
 constexpr const char* kTileColumns =
@@ -174,14 +192,21 @@ void Store::migrate() {
   db_.exec("PRAGMA synchronous=NORMAL");
   for (const char* migration : kMigrations) db_.exec(migration);
   Stmt q(db_, "SELECT value FROM meta WHERE key='schema_version'");
-  const std::string version = q.step() ? q.text(0) : std::string();
+  std::string version = q.step() ? q.text(0) : std::string();
   q.reset();
   if (version == "1") {
     Txn t(db_);
     db_.exec(kSchemaVersion2);
     t.commit();
-  } else if (version != kSchemaVersion2Name) {
-    throw DbError("the store has schema version '" + version + "'; this coordinator reads 1 and 2");
+    version = kSchemaVersion2Name;
+  }
+  if (version == kSchemaVersion2Name) {
+    Txn t(db_);
+    db_.exec(kSchemaVersion3);
+    t.commit();
+  } else if (version != kSchemaVersion3Name) {
+    throw DbError("the store has schema version '" + version +
+                  "'; this coordinator reads 1, 2 and 3");
   }
 }
 
@@ -207,7 +232,8 @@ void Store::set_max_bytes(std::int64_t bytes) {
 void Store::insert_job(const NewJob& j) {
   Stmt(db_,
        "INSERT INTO jobs(id, state, priority, name, scene, content_hash, spec_bytes, width, "
-       "height, tile, created_ms, owner) VALUES(?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
+       "height, tile, created_ms, owner, frame_start, frame_end, frame_step) VALUES(?, ?, ?, ?, "
+       "?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
       .bind(1, j.id)
       .bind(2, to_string(JobState::kQueued))
       .bind(3, j.priority)
@@ -220,13 +246,17 @@ void Store::insert_job(const NewJob& j) {
       .bind(10, j.tile)
       .bind(11, j.created_ms)
       .bind(12, j.owner)
+      .bind(13, j.frame_start)
+      .bind(14, j.frame_end)
+      .bind(15, j.frame_step)
       .run();
 }
 
 std::optional<JobRow> Store::job(const std::string& id) {
   Stmt q(db_,
          "SELECT state, name, priority, width, height, error, content_hash, spec_bytes, "
-         "created_ms, started_ms, finished_ms, tile FROM jobs WHERE id=?");
+         "created_ms, started_ms, finished_ms, tile, owner, frame_start, frame_end, frame_step "
+         "FROM jobs WHERE id=?");
   q.bind(1, id);
   if (!q.step()) return std::nullopt;
   JobRow j;
@@ -243,6 +273,10 @@ std::optional<JobRow> Store::job(const std::string& id) {
   j.started_ms = nullable_i64(q, 9);
   j.finished_ms = nullable_i64(q, 10);
   j.tile = q.i32(11);
+  j.owner = q.text(12);
+  j.frame_start = q.i32(13);
+  j.frame_end = q.i32(14);
+  j.frame_step = q.i32(15);
   return j;
 }
 
@@ -647,6 +681,152 @@ void Store::count_worker_failure(const std::string& job, const std::string& work
       .bind(1, job)
       .bind(2, worker)
       .run();
+}
+
+// ----- frames and the dashboard (farm-ui)
+
+void Store::insert_frame_tiles(const std::string& job, const std::vector<job::TileRect>& grid,
+                               const std::vector<int>& frames) {
+  Stmt ins(db_,
+           "INSERT INTO tiles(job, idx, x0, y0, x1, y1, state, frame) VALUES(?, ?, ?, ?, ?, ?, ?, "
+           "?)");
+  const int n = static_cast<int>(grid.size());
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    for (const job::TileRect& r : grid) {
+      ins.bind(1, job).bind(2, static_cast<int>(f) * n + r.index).bind(3, r.x0).bind(4, r.y0);
+      ins.bind(5, r.x1).bind(6, r.y1).bind(7, to_string(TileState::kQueued)).bind(8, frames[f]);
+      ins.run();
+    }
+  }
+}
+
+std::vector<TilePixels> Store::results_of_frame(const std::string& job, int frame) {
+  Stmt q(db_,
+         "SELECT t.x0, t.y0, t.x1, t.y1, r.pixels, r.checksum, r.tile FROM results r JOIN tiles t "
+         "ON t.job=r.job AND t.idx=r.tile WHERE r.job=? AND t.frame=?");
+  q.bind(1, job).bind(2, frame);
+  std::vector<TilePixels> out;
+  while (q.step()) {
+    out.push_back({q.i32(0), q.i32(1), q.i32(2), q.i32(3), q.blob(4),
+                   static_cast<std::uint64_t>(q.i64(5)), q.i32(6)});
+  }
+  return out;
+}
+
+int Store::tile_frame(const std::string& job, int index) {
+  Stmt q(db_, "SELECT frame FROM tiles WHERE job=? AND idx=?");
+  q.bind(1, job).bind(2, index);
+  return q.step() ? q.i32(0) : 0;
+}
+
+void Store::set_tile_stats(const std::string& job, int index, double time_s,
+                           std::int64_t range_evals, std::int64_t cache_hits,
+                           std::int64_t cache_misses) {
+  Stmt(db_,
+       "UPDATE tiles SET time_s=?, range_evals=?, cache_hits=?, cache_misses=? WHERE job=? AND "
+       "idx=?")
+      .bind(1, time_s)
+      .bind(2, range_evals)
+      .bind(3, cache_hits)
+      .bind(4, cache_misses)
+      .bind(5, job)
+      .bind(6, index)
+      .run();
+}
+
+void Store::set_tile_error(const std::string& job, int index, const std::string& message) {
+  Stmt(db_, "UPDATE tiles SET last_error=? WHERE job=? AND idx=?")
+      .bind(1, message)
+      .bind(2, job)
+      .bind(3, index)
+      .run();
+}
+
+std::vector<TileDetail> Store::tile_details(const std::string& job) {
+  Stmt q(db_,
+         "SELECT t.idx, t.frame, t.x0, t.y0, t.x1, t.y1, t.state, t.attempts, t.failures, "
+         "COALESCE(t.done_by, ''), t.last_error, t.time_s, t.range_evals, t.cache_hits, "
+         "t.cache_misses, t.latency_ms, (SELECT l.worker FROM leases l WHERE l.job=t.job AND "
+         "l.tile=t.idx AND l.state=?2 LIMIT 1) FROM tiles t WHERE t.job=?1 ORDER BY t.idx");
+  q.bind(1, job).bind(2, to_string(LeaseState::kLive));
+  std::vector<TileDetail> out;
+  while (q.step()) {
+    TileDetail d;
+    d.index = q.i32(0);
+    d.frame = q.i32(1);
+    d.x0 = q.i32(2);
+    d.y0 = q.i32(3);
+    d.x1 = q.i32(4);
+    d.y1 = q.i32(5);
+    d.state = state_column<TileState>(q, 6);
+    d.attempts = q.i32(7);
+    d.failures = q.i32(8);
+    d.done_by = q.text(9);
+    d.last_error = q.text(10);
+    if (!q.is_null(11)) d.time_s = q.f64(11);
+    if (!q.is_null(12)) d.range_evals = q.i64(12);
+    if (!q.is_null(13)) d.cache_hits = q.i64(13);
+    if (!q.is_null(14)) d.cache_misses = q.i64(14);
+    if (!q.is_null(15)) d.latency_ms = q.i64(15);
+    if (!q.is_null(16)) d.leased_to = q.text(16);
+    out.push_back(d);
+  }
+  return out;
+}
+
+std::vector<WorkerRow> Store::workers(int max_worker_failures) {
+  Stmt q(db_,
+         "SELECT w.id, w.name, w.state, w.threads, w.build, w.registered_ms, w.last_seen_ms, "
+         "(SELECT COUNT(*) FROM tiles t WHERE t.done_by=w.id), "
+         "(SELECT COALESCE(SUM(b.failures), 0) FROM blocklist b WHERE b.worker=w.id), "
+         "(SELECT COUNT(*) FROM blocklist b WHERE b.worker=w.id AND b.failures>=?1), "
+         "(SELECT l.job || ' ' || l.tile FROM leases l WHERE l.worker=w.id AND l.state=?2 "
+         "ORDER BY l.granted_ms DESC LIMIT 1) FROM workers w ORDER BY w.registered_ms");
+  q.bind(1, max_worker_failures).bind(2, to_string(LeaseState::kLive));
+  std::vector<WorkerRow> out;
+  while (q.step()) {
+    WorkerRow w;
+    w.id = q.text(0);
+    w.name = q.text(1);
+    w.state = state_column<WorkerState>(q, 2);
+    w.threads = q.i32(3);
+    w.build = q.text(4);
+    w.registered_ms = q.i64(5);
+    w.last_seen_ms = q.i64(6);
+    w.tiles_done = q.i32(7);
+    w.failures = q.i32(8);
+    w.blocklisted_jobs = q.i32(9);
+    if (!q.is_null(10)) {
+      const std::string cur = q.text(10);
+      const std::size_t sp = cur.find(' ');
+      w.current_job = cur.substr(0, sp);
+      w.current_tile = std::stoi(cur.substr(sp + 1));
+    }
+    out.push_back(w);
+  }
+  return out;
+}
+
+int Store::requeue_unfinished_tiles(const std::string& job) {
+  Stmt(db_,
+       "UPDATE tiles SET state=?1, attempts=0, failures=0, last_error='' WHERE job=?2 AND state "
+       "IN (?3, ?4)")
+      .bind(1, to_string(TileState::kQueued))
+      .bind(2, job)
+      .bind(3, to_string(TileState::kFailed))
+      .bind(4, to_string(TileState::kCancelled))
+      .run();
+  const int requeued = static_cast<int>(db_.changes());
+  for (const char* table : {"blocklist", "failure_reasons"})
+    Stmt(db_, std::string("DELETE FROM ") + table + " WHERE job=?").bind(1, job).run();
+  Stmt(db_,
+       "UPDATE jobs SET state=CASE WHEN started_ms IS NULL THEN ?1 ELSE ?2 END, error='', "
+       "finished_ms=NULL WHERE id=?3")
+      .bind(1, to_string(JobState::kQueued))
+      .bind(2, to_string(JobState::kRunning))
+      .bind(3, job)
+      .run();
+  return requeued;
 }
 
 }  // namespace relief::coordinator

@@ -31,6 +31,8 @@ struct JobRow {
   std::int64_t created_ms = 0;
   std::optional<std::int64_t> started_ms, finished_ms;  ///< NULL until then
   std::string error;
+  std::string owner;
+  int frame_start = 0, frame_end = 0, frame_step = 0;  ///< frame_step 0: one image
 };
 
 /// What a new job is stored with; it starts queued.
@@ -43,7 +45,32 @@ struct NewJob {
   std::int64_t spec_bytes = 0;
   int width = 0, height = 0, tile = 0;
   std::int64_t created_ms = 0;
-  std::string owner;  ///< the client its fair share counts for
+  std::string owner;                                   ///< the client its fair share counts for
+  int frame_start = 0, frame_end = 0, frame_step = 0;  ///< frame_step 0: one image
+};
+
+/// A tile as the dashboard shows it (GET /v1/jobs/{id}/tiles).
+struct TileDetail {
+  int index = 0, frame = 0;
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  TileState state = TileState::kQueued;
+  int attempts = 0, failures = 0;
+  std::string done_by, last_error, leased_to;
+  std::optional<double> time_s;
+  std::optional<std::int64_t> range_evals, cache_hits, cache_misses, latency_ms;
+};
+
+/// A worker as the dashboard shows it (GET /v1/workers).
+struct WorkerRow {
+  std::string id, name, build;
+  WorkerState state = WorkerState::kAlive;
+  int threads = 0;
+  std::int64_t registered_ms = 0, last_seen_ms = 0;
+  int tiles_done = 0;
+  int failures = 0;          ///< over all jobs
+  int blocklisted_jobs = 0;  ///< jobs it may no longer lease tiles of
+  std::string current_job;   ///< its newest live lease; empty: none
+  int current_tile = -1;
 };
 
 /// A row of `tiles`.
@@ -203,6 +230,24 @@ class Store {
   // ----- blocklist
   /// Counts one more failure of `worker` on `job`.
   void count_worker_failure(const std::string& job, const std::string& worker);
+
+  // ----- frames and the dashboard
+  /// A tile per frame per grid rectangle: frame k's tiles are indices
+  /// k * grid.size() ... (k + 1) * grid.size() - 1, in grid order.
+  void insert_frame_tiles(const std::string& job, const std::vector<job::TileRect>& grid,
+                          const std::vector<int>& frames);
+  /// The accepted tiles of one frame.
+  std::vector<TilePixels> results_of_frame(const std::string& job, int frame);
+  int tile_frame(const std::string& job, int index);
+  void set_tile_stats(const std::string& job, int index, double time_s, std::int64_t range_evals,
+                      std::int64_t cache_hits, std::int64_t cache_misses);
+  void set_tile_error(const std::string& job, int index, const std::string& message);
+  std::vector<TileDetail> tile_details(const std::string& job);
+  std::vector<WorkerRow> workers(int max_worker_failures);
+  /// A failed or cancelled job's failed and cancelled tiles are queued again
+  /// (their counts reset, the job's blocklist and failure reasons cleared),
+  /// and the job is active again; returns the tiles re-queued.
+  int requeue_unfinished_tiles(const std::string& job);
 
  private:
   Db db_;

@@ -20,6 +20,7 @@ PACKAGES=(
   libmpfr-dev libgmp-dev
   curl python3
   python3-yaml
+  chromium fonts-dejavu-core
 )
 
 missing=()

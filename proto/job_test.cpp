@@ -99,7 +99,7 @@ TEST(Wire, TileResultRoundTrip) {
   wire::TileResult back;
   ASSERT_TRUE(back.ParseFromString(bytes));
   EXPECT_EQ(back.checksum(), checksum(back.pixels()));
-  EXPECT_EQ(wire::PROTOCOL_VERSION, 1);
+  EXPECT_EQ(wire::PROTOCOL_VERSION, 2);
 }
 }  // namespace
 }  // namespace relief::job

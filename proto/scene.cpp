@@ -513,6 +513,163 @@ void read_sections(const json& j, const std::string& base_dir, Scene& s, std::ve
   read_lights(top, s, lim);
   read_objects(top, s, lim);
   read_outputs(top, s);
+  top.get("frames");  // read_frames's, before the keyframes were resolved
+}
+
+// ---- frames and keyframes (docs/scene-format.md, "Frames and keyframes") ----
+
+/// Keys one keyframed value may have.
+constexpr int kMaxKeys = 10000;
+/// Frames per second: the shader global `time` is frame / fps.
+constexpr double kMaxFps = 1e6;
+
+bool is_keyed(const json& v) { return v.is_object() && v.contains("keys"); }
+
+std::optional<Frames> read_frames(const json& j, std::vector<Error>& errors) {
+  auto it = j.find("frames");
+  if (it == j.end()) return std::nullopt;
+  Frames f;
+  Reader r(*it, "frames", errors);
+  if (!it->is_object()) return std::nullopt;
+  const std::size_t before = errors.size();
+  r.required("start");
+  r.required("end");
+  r.integer("start", f.start, -kMaxFrameNumber, kMaxFrameNumber);
+  r.integer("end", f.end, -kMaxFrameNumber, kMaxFrameNumber);
+  r.integer("step", f.step, 1, kMaxFrameNumber);
+  r.number("fps", f.fps, 0, kMaxFps, true);
+  if (errors.size() != before) return std::nullopt;
+  if (f.end < f.start) {
+    r.error("end", "must be >= start");
+    return std::nullopt;
+  }
+  if (f.count() > kMaxFrames) {
+    r.error("end", "more than " + std::to_string(kMaxFrames) + " frames");
+    return std::nullopt;
+  }
+  return f;
+}
+
+/// A key's value as numbers: a number, or an array of numbers.
+bool key_numbers(const json& v, std::vector<double>& out) {
+  out.clear();
+  if (v.is_number()) {
+    out.push_back(v.get<double>());
+    return true;
+  }
+  if (!v.is_array() || v.empty() || v.size() > 4) return false;
+  for (const json& x : v) {
+    if (!x.is_number()) return false;
+    out.push_back(x.get<double>());
+  }
+  return true;
+}
+
+/// The value of the keyframed `v` (at `path`) at `frame`: linear or smooth
+/// (smoothstep) between the keys around it, the end keys' values outside.
+std::optional<json> key_value(const json& v, const std::string& path, int frame,
+                              std::vector<Error>& errors) {
+  Reader r(v, path, errors);
+  std::string interp = "linear";
+  r.string("interp", interp, {"linear", "smooth"});
+  const json* keys = r.array("keys", kMaxKeys, "keys");
+  if (!keys) return std::nullopt;
+  if (keys->empty()) {
+    r.error("keys", "must have at least one key");
+    return std::nullopt;
+  }
+  std::vector<double> at;
+  std::vector<std::vector<double>> vals;
+  bool is_array = false;
+  for (std::size_t i = 0; i < keys->size(); ++i) {
+    const json& k = (*keys)[i];
+    const std::string kp = index(r.at("keys"), i);
+    std::vector<double> nums;
+    if (!k.is_array() || k.size() != 2 || !k[0].is_number() || !key_numbers(k[1], nums)) {
+      r.error_at(kp, "must be [frame, value] with a number or an array of numbers as the value");
+      return std::nullopt;
+    }
+    if (i == 0) is_array = k[1].is_array();
+    if (k[1].is_array() != is_array || (!vals.empty() && nums.size() != vals[0].size())) {
+      r.error_at(kp, "must have a value of the same size as the first key's");
+      return std::nullopt;
+    }
+    const double f = k[0].get<double>();
+    if (!at.empty() && !(f > at.back())) {
+      r.error_at(kp, "frames must increase from key to key");
+      return std::nullopt;
+    }
+    at.push_back(f);
+    vals.push_back(nums);
+  }
+  std::vector<double> out = vals.front();
+  if (frame >= at.back()) {
+    out = vals.back();
+  } else if (frame > at.front()) {
+    std::size_t i = 1;
+    while (at[i] <= frame) ++i;
+    double t = (frame - at[i - 1]) / (at[i] - at[i - 1]);
+    if (interp == "smooth") t = t * t * (3 - 2 * t);
+    for (std::size_t c = 0; c < out.size(); ++c)
+      out[c] = vals[i - 1][c] + (vals[i][c] - vals[i - 1][c]) * t;
+  }
+  if (!is_array) return json(out[0]);
+  return json(out);
+}
+
+/// Replaces every keyframed value where keyframes are allowed (camera eye,
+/// look_at, up, fov_deg; light from, to, intensity, color; object
+/// transforms; shader parameters) by its value at `frame` (nullopt: the
+/// scene has no frame, and a keyframed value is an error).
+void resolve_keys(json& j, std::optional<int> frame, std::vector<Error>& errors) {
+  auto sub = [&](json& parent, const char* key, const std::string& path) {
+    if (!parent.is_object()) return;
+    auto it = parent.find(key);
+    if (it == parent.end() || !is_keyed(*it)) return;
+    std::optional<json> v;
+    if (!frame) {
+      errors.push_back({path,
+                        "a keyframed value needs a frame: give the scene \"frames\" or render it "
+                        "with --frame"});
+    } else {
+      v = key_value(*it, path, *frame, errors);
+    }
+    if (v) {
+      *it = *v;
+    } else {
+      parent.erase(it);  // reported above; the section reader must not report it again
+    }
+  };
+  if (!j.is_object()) return;
+  if (auto c = j.find("camera"); c != j.end()) {
+    for (const char* k : {"eye", "look_at", "up", "fov_deg"})
+      sub(*c, k, std::string("camera.") + k);
+  }
+  if (auto l = j.find("lights"); l != j.end() && l->is_array()) {
+    for (std::size_t i = 0; i < l->size(); ++i) {
+      for (const char* k : {"from", "to", "intensity", "color"})
+        sub((*l)[i], k, index("lights", i) + "." + k);
+    }
+  }
+  auto o = j.find("objects");
+  if (o == j.end() || !o->is_array()) return;
+  for (std::size_t i = 0; i < o->size(); ++i) {
+    json& obj = (*o)[i];
+    if (!obj.is_object()) continue;
+    const std::string op = index("objects", i);
+    if (auto t = obj.find("transform"); t != obj.end()) {
+      for (const char* k : {"translate", "rotate", "scale"}) sub(*t, k, op + ".transform." + k);
+    }
+    for (const char* slot : {"displacement", "surface"}) {
+      auto ref = obj.find(slot);
+      if (ref == obj.end() || !ref->is_object()) continue;
+      auto params = ref->find("params");
+      if (params == ref->end() || !params->is_object()) continue;
+      std::vector<std::string> names;
+      for (auto p = params->begin(); p != params->end(); ++p) names.push_back(p.key());
+      for (const std::string& n : names) sub(*params, n.c_str(), op + "." + slot + ".params." + n);
+    }
+  }
 }
 
 // ---- the pre-scan ----
@@ -611,6 +768,21 @@ class PreScan {
   bool stopped_ = false;
 };
 
+/// A frame asked for that the scene's range does not hold (or past the
+/// frame numbers' limit).
+bool frame_out_of_range(int frame, const std::optional<Frames>& f, std::vector<Error>& errors) {
+  if (std::abs(frame) > kMaxFrameNumber) {
+    errors.push_back({"", "frame " + std::to_string(frame) + " is past the limit of +-" +
+                              std::to_string(kMaxFrameNumber)});
+    return true;
+  }
+  if (!f || f->contains(frame)) return false;
+  errors.push_back({"frames", "frame " + std::to_string(frame) + " is not one of the scene's (" +
+                                  std::to_string(f->start) + " to " + std::to_string(f->end) +
+                                  " step " + std::to_string(f->step) + ")"});
+  return true;
+}
+
 }  // namespace
 
 bool check_json(const std::string& text, std::vector<Error>& errors, const Limits& lim) {
@@ -621,8 +793,20 @@ bool check_json(const std::string& text, std::vector<Error>& errors, const Limit
   return ok && errors.size() == before;
 }
 
+std::vector<int> Frames::list() const {
+  std::vector<int> out;
+  for (int f = start; f <= end; f += step) out.push_back(f);
+  return out;
+}
+
 std::optional<Scene> parse_scene(const std::string& text, const std::string& base_dir,
                                  std::vector<Error>& errors, const Limits& lim) {
+  return parse_scene_at(text, base_dir, std::nullopt, errors, lim);
+}
+
+std::optional<Scene> parse_scene_at(const std::string& text, const std::string& base_dir,
+                                    std::optional<int> frame, std::vector<Error>& errors,
+                                    const Limits& lim) {
   if (!check_json(text, errors, lim)) return std::nullopt;
   json j;
   try {
@@ -633,6 +817,13 @@ std::optional<Scene> parse_scene(const std::string& text, const std::string& bas
   }
   Scene s;
   std::size_t before = errors.size();
+  if (j.is_object()) {
+    s.frames = read_frames(j, errors);
+    if (frame && frame_out_of_range(*frame, s.frames, errors)) return std::nullopt;
+    s.frame = frame ? frame : s.frames ? std::optional<int>(s.frames->start) : std::nullopt;
+    if (s.frame) s.time = *s.frame / (s.frames ? s.frames->fps : Frames{}.fps);
+    resolve_keys(j, s.frame, errors);
+  }
   read_sections(j, base_dir, s, errors, lim);
   if (errors.size() != before) return std::nullopt;
   return s;

@@ -108,6 +108,24 @@ struct Object {
   ShaderRef displacement, surface;
 };
 
+// ---- frame sequences (docs/scene-format.md, "Frames and keyframes")
+
+/// A scene's frame range: "frames": {"start": 1, "end": 24, "step": 1}.
+struct Frames {
+  int start = 1, end = 1, step = 1;
+  double fps = 24;  ///< the shader global `time` of frame N is N / fps
+  /// The frames in order: start, start + step, ... up to end.
+  std::vector<int> list() const;
+  int count() const { return (end - start) / step + 1; }
+  bool contains(int frame) const {
+    return frame >= start && frame <= end && (frame - start) % step == 0;
+  }
+};
+/// The most frames a scene may have.
+constexpr int kMaxFrames = 100000;
+/// Frame numbers are within [-kMaxFrameNumber, kMaxFrameNumber].
+constexpr int kMaxFrameNumber = 1000000;
+
 struct Scene {
   Camera camera;
   RenderSettings render;
@@ -115,6 +133,13 @@ struct Scene {
   std::vector<Light> lights;
   std::vector<Object> objects;
   std::vector<std::string> outputs{"rgba", "z", "n", "cost"};
+  /// The scene's frame range, when it has one.
+  std::optional<Frames> frames;
+  /// The frame this Scene was evaluated at (keyframes resolved): the one
+  /// asked for, else frames->start; nullopt for a scene with neither.
+  std::optional<int> frame;
+  /// The shader global `time`: frame / fps, 0 without a frame.
+  double time = 0;
 };
 
 struct Error {
@@ -139,6 +164,12 @@ std::optional<Scene> parse_scene(const std::string& json_text, const std::string
                                  std::vector<Error>& errors, const Limits& limits = {});
 std::optional<Scene> load_scene(const std::string& path, std::vector<Error>& errors,
                                 const Limits& limits = {});
+/// parse_scene at one frame: every keyframed value ({"keys": [...]}) takes
+/// its value at `frame`, and `time` is frame / fps. nullopt: the scene's
+/// start frame (or no frame, when it has no "frames").
+std::optional<Scene> parse_scene_at(const std::string& json_text, const std::string& base_dir,
+                                    std::optional<int> frame, std::vector<Error>& errors,
+                                    const Limits& limits = {});
 
 /// A scene file's text and the folder its shader paths resolve against
 /// ("." for a bare file name: an empty folder means "no paths", as for a

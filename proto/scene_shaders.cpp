@@ -234,6 +234,7 @@ shading::CompiledShader compile_ref(const Scene& s, const ShaderRef& ref, const 
   shading::CompileOptions co;
   co.lights = lights;
   co.unit_normal = true;  // every base shape binds a unit N
+  co.time = s.time;
   for (const auto& [k, v] : ref.params) co.params[k] = shading::ParamValue{v.v, v.text};
   co.to_space["object"] = to_object;
   co.to_space["shader"] = to_object;

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "proto/test_scenes.h"
+#include "shaders/tape/eval.h"
 
 namespace relief::scene {
 namespace {
@@ -130,6 +131,36 @@ TEST(SceneShaders, ObjectsSharingAShaderAreProbedOnce) {
   EXPECT_EQ(check_shaders(s).size(), 1u);
   s.objects[1].displacement.params["Km"].v = {0.2};
   EXPECT_EQ(check_shaders(s).size(), 2u);
+}
+
+// The shader global `time` (issue 17): the scene's frame / fps, folded in
+// as a constant when the shader compiles.
+TEST(SceneShaders, TimeIsTheScenesFrameOverFps) {
+  std::string text = R"({
+    "frames": {"start": 1, "end": 48, "fps": 8},
+    "camera": {"eye": [0, -3, 2], "look_at": [0, 0, 0], "up": [0, 0, 1], "width": 8, "height": 8},
+    "shaders": {"d": {"source": "displacement d() { P += time * normalize(N); }"},
+                "s": {"source": "surface s() { Ci = color(time, 0, 0); Oi = 1; }"}},
+    "objects": [{"shape": {"type": "sphere", "radius": 1}, "displacement": {"shader": "d"},
+                 "surface": {"shader": "s"}}]})";
+  for (int frame : {1, 12, 48}) {
+    std::vector<Error> errs;
+    auto s = parse_scene_at(text, "", frame, errs);
+    ASSERT_TRUE(s) << errs[0].to_string();
+    auto d = compile_ref(*s, s->objects[0].displacement, "", 0, identity4(),
+                         lang::ShaderKind::kDisplacement);
+    tape::Evaluator<double> ev(d.full);
+    for (const char* n : {"P.x", "P.y", "N.x", "N.y"}) ev.set_input(n, 0.0);
+    ev.set_input("P.z", 1.0);
+    ev.set_input("N.z", 1.0);
+    ev.run();
+    EXPECT_DOUBLE_EQ(ev.reg((*d.full.find_output("P"))[2]), 1.0 + frame / 8.0) << frame;
+    auto sh =
+        compile_ref(*s, s->objects[0].surface, "", 0, identity4(), lang::ShaderKind::kSurface);
+    tape::Evaluator<double> es(sh.shade);
+    es.run();
+    EXPECT_DOUBLE_EQ(es.reg((*sh.shade.find_output("Ci"))[0]), frame / 8.0) << frame;
+  }
 }
 
 }  // namespace

@@ -449,5 +449,127 @@ TEST(SceneHardening, PositionsScalesAndValuesHaveDocumentedRanges) {
   EXPECT_TRUE(load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/stress/offset-1e6.json", errs));
 }
 
+// ---- frames and keyframes (issue 17)
+
+/// kMinimal with frames 1..24 and keyframed values, evaluated at `frame`.
+std::optional<Scene> animated_at(std::optional<int> frame, std::vector<Error>& errs,
+                                 const std::string& interp = "linear") {
+  nlohmann::json j = nlohmann::json::parse(kMinimal);
+  j["frames"] = {{"start", 1}, {"end", 24}, {"step", 1}, {"fps", 12}};
+  j["camera"]["eye"] = {{"keys", {{1, {0, 0, 5}}, {11, {10, 0, 5}}}}, {"interp", interp}};
+  j["objects"][0]["transform"] = {{"translate", {{"keys", {{1, {0, 0, 0}}, {3, {0, 2, 0}}}}}}};
+  j["objects"][0]["surface"]["params"] = {{"Kd", {{"keys", {{1, 0.0}, {5, 1.0}, {9, 0.5}}}}}};
+  return parse_scene_at(j.dump(), "", frame, errs);
+}
+
+TEST(SceneFrames, KeysInterpolateLinearlyAndClampOutsideTheirFrames) {
+  std::vector<Error> errs;
+  auto s = animated_at(6, errs);
+  ASSERT_TRUE(s) << errs[0].to_string();
+  ASSERT_TRUE(s->frames);
+  EXPECT_EQ(s->frames->count(), 24);
+  EXPECT_EQ(*s->frame, 6);
+  EXPECT_DOUBLE_EQ(s->time, 6.0 / 12);
+  EXPECT_DOUBLE_EQ(s->camera.eye[0], 5.0);                      // halfway from frame 1 to 11
+  EXPECT_DOUBLE_EQ(s->objects[0].transform.translate[1], 2.0);  // past the last key
+  EXPECT_DOUBLE_EQ(s->objects[0].surface.params.at("Kd").v[0], 0.875);  // 1 + (0.5 - 1) / 4
+  auto first = animated_at(std::nullopt, errs);  // no frame asked: the start frame
+  ASSERT_TRUE(first);
+  EXPECT_EQ(*first->frame, 1);
+  EXPECT_DOUBLE_EQ(first->camera.eye[0], 0.0);
+  EXPECT_DOUBLE_EQ(first->objects[0].surface.params.at("Kd").v[0], 0.0);
+}
+
+TEST(SceneFrames, SmoothKeysEaseInAndOut) {
+  std::vector<Error> errs;
+  // t = 0.1 -> smoothstep 0.028; at the middle both agree.
+  auto s = animated_at(2, errs, "smooth");
+  ASSERT_TRUE(s);
+  EXPECT_NEAR(s->camera.eye[0], 10 * 0.028, 1e-12);
+  auto mid = animated_at(6, errs, "smooth");
+  ASSERT_TRUE(mid);
+  EXPECT_DOUBLE_EQ(mid->camera.eye[0], 5.0);
+}
+
+TEST(SceneFrames, AStaticSceneHasNoFrameAndTimeZero) {
+  std::vector<Error> errs;
+  auto s = parse_scene(kMinimal, "", errs);
+  ASSERT_TRUE(s);
+  EXPECT_FALSE(s->frames);
+  EXPECT_FALSE(s->frame);
+  EXPECT_EQ(s->time, 0.0);
+  auto at = parse_scene_at(kMinimal, "", 48, errs);  // --frame on a static scene: time only
+  ASSERT_TRUE(at);
+  EXPECT_DOUBLE_EQ(at->time, 2.0);
+}
+
+TEST(SceneFrames, BadFramesAndKeysNameTheirPath) {
+  expect_error(
+      [](nlohmann::json& j) {
+        j["frames"] = {{"start", 5}, {"end", 1}};
+      },
+      "frames.end: must be >= start");
+  expect_error([](nlohmann::json& j) { j["frames"] = {{"start", 1}}; }, "frames.end: is required");
+  expect_error(
+      [](nlohmann::json& j) {
+        j["frames"] = {{"start", 1}, {"end", 2}, {"step", 0}};
+      },
+      "frames.step: must be >= 1");
+  expect_error(
+      [](nlohmann::json& j) {
+        j["frames"] = {{"start", 1}, {"end", 2}, {"by", 1}};
+      },
+      "frames.by: unknown field");
+  expect_error(
+      [](nlohmann::json& j) {
+        j["frames"] = {{"start", 1}, {"end", 2}};
+        j["camera"]["eye"] = {{"keys", {{2, {0, 0, 5}}, {1, {1, 0, 5}}}}};
+      },
+      "camera.eye.keys[1]: frames must increase");
+  expect_error(
+      [](nlohmann::json& j) {
+        j["frames"] = {{"start", 1}, {"end", 2}};
+        j["camera"]["eye"] = {{"keys", {{1, {0, 0, 5}}, {2, 3}}}};
+      },
+      "camera.eye.keys[1]: must have a value of the same size");
+  expect_error(
+      [](nlohmann::json& j) {
+        j["frames"] = {{"start", 1}, {"end", 2}};
+        j["camera"]["eye"] = {{"keys", {{1, {0, 0, 5}}}}, {"interp", "cubic"}};
+      },
+      "camera.eye.interp: must be one of linear, smooth");
+  // Keys without a frame to evaluate them at.
+  expect_error(
+      [](nlohmann::json& j) {
+        j["camera"]["fov_deg"] = {{"keys", {{1, 30}}}};
+      },
+      "camera.fov_deg: a keyframed value needs a frame");
+  // A keyframed value is checked as the plain value at its frame.
+  expect_error(
+      [](nlohmann::json& j) {
+        j["frames"] = {{"start", 1}, {"end", 2}};
+        j["camera"]["fov_deg"] = {{"keys", {{1, 200}}}};
+      },
+      "camera.fov_deg: must be <= 179");
+  std::vector<Error> errs;
+  EXPECT_FALSE(animated_at(25, errs));
+  ASSERT_FALSE(errs.empty());
+  EXPECT_NE(errs[0].to_string().find("frame 25 is not one of the scene's (1 to 24 step 1)"),
+            std::string::npos)
+      << errs[0].to_string();
+}
+
+TEST(SceneFrames, TheAnimatedExampleLoadsAtEveryFrame) {
+  std::string text, dir;
+  std::vector<Error> errs;
+  ASSERT_TRUE(
+      read_scene_file(std::string(RELIEF_SOURCE_DIR) + "/scenes/wave-anim.json", text, dir, errs));
+  for (int f = 1; f <= 24; ++f) {
+    auto s = parse_scene_at(text, dir, f, errs);
+    ASSERT_TRUE(s) << f << ": " << errs[0].to_string();
+    EXPECT_DOUBLE_EQ(s->time, f / 24.0);
+  }
+}
+
 }  // namespace
 }  // namespace relief::scene

@@ -47,6 +47,8 @@ struct CompileOptions {
   /// lowers to N itself, 9 instructions less, and under ranges no
   /// widening by a second normalization.
   bool unit_normal = false;
+  /// The global `time` (the scene's frame / fps): folded in as a constant.
+  double time = 0;
 };
 
 struct CompiledShader {

@@ -33,6 +33,7 @@ constexpr std::array<GlobalInfo, static_cast<std::size_t>(GlobalId::kCount)> kGl
     {GlobalId::kCl, "Cl", Type::kColor, Detail::kVarying, kS | kL, kL, true},
     {GlobalId::kOl, "Ol", Type::kColor, Detail::kVarying, kL, kL, false},
     {GlobalId::kPs, "Ps", Type::kPoint, Detail::kVarying, kL, 0, false},
+    {GlobalId::kTime, "time", Type::kFloat, Detail::kUniform, kD | kS | kL, 0, false},
 }};
 
 }  // namespace

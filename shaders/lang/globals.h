@@ -38,6 +38,7 @@ enum class GlobalId : std::uint8_t {
   kCl,
   kOl,
   kPs,
+  kTime,  ///< uniform float: the frame's time (frame / fps), a constant per render
   kCount,
 };
 

@@ -31,6 +31,22 @@ if(RELIEF_BUILD_TESTS)
                      --work ${CMAKE_CURRENT_BINARY_DIR}/attacks --case ${_case})
     set_tests_properties(attack_${_case} PROPERTIES LABELS "e2e;attack" TIMEOUT 240)
   endforeach()
+  # Frame sequences (issue 17): 24 frames through two workers, each
+  # bit-identical to relief render --frame N; bad frames and keyframes.
+  foreach(_case IN ITEMS sequence errors)
+    add_test(NAME e2e_frames_${_case}
+             COMMAND ${RELIEF_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/frames_e2e.py
+                     --bin ${CMAKE_BINARY_DIR}/bin --source ${PROJECT_SOURCE_DIR}
+                     --work ${CMAKE_CURRENT_BINARY_DIR}/work-frames-${_case} --case ${_case})
+    set_tests_properties(e2e_frames_${_case} PROPERTIES LABELS "e2e" TIMEOUT 400)
+  endforeach()
+  # The dashboard in headless chromium over the DevTools protocol (skipped,
+  # exit 77, where chromium is missing).
+  add_test(NAME e2e_dashboard
+           COMMAND ${RELIEF_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard_e2e.py
+                   --bin ${CMAKE_BINARY_DIR}/bin --source ${PROJECT_SOURCE_DIR}
+                   --work ${CMAKE_CURRENT_BINARY_DIR}/work-dashboard --case dashboard)
+  set_tests_properties(e2e_dashboard PROPERTIES LABELS "e2e" TIMEOUT 400 SKIP_RETURN_CODE 77)
   # Bad input (issue 14): refused with its JSON path, never a crash or a hang.
   foreach(_case IN ITEMS params kinds json ranges runaway timelimit render)
     add_test(NAME e2e_input_${_case}

@@ -10,6 +10,7 @@
 #include <list>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <thread>
@@ -199,6 +200,7 @@ std::unique_ptr<Transport> make_curl_transport(const std::string& base_url,
 // it could not be compiled, so every tile of a broken job fails fast).
 struct Job {
   std::string hash;
+  std::optional<int> frame;  ///< a frame sequence's frame: one renderer per frame
   std::unique_ptr<render::Renderer> renderer;
   std::string error;
 };
@@ -401,11 +403,12 @@ struct Worker::Impl {
   // cancelled for the lease (gone, or the worker hurrying) is not kept: the
   // job may be tried again; one past the time limit is kept as the job's
   // error, so its other tiles fail at once.
-  std::shared_ptr<Job> job_for(const std::string& hash, bool& transient_error, std::string& err,
+  std::shared_ptr<Job> job_for(const std::string& hash, std::optional<int> frame,
+                               bool& transient_error, std::string& err,
                                const LeaseHeartbeat& heartbeat) {
     transient_error = false;
     for (auto it = jobs.begin(); it != jobs.end(); ++it) {
-      if ((*it)->hash == hash) {
+      if ((*it)->hash == hash && (*it)->frame == frame) {
         jobs.splice(jobs.begin(), jobs, it);
         return jobs.front();
       }
@@ -417,12 +420,13 @@ struct Worker::Impl {
     }
     auto job = std::make_shared<Job>();
     job->hash = hash;
+    job->frame = frame;
     wire::JobSpec spec;
     std::vector<scene::Error> errors;
     std::optional<scene::Scene> s;
     if (!spec.ParseFromString(bytes)) {
       job->error = "unreadable job spec";
-    } else if (!(s = scene::parse_scene(spec.scene(), "", errors))) {
+    } else if (!(s = scene::parse_scene_at(spec.scene(), "", frame, errors))) {
       job->error = "invalid scene:";
       for (const auto& e : errors) job->error += " " + e.to_string() + ";";
     } else {
@@ -487,8 +491,9 @@ struct Worker::Impl {
   void handle_lease(const wire::Lease& lease) {
     set_state(stop_level() >= kStopDrain ? State::kDraining : State::kRendering);
     const auto& task = lease.task();
-    spdlog::info("lease {}: job {} tile {} [{},{})x[{},{}) attempt {}", lease.lease_id(),
+    spdlog::info("lease {}: job {} tile {} [{},{})x[{},{}){} attempt {}", lease.lease_id(),
                  task.job_id(), task.tile_index(), task.x0(), task.x1(), task.y0(), task.y1(),
+                 task.has_frame() ? " frame " + std::to_string(task.frame()) : std::string(),
                  lease.attempt());
     if (stop_level() >= kStopDrain) {
       // Granted after the stop request: not the current tile; give it back
@@ -511,7 +516,9 @@ struct Worker::Impl {
     const auto& task = lease.task();
     bool transient = false;
     std::string err;
-    auto job = job_for(task.content_hash(), transient, err, heartbeat);
+    const std::optional<int> frame =
+        task.has_frame() ? std::optional<int>(task.frame()) : std::nullopt;
+    auto job = job_for(task.content_hash(), frame, transient, err, heartbeat);
     if (!job) {
       // Spec unavailable: the coordinator is away or lost it; the lease
       // expires and the tile is re-queued. A set-up cancelled for a hurry
