@@ -582,7 +582,7 @@ struct Coordinator::Impl {
                            static_cast<std::int64_t>(r.stats().cache_misses()));
     }
     store.set_lease_state(l.id, LeaseState::kDone);
-    out.job_done = store.count_unfinished_tiles(l.job) == 0;
+    out.job_done = !store.has_unfinished_tiles(l.job);
     if (out.job_done) store.mark_job_done(l.job, t_now);
     return out;
   }
@@ -1130,10 +1130,10 @@ Metrics Coordinator::metrics() {
 
 // ----- the dashboard's calls (farm-ui)
 
-std::vector<TileDetail> Coordinator::tile_details(const std::string& id) {
+std::vector<TileDetail> Coordinator::tile_details(const std::string& id, std::optional<int> frame) {
   std::lock_guard lock(impl_->mu);
   if (!impl_->store.job_state(id)) throw not_found_job(id);
-  return impl_->store.tile_details(id);
+  return impl_->store.tile_details(id, frame);
 }
 
 std::vector<WorkerRow> Coordinator::workers() {

@@ -133,7 +133,7 @@ class Coordinator {
   // ----- the dashboard's calls
   /// Every tile with its frame, rectangle, state, leaseholder, last failure
   /// and statistics.
-  std::vector<TileDetail> tile_details(const std::string& id);
+  std::vector<TileDetail> tile_details(const std::string& id, std::optional<int> frame = {});
   std::vector<WorkerRow> workers();
   /// A failed or cancelled job: its failed and cancelled tiles queued
   /// again, the job active again (409 for any other state).

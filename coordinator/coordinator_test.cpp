@@ -853,6 +853,16 @@ TEST(CoordinatorFrames, TilesCarryTheirFrameAndEachFrameAssemblesApart) {
   EXPECT_EQ(tiles[5]["done_by"], w);
   EXPECT_EQ(tiles[5]["range_evals"], 1005);
   EXPECT_EQ(tiles[5]["time_s"], 0.5);
+  // One frame's tiles alone (the dashboard's job page of a sequence).
+  auto one = f.client().Get("/v1/jobs/" + id + "/tiles?frame=12");
+  ASSERT_TRUE(one && one->status == 200);
+  json twelve = json::parse(one->body)["tiles"];
+  ASSERT_EQ(twelve.size(), 2u);
+  EXPECT_EQ(twelve[0]["index"], 2);
+  EXPECT_EQ(twelve[1]["frame"], 12);
+  auto bad = f.client().Get("/v1/jobs/" + id + "/tiles?frame=x");
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 400);
   // A job without frames has none to serve.
   const std::string plain = f.submit(wave_scene(32, 32, 32))["id"];
   auto none = f.client().Get("/v1/jobs/" + plain + "/frames/1/image.png");

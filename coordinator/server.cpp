@@ -522,9 +522,17 @@ struct Server::Impl {
     send_image(res, m[1], m[3], std::stoi(m[2]));
   }
 
-  void job_tiles(Request, Response res, Match m, Body, const Caller&) {
+  void job_tiles(Request req, Response res, Match m, Body, const Caller&) {
+    std::optional<int> frame;
+    if (req.has_param("frame")) {
+      const std::string f = req.get_param_value("frame");
+      static const std::regex kFrame("-?[0-9]{1,7}");
+      if (!std::regex_match(f, kFrame))
+        throw ApiError(400, "bad_request", "frame must be an integer, not '" + f + "'");
+      frame = std::stoi(f);
+    }
     json tiles = json::array();
-    for (const TileDetail& t : c.tile_details(m[1])) {
+    for (const TileDetail& t : c.tile_details(m[1], frame)) {
       json j = {{"index", t.index},
                 {"frame", t.frame},
                 {"x0", t.x0},

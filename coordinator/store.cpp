@@ -441,6 +441,20 @@ int Store::count_unfinished_tiles(const std::string& job) {
   return count(q);
 }
 
+bool Store::has_unfinished_tiles(const std::string& job) {
+  // One probe per state on the (job, state, idx) index: O(log n), where
+  // counting them reads every tile of the job (20 ms of CPU per accepted
+  // tile with 10^5 tiles queued; docs/results/farm.md).
+  Stmt q(db_,
+         "SELECT EXISTS(SELECT 1 FROM tiles WHERE job=?1 AND state IN (?2, ?3, ?4, ?5) LIMIT 1)");
+  q.bind(1, job)
+      .bind(2, to_string(TileState::kQueued))
+      .bind(3, to_string(TileState::kLeased))
+      .bind(4, to_string(TileState::kFailed))
+      .bind(5, to_string(TileState::kCancelled));
+  return count(q) != 0;
+}
+
 std::optional<double> Store::mean_tile_latency_ms(const std::string& job) {
   Stmt q(db_,
          "SELECT AVG(latency_ms) FROM tiles WHERE job=? AND state=? AND latency_ms IS NOT NULL");
@@ -742,13 +756,17 @@ void Store::set_tile_error(const std::string& job, int index, const std::string&
       .run();
 }
 
-std::vector<TileDetail> Store::tile_details(const std::string& job) {
+std::vector<TileDetail> Store::tile_details(const std::string& job, std::optional<int> frame) {
   Stmt q(db_,
          "SELECT t.idx, t.frame, t.x0, t.y0, t.x1, t.y1, t.state, t.attempts, t.failures, "
          "COALESCE(t.done_by, ''), t.last_error, t.time_s, t.range_evals, t.cache_hits, "
          "t.cache_misses, t.latency_ms, (SELECT l.worker FROM leases l WHERE l.job=t.job AND "
-         "l.tile=t.idx AND l.state=?2 LIMIT 1) FROM tiles t WHERE t.job=?1 ORDER BY t.idx");
-  q.bind(1, job).bind(2, to_string(LeaseState::kLive));
+         "l.tile=t.idx AND l.state=?2 LIMIT 1) FROM tiles t WHERE t.job=?1 AND (?3 = 0 OR "
+         "t.frame=?4) ORDER BY t.idx");
+  q.bind(1, job)
+      .bind(2, to_string(LeaseState::kLive))
+      .bind(3, frame ? 1 : 0)
+      .bind(4, frame.value_or(0));
   std::vector<TileDetail> out;
   while (q.step()) {
     TileDetail d;

@@ -176,6 +176,8 @@ class Store {
   std::map<TileState, int> count_tiles_by_state();
   /// Tiles of the job that are not done.
   int count_unfinished_tiles(const std::string& job);
+  /// Whether any tile of the job is not done, from the index alone.
+  bool has_unfinished_tiles(const std::string& job);
   /// The mean latency of the job's done tiles; nullopt when none has one.
   std::optional<double> mean_tile_latency_ms(const std::string& job);
   void set_tile_state(const std::string& job, int index, TileState state);
@@ -242,7 +244,8 @@ class Store {
   void set_tile_stats(const std::string& job, int index, double time_s, std::int64_t range_evals,
                       std::int64_t cache_hits, std::int64_t cache_misses);
   void set_tile_error(const std::string& job, int index, const std::string& message);
-  std::vector<TileDetail> tile_details(const std::string& job);
+  /// The job's tiles (of one frame when `frame` is set), in index order.
+  std::vector<TileDetail> tile_details(const std::string& job, std::optional<int> frame = {});
   std::vector<WorkerRow> workers(int max_worker_failures);
   /// A failed or cancelled job's failed and cancelled tiles are queued again
   /// (their counts reset, the job's blocklist and failure reasons cleared),

@@ -15,6 +15,9 @@ let timer = null;
 let polling = false;
 // The job page's preview: the object URL shown and what it was fetched at.
 let preview = { key: "", url: "" };
+// The job page's tile list, fetched again every max(1 s, 10 x its last
+// fetch time): a job of 10^5 tiles must not keep the coordinator busy.
+let tileCache = { key: "", at: 0, every: POLL_MS, tiles: [] };
 
 class Unauthorized extends Error {}
 
@@ -160,7 +163,6 @@ function renderTileMap(job, tiles, frame) {
   map.style.height = Math.round(job.height * scale) + "px";
   map.replaceChildren();
   for (const t of tiles) {
-    if (frame !== null && t.frame !== frame) continue;
     let title = "tile " + t.index + (frame !== null ? " frame " + t.frame : "") + ": " + t.state;
     if (t.state === "leased" && t.leased_to) title += " on " + t.leased_to;
     if (t.state === "done") title += " by " + t.done_by + (t.time_s !== undefined ?
@@ -175,7 +177,7 @@ function renderTileMap(job, tiles, frame) {
   }
 }
 
-function renderStats(job, tiles) {
+function renderStats(job, tiles, frame) {
   const done = tiles.filter((t) => t.state === "done");
   const sum = (k) => done.reduce((a, t) => a + (t[k] || 0), 0);
   const times = done.filter((t) => t.time_s !== undefined).map((t) => t.time_s);
@@ -189,7 +191,8 @@ function renderStats(job, tiles) {
     ["Image", job.width + " x " + job.height],
     ["Workers on it", job.workers],
     ["ETA", duration(job.eta_s)],
-    ["Range evaluations", sum("range_evals").toLocaleString("en")],
+    ["Range evaluations" + (frame === null ? "" : " (frame " + frame + ")"),
+      sum("range_evals").toLocaleString("en")],
     ["Box cache hits / misses", hits.toLocaleString("en") + " / " + misses.toLocaleString("en") +
       (hits + misses > 0 ? " (" + (100 * hits / (hits + misses)).toFixed(1) + "% hits)" : "")],
     ["Tile render time (mean / max)", times.length ? (times.reduce((a, b) => a + b, 0) /
@@ -206,9 +209,19 @@ function renderStats(job, tiles) {
     ", " + t.failures + " failures: " + t.last_error)));
 }
 
+async function jobTiles(job, frame) {
+  const key = job.id + "/" + frame;
+  const now = performance.now();
+  if (key === tileCache.key && now - tileCache.at < tileCache.every) return tileCache.tiles;
+  const { tiles } = await apiJson("GET", "/v1/jobs/" + encodeURIComponent(job.id) + "/tiles" +
+    (frame === null ? "" : "?frame=" + frame));
+  const took = performance.now() - now;
+  tileCache = { key, at: performance.now(), every: Math.max(POLL_MS, 10 * took), tiles };
+  return tiles;
+}
+
 async function renderJob(id) {
   const job = await apiJson("GET", "/v1/jobs/" + encodeURIComponent(id));
-  const { tiles } = await apiJson("GET", "/v1/jobs/" + encodeURIComponent(id) + "/tiles");
   $("job-title").textContent = "Job " + (job.name ? job.name + " (" + job.id + ")" : job.id);
   $("job-summary").replaceChildren(stateBadge(job.state), " ", progressBar(job.progress || 0),
     " ETA " + duration(job.eta_s));
@@ -219,10 +232,10 @@ async function renderJob(id) {
   $("retry").dataset.job = job.id;
   $("frame-label").hidden = !(job.frame_step > 0);
   const frame = frameOf(job);
-  const frameDone = tiles.filter((t) => t.state === "done" &&
-    (frame === null || t.frame === frame)).length;
+  const tiles = await jobTiles(job, frame);
+  const frameDone = tiles.filter((t) => t.state === "done").length;
   renderTileMap(job, tiles, frame);
-  renderStats(job, tiles);
+  renderStats(job, tiles, frame);
   document.body.dataset.jobId = job.id;
   document.body.dataset.jobState = job.state;
   document.body.dataset.tilesDone = job.tiles_done;
@@ -306,6 +319,7 @@ async function action(method, path, what) {
     document.body.dataset.lastAction = what + ":" + e.message;
   }
   preview.key = "";
+  tileCache.key = "";
   refresh();
 }
 
@@ -338,7 +352,7 @@ document.addEventListener("DOMContentLoaded", () => {
     const id = $("retry").dataset.job;
     if (id) action("POST", "/v1/jobs/" + encodeURIComponent(id) + "/retry", "retry");
   });
-  $("frame").addEventListener("change", () => { preview.key = ""; refresh(); });
+  $("frame").addEventListener("change", () => { preview.key = ""; tileCache.key = ""; refresh(); });
   window.addEventListener("hashchange", () => { preview.key = ""; refresh(); });
   if (token) startPolling();
   else showLogin();
