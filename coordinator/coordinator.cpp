@@ -705,9 +705,11 @@ wire::JobStatus Coordinator::submit(const std::string& body, const Submitter& wh
   if (!sc) throw scene_error(errors);
   check_scene_shaders(*sc);
   check_job_size(*sc, opt_.max_job_samples);
-  const std::vector<int> frames = job_frames(*sc, *canonical, opt_.limits);
+  // The tile limit first: parsing 10^5 frames of a job that is refused anyway
+  // would be wasted work.
   const std::vector<job::TileRect> grid =
-      job_tiles(*sc, opt_.max_tiles_per_job, static_cast<int>(frames.size()));
+      job_tiles(*sc, opt_.max_tiles_per_job, sc->frames ? sc->frames->count() : 1);
+  const std::vector<int> frames = job_frames(*sc, *canonical, opt_.limits);
   wire::JobSpec spec;
   spec.set_scene(*canonical);
 

@@ -476,8 +476,10 @@ struct Server::Impl {
       throw ApiError(500, "image_unavailable",
                      "the image of job " + id + " could not be written (is the disk full?)");
     }
-    const std::string state(to_string(a.state));
-    remember(key, state, a.tiles_done, a.complete, bytes);
+    // Kept under the job's state and done tiles as the status read them, the
+    // key the next request compares: for a frame, a.tiles_done counts only
+    // that frame's tiles.
+    remember(key, st.state(), st.tiles_done(), a.complete, bytes);
     res.set_header("X-Relief-Complete", a.complete ? "true" : "false");
     res.set_content(std::move(bytes), ext == "exr" ? "image/x-exr" : "image/png");
   }

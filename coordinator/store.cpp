@@ -213,9 +213,17 @@ void Store::migrate() {
 std::string Store::quick_check() {
   Stmt q(db_, "PRAGMA quick_check");
   std::string out;
-  while (q.step()) {
+  try {
+    while (q.step()) {
+      if (!out.empty()) out += "; ";
+      out += q.text(0);
+    }
+  } catch (const DbError& e) {
+    // The check itself can stop on a page it cannot read (SQLITE_CORRUPT
+    // after "Page 90: btreeInitPage() returns error code 11"): that is its
+    // verdict too, not a failure of the startup.
     if (!out.empty()) out += "; ";
-    out += q.text(0);
+    out += e.what();
   }
   return out;
 }

@@ -517,6 +517,8 @@ const std::map<std::string, std::uint64_t> kGolden = {
     {"scenes/ufo.json/0/ufo", 0xb0963631d4548156ull},
     {"scenes/ufo.json/0/wood", 0xc55c2bb963b7f377ull},
     {"scenes/wave.json/0/matte", 0x6ff95bf35d5232faull},
+    {"scenes/wave-anim.json/0/matte", 0x6ff95bf35d5232faull},
+    {"scenes/wave-anim.json/0/wave_anim", 0x890ba4a338645ad9ull},
     {"scenes/wave.json/0/wave", 0x738d22d20f347813ull},
 };
 

@@ -267,6 +267,29 @@ def case_dashboard():
                       lambda: page.data("jobState") == "cancelled")
             check(c.job(jid)["state"] == "cancelled", "the API does not say cancelled")
             check(page.data("lastAction") == "cancel:ok", "cancel: " + page.data("lastAction"))
+            # A frame sequence: the frame picker lists its frames, and each frame's
+            # preview and tile map are that frame's.
+            anim = json.load(open(os.path.join(fe.ARGS.source, "scenes", "wave-anim.json")))
+            anim["camera"]["width"] = anim["camera"]["height"] = 32
+            anim["render"]["tile"] = 16
+            anim["frames"]["end"] = 3
+            for sh in anim["shaders"].values():
+                sh["path"] = os.path.join(fe.ARGS.source, "scenes", sh["path"])
+            anim_path = os.path.join(c.dir, "anim.json")
+            with open(anim_path, "w") as fh:
+                json.dump(anim, fh)
+            fid = c.submit(anim_path)
+            c.wait_state(fid)
+            page.js("location.hash = '#/job/%s'; true" % fid)
+            page.wait("the sequence's page", lambda: page.data("jobId") == fid and
+                      page.js("document.getElementById('frame').options.length") == 3)
+            page.js("var s = document.getElementById('frame'); s.value = '3'; "
+                    "s.dispatchEvent(new Event('change')); true")
+            page.wait("frame 3's preview", lambda: "frame 3" in page.js(
+                "document.getElementById('preview-caption').textContent") and
+                page.data("previewTiles") == "4")
+            check(page.js("document.querySelectorAll('#tilemap .tile').length") == 4,
+                  "the tile map of frame 3 does not have its 4 tiles")
             # A token that stops working (a new one deployed) brings the box back.
             page.js("sessionStorage.setItem('relief.client_token', 'stale'); location.reload(); "
                     "true")

@@ -87,12 +87,16 @@ def _varint(data, i):
             return v, i
 
 
+# relief.proto's PROTOCOL_VERSION (2 since frame sequences: TileTask.frame).
+PROTOCOL_VERSION = 2
+
+
 class HandWorker:
     """A worker played by hand over the worker routes."""
 
     def __init__(self, c, name="hand"):
         self.c = c
-        body = pb_field(1, 1) + pb_field(2, name) + pb_field(3, 1)
+        body = pb_field(1, PROTOCOL_VERSION) + pb_field(2, name) + pb_field(3, 1)
         st, _, reply = self.post("/v1/workers/register", body)
         check(st == 200, "register: HTTP %d %s" % (st, reply[:200]))
         self.id = pb_parse(reply)[1][0].decode()
