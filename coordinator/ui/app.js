@@ -18,6 +18,8 @@ let preview = { key: "", url: "" };
 // The job page's tile list, fetched again every max(1 s, 10 x its last
 // fetch time): a job of 10^5 tiles must not keep the coordinator busy.
 let tileCache = { key: "", at: 0, every: POLL_MS, tiles: [] };
+// Worker ids to their names, for the tile map's titles (refreshed with the tiles).
+let workerNames = {};
 
 class Unauthorized extends Error {}
 
@@ -164,8 +166,9 @@ function renderTileMap(job, tiles, frame) {
   map.replaceChildren();
   for (const t of tiles) {
     let title = "tile " + t.index + (frame !== null ? " frame " + t.frame : "") + ": " + t.state;
-    if (t.state === "leased" && t.leased_to) title += " on " + t.leased_to;
-    if (t.state === "done") title += " by " + t.done_by + (t.time_s !== undefined ?
+    const who = (id) => (workerNames[id] ? workerNames[id] + " (" + id + ")" : id);
+    if (t.state === "leased" && t.leased_to) title += " on " + who(t.leased_to);
+    if (t.state === "done") title += " by " + who(t.done_by) + (t.time_s !== undefined ?
       ", " + t.time_s.toFixed(3) + " s, " + (t.range_evals || 0) + " range evaluations" : "");
     if (t.last_error) title += "; last failure: " + t.last_error;
     const d = el("div", { class: "tile " + t.state, title, data: { tile: t.index } });
@@ -217,6 +220,12 @@ async function jobTiles(job, frame) {
     (frame === null ? "" : "?frame=" + frame));
   const took = performance.now() - now;
   tileCache = { key, at: performance.now(), every: Math.max(POLL_MS, 10 * took), tiles };
+  try {
+    const { workers } = await apiJson("GET", "/v1/workers");
+    workerNames = Object.fromEntries(workers.map((w) => [w.id, w.name]));
+  } catch (e) {
+    if (e instanceof Unauthorized) throw e;
+  }
   return tiles;
 }
 

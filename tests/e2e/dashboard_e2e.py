@@ -244,6 +244,9 @@ def case_dashboard():
                   "the preview image is not the job's 512 x 512 image")
             tiles = page.js("document.querySelectorAll('#tilemap .tile').length")
             check(tiles == 256, "the tile map has %s tiles, not 256" % tiles)
+            # A done tile's title names the worker that rendered it.
+            page.wait("a done tile titled with its worker", lambda: "by dash-worker" in (page.js(
+                "(document.querySelector('#tilemap .tile.done') || {}).title || ''")))
             print("  preview grew from %d to %s tiles" % (first, page.data("previewTiles")))
             if shots:
                 page.wait("more tiles", lambda: int(page.data("previewTiles") or 0) >= 140)
