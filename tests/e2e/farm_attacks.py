@@ -349,6 +349,21 @@ def case_full_disk():
         jid = c.submit(scene)
         c.start_worker()
         wait_for("2 tiles done", lambda: c.job(jid)["tiles_done"] >= 2)
+
+        # The worker is killed holding a live lease, so that recovery has a
+        # stale lease to expire (a write): frozen first, and let go again
+        # while it is between two tiles (its sky tiles take 3 ms, so a kill
+        # right after "2 tiles done" could land between an upload and the
+        # next lease, and then recovery wrote nothing).
+        def frozen_with_a_lease():
+            for w in c.workers:
+                w.send_signal(signal.SIGSTOP)
+            if c.job(jid)["tiles_running"] >= 1:
+                return True
+            for w in c.workers:
+                w.send_signal(signal.SIGCONT)
+            return False
+        wait_for("the worker frozen holding a lease", frozen_with_a_lease)
         for w in c.workers:
             w.kill()
             w.wait()
