@@ -87,12 +87,16 @@ def _varint(data, i):
             return v, i
 
 
+# relief.proto's PROTOCOL_VERSION (2 since frame sequences: TileTask.frame).
+PROTOCOL_VERSION = 2
+
+
 class HandWorker:
     """A worker played by hand over the worker routes."""
 
     def __init__(self, c, name="hand"):
         self.c = c
-        body = pb_field(1, 1) + pb_field(2, name) + pb_field(3, 1)
+        body = pb_field(1, PROTOCOL_VERSION) + pb_field(2, name) + pb_field(3, 1)
         st, _, reply = self.post("/v1/workers/register", body)
         check(st == 200, "register: HTTP %d %s" % (st, reply[:200]))
         self.id = pb_parse(reply)[1][0].decode()
@@ -345,6 +349,21 @@ def case_full_disk():
         jid = c.submit(scene)
         c.start_worker()
         wait_for("2 tiles done", lambda: c.job(jid)["tiles_done"] >= 2)
+
+        # The worker is killed holding a live lease, so that recovery has a
+        # stale lease to expire (a write): frozen first, and let go again
+        # while it is between two tiles (its sky tiles take 3 ms, so a kill
+        # right after "2 tiles done" could land between an upload and the
+        # next lease, and then recovery wrote nothing).
+        def frozen_with_a_lease():
+            for w in c.workers:
+                w.send_signal(signal.SIGSTOP)
+            if c.job(jid)["tiles_running"] >= 1:
+                return True
+            for w in c.workers:
+                w.send_signal(signal.SIGCONT)
+            return False
+        wait_for("the worker frozen holding a lease", frozen_with_a_lease)
         for w in c.workers:
             w.kill()
             w.wait()
