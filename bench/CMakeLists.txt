@@ -1,4 +1,12 @@
 # Benchmarks (not tests). Each writes its table under docs/results/.
+
+# The terrain scene's textures (scenes/terrain.json): the e2e tests build
+# them too, so this tool is built with the tests as well.
+if(RELIEF_BUILD_TESTS OR RELIEF_BUILD_BENCH)
+  add_executable(terrain_gen terrain_gen.cpp)
+  target_link_libraries(terrain_gen PRIVATE OpenImageIO::OpenImageIO relief::warnings)
+endif()
+
 if(NOT RELIEF_BUILD_BENCH)
   return()
 endif()

@@ -50,6 +50,19 @@ def load_scene(path):
     for sh in s.get("shaders", {}).values():
         if "path" in sh:
             sh["path"] = os.path.normpath(os.path.join(base, sh["path"]))
+    # Texture names (string parameters naming a file beside the scene, and
+    # the "textures" entries) made absolute the same way.
+    def absolute(name):
+        p = os.path.join(base, name)
+        return os.path.normpath(p) if name and not os.path.isabs(name) and os.path.exists(p) else name
+    for o in s.get("objects", []):
+        for slot in ("displacement", "surface"):
+            params = o.get(slot, {}).get("params", {})
+            for k, v in params.items():
+                if isinstance(v, str):
+                    params[k] = absolute(v)
+    if "textures" in s:
+        s["textures"] = {absolute(k): v for k, v in s["textures"].items()}
     return s
 
 
@@ -182,7 +195,7 @@ def error_vs_time(runner, cfg, out):
             "normal_mean_deg", "normal_max_deg", "rmse", "psnr_db", "hit_miss_differ",
             "nonfinite_rgba", "err_max_px", "err_mean_px", "err_checked", "err_violations",
             "err_max_ratio"]
-    with open(os.path.join(RESULTS, "error-vs-time.csv"), "w", newline="") as f:
+    with open(os.path.join(RESULTS, cfg.get("csv", "error-vs-time.csv")), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
         for r in rows:
@@ -201,7 +214,7 @@ def error_vs_time(runner, cfg, out):
                "differs from the reference (missed or invented silhouettes); normal error in "
                "degrees; colour by OpenImageIO's compare. A tessellation whose peak memory, "
                f"extrapolated as N^2 from the previous N, would pass {cfg['mem_limit'] / 2**30:.0f} "
-               "GiB is skipped (`--mem-limit-gib`). Raw: `docs/results/error-vs-time.csv`.\n")
+               f"GiB is skipped (`--mem-limit-gib`). Raw: `docs/results/{cfg.get('csv', 'error-vs-time.csv')}`.\n")
     out.append("Cross-check of the reference against the finest tessellation:\n")
     out.append("| scene | N | depth mean px | p99 | hit/miss | normal mean deg | PSNR dB |")
     out.append("|---|---|---|---|---|---|---|")
@@ -712,11 +725,14 @@ def main():
     ap.add_argument("--size", type=int, help="image width and height (quick: 128, full: 256)")
     ap.add_argument("--mem-limit-gib", type=float, default=8.0,
                     help="skip a tessellation whose predicted peak memory passes this")
-    ap.add_argument("--section", choices=["all", "summary"], default="all",
+    ap.add_argument("--section", choices=["all", "summary", "errors"], default="all",
                     help="summary: only section 5's side-by-side part "
                          "(docs/results/error-vs-time-summary.md)")
     ap.add_argument("--summary-size", type=int,
                     help="section 5's side-by-side size (quick: 128, full: 512)")
+    ap.add_argument("--scenes",
+                    help="comma-separated scenes for --section errors (e.g. terrain): section 1 "
+                         "alone, written to docs/results/error-vs-time-SCENES.md and .csv")
     a = ap.parse_args()
     if a.quick:
         # Affine16 is 3-10x slower than the reduced form: fewer tolerances
@@ -758,6 +774,14 @@ def main():
         out[0] = "# Direct against the matching tessellation (the report's section 5)\n"
         summary(runner, cfg, out)
         target = "error-vs-time-summary.md"
+    elif a.section == "errors":
+        names = (a.scenes or "terrain").split(",")
+        cfg["scenes"] = names
+        tag = "-".join(names)
+        cfg["csv"] = f"error-vs-time-{tag}.csv"
+        out[0] = f"# Error against run time: {', '.join(names)} (the report's section 1)\n"
+        error_vs_time(runner, cfg, out)
+        target = f"error-vs-time-{tag}.md"
     else:
         rows = error_vs_time(runner, cfg, out)
         stress(runner, cfg, out)

@@ -8,6 +8,8 @@
 #     --quick: 128x128, fewer settings (< 10 min); its summary at 128x128
 #     --section summary: section 5's side-by-side summary alone, written to
 #       docs/results/error-vs-time-summary.md (with --quick: at 128x128)
+#     --section errors --scenes terrain: section 1 alone for those scenes,
+#       written to docs/results/error-vs-time-terrain.md and .csv
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -15,7 +17,9 @@ if [ ! -f build/build.ninja ]; then
   deploy/install-deps.sh
   cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 fi
-cmake --build build --target relief exr_compare dce_bench >/dev/null
+cmake --build build --target relief exr_compare dce_bench terrain_gen >/dev/null
+# The terrain scene's textures (scenes/textures/, not committed: 8 MiB).
+[ -f scenes/textures/terrain_height.tif ] || build/bin/terrain_gen scenes/textures >/dev/null
 # Plots need matplotlib (bench only; the tests do not).
 # A machine without the index would wait on pip for long: it gets a minute.
 python3 -c "import matplotlib" 2>/dev/null || timeout 60 python3 -m pip install -q matplotlib ||

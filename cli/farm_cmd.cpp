@@ -8,14 +8,17 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <ostream>
+#include <set>
 #include <sstream>
 #include <thread>
 
 #include "http/client.h"
 #include "proto/job.h"
+#include "proto/scene_shaders.h"
 
 namespace relief::cli {
 namespace {
@@ -219,6 +222,69 @@ std::optional<std::string> job_body(const SubmitOptions& o, std::ostream& err) {
   return doc.dump();
 }
 
+// The texture files the scene's shaders name: each shader compiled as the
+// coordinator will compile it, with a resolver that only records the names.
+std::set<std::string> referenced_textures(const std::string& job_json) {
+  std::vector<scene::Error> errors;
+  auto s = scene::parse_scene(job_json, "", errors);
+  std::set<std::string> names;
+  if (!s) return names;  // the coordinator reports what is wrong
+  s->texture_resolver = [&names](const std::string& name, texture::Slot&, std::string&) {
+    names.insert(name);
+    return true;
+  };
+  scene::check_shaders(*s);
+  return names;
+}
+
+// Uploads every texture a shader names (PUT /v1/blobs/{sha256}, once per
+// content) and lists it under "textures" as {"blob", "bytes"} beside its
+// options; entries no shader reads are dropped, so that nothing else ships.
+// False (reported) when a file cannot be read or an upload fails.
+bool upload_textures(const http::Client& c, const SubmitOptions& o, json& doc, std::ostream& err) {
+  std::set<std::string> names = referenced_textures(doc.dump());
+  json old =
+      doc.contains("textures") && doc["textures"].is_object() ? doc["textures"] : json::object();
+  json textures = json::object();
+  std::error_code ec;
+  auto dir = std::filesystem::absolute(o.scene, ec).parent_path();
+  std::set<std::string> sent;
+  for (const std::string& name : names) {
+    std::filesystem::path p(name);
+    if (p.is_relative()) p = dir / p;
+    std::ifstream in(p, std::ios::binary);
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    if (!in) {
+      err << o.scene << ": textures." << name << ": cannot read '" << p.string() << "'\n";
+      return false;
+    }
+    const std::string bytes = ss.str();
+    const std::string sha = job::sha256_hex(bytes);
+    if (sent.insert(sha).second) {
+      http::Request r = c.request("PUT", "/v1/blobs/" + sha);
+      r.body = bytes;
+      r.content_type = "application/octet-stream";
+      r.timeout_ms = kSubmitTimeoutMs * 10;
+      http::Response res = http::perform(r);
+      if (!res.ok()) {
+        fail(err, res, "uploading texture " + name);
+        return false;
+      }
+    }
+    json entry = old.contains(name) && old[name].is_object() ? old[name] : json::object();
+    entry["blob"] = sha;
+    entry["bytes"] = bytes.size();
+    textures[name] = entry;
+  }
+  if (textures.empty()) {
+    doc.erase("textures");
+  } else {
+    doc["textures"] = textures;
+  }
+  return true;
+}
+
 // Submits the job; its id, or nullopt (reported).
 std::optional<std::string> post_job(const http::Client& c, const std::string& body,
                                     const std::string& scene_path, std::ostream& err) {
@@ -300,6 +366,9 @@ int submit_command(const FarmOptions& f0, const SubmitOptions& o, std::ostream& 
   std::optional<std::string> body = job_body(o, err);
   if (!body) return 1;
   auto c = client(f);
+  json doc = json::parse(*body);
+  if (!upload_textures(c, o, doc, err)) return 1;
+  body = doc.dump();
   std::optional<std::string> id = post_job(c, *body, o.scene, err);
   if (!id) return 1;
   out << *id << std::endl;

@@ -19,6 +19,7 @@
 #include "image/image.h"
 #include "proto/scene.h"
 #include "worker/render.h"
+#include "worker/texture.h"
 
 namespace relief::cli {
 namespace {
@@ -206,6 +207,7 @@ int render_command(const RenderToolOptions& o, std::ostream& out, std::ostream& 
     for (const auto& e : errors) err << o.scene << ": " << e.to_string() << "\n";
     return kExitFailure;
   }
+  s->texture_resolver = render::file_texture_resolver(*s);
   RenderRequest req;
   if (!apply_flags(o, *s, req, err)) return kExitUsage;
   ProgressBar bar;

@@ -9,7 +9,8 @@ find_package(PkgConfig REQUIRED)
 # the CPPHTTPLIB_*_SUPPORT macros it was built with (without them: crashes).
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
-add_library(relief_coordinator db.cpp store.cpp coordinator.cpp http_front.cpp server.cpp process.cpp)
+add_library(relief_coordinator db.cpp store.cpp coordinator.cpp http_front.cpp server.cpp process.cpp
+            blob_store.cpp)
 add_library(relief::coordinator ALIAS relief_coordinator)
 target_include_directories(relief_coordinator PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(relief_coordinator PUBLIC relief::proto relief::image

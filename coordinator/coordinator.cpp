@@ -19,6 +19,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "coordinator/blob_store.h"
 #include "coordinator/store.h"
 #include "proto/job.h"
 #include "proto/scene_shaders.h"
@@ -204,6 +205,44 @@ void check_scene_shaders(const scene::Scene& sc) {
     err.path = e.path;
     throw err;
   }
+}
+
+/// The job's textures (docs/http-api.md, "Blobs"): every texture a shader
+/// names must be listed under "textures" with its blob, and every blob
+/// listed must be in the store with its size. Returns the blobs' hashes.
+std::vector<std::string> check_scene_textures(scene::Scene& sc, BlobStore* blobs) {
+  std::vector<std::string> shas;
+  for (const auto& [name, ref] : sc.textures) {
+    if (ref.blob.empty()) continue;
+    auto info = blobs ? blobs->info(ref.blob) : std::nullopt;
+    if (!info || info->bytes != ref.bytes) {
+      ApiError err(400, "missing_blob",
+                   "texture '" + name + "': blob " + ref.blob + " (" + std::to_string(ref.bytes) +
+                       " bytes) is not on the coordinator; upload it first with PUT /v1/blobs/" +
+                       ref.blob + " (relief submit does)");
+      err.path = "textures." + name;
+      throw err;
+    }
+    shas.push_back(ref.blob);
+  }
+  auto missing = std::make_shared<std::set<std::string>>();
+  sc.texture_resolver = [missing, &sc](const std::string& name, texture::Slot&, std::string&) {
+    auto it = sc.textures.find(name);
+    if (it == sc.textures.end() || it->second.blob.empty()) missing->insert(name);
+    return true;  // no texels: the check's lookups read 0
+  };
+  check_scene_shaders(sc);
+  if (!missing->empty()) {
+    ApiError err(400, "missing_texture",
+                 "texture '" + *missing->begin() +
+                     "' is named by a shader but not shipped with the job: list it under "
+                     "\"textures\" with its blob (relief submit uploads every texture a shader "
+                     "names)");
+    err.path = "textures." + *missing->begin();
+    throw err;
+  }
+  sc.texture_resolver = nullptr;
+  return shas;
 }
 
 /// Refuses a job of more samples (width x height x spp) than the limit.
@@ -647,7 +686,7 @@ wire::JobStatus Coordinator::submit(const std::string& body, const Submitter& wh
   if (!canonical) throw scene_error(errors);
   auto sc = scene::parse_scene(*canonical, "", errors, opt_.limits);
   if (!sc) throw scene_error(errors);
-  check_scene_shaders(*sc);
+  const std::vector<std::string> blobs = check_scene_textures(*sc, opt_.blobs.get());
   check_job_size(*sc, opt_.max_job_samples);
   const std::vector<job::TileRect> grid = job_tiles(*sc, opt_.max_tiles_per_job);
   wire::JobSpec spec;
@@ -672,6 +711,7 @@ wire::JobStatus Coordinator::submit(const std::string& body, const Submitter& wh
   impl_->store.insert_job(job);
   impl_->store.insert_tiles(job.id, grid);
   t.commit();
+  if (opt_.blobs && !blobs.empty()) opt_.blobs->add_refs(job.id, blobs);
   spdlog::info("job {} '{}' queued: {}x{}, {} tiles of {}, priority {}, spec {} bytes", job.id,
                job.name, job.width, job.height, grid.size(), job.tile, job.priority,
                spec.ByteSizeLong());
@@ -1000,6 +1040,13 @@ int Coordinator::purge_finished_jobs() {
   if (!m.read_only.empty()) return 0;
   const auto before = m.now() - static_cast<std::int64_t>(opt_.retain_days * kMsPerDay);
   const std::vector<std::string> old = m.store.jobs_finished_before(before);
+  if (opt_.blobs) {
+    // Blobs go with the last job that names them, once as old as the jobs.
+    std::set<std::string> live;
+    for (const std::string& id : m.store.job_ids())
+      if (std::find(old.begin(), old.end(), id) == old.end()) live.insert(id);
+    opt_.blobs->purge(live, before);
+  }
   if (old.empty()) return 0;
   Txn t = m.store.transaction();
   for (const std::string& id : old) m.store.delete_job(id);

@@ -24,6 +24,8 @@
 
 namespace relief::coordinator {
 
+class BlobStore;
+
 /// An error with its HTTP status and the fields of the JSON error body.
 struct ApiError : std::runtime_error {
   ApiError(int status_, std::string code_, const std::string& message)
@@ -59,6 +61,9 @@ struct Options {
   /// limit beyond the disk's.
   std::int64_t max_db_bytes = 0;
   scene::Limits limits;
+  /// The blob store jobs' textures live in (blob_store.h); nullptr: a job
+  /// that names a blob is refused.
+  std::shared_ptr<BlobStore> blobs;
   /// Milliseconds since the Unix epoch; tests substitute a clock they advance.
   std::function<std::int64_t()> clock;
 };

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "coordinator/blob_store.h"
 #include "coordinator/coordinator.h"
 #include "coordinator/process.h"
 #include "coordinator/server.h"
@@ -38,6 +39,7 @@ struct Flags {
   std::string worker_token, operator_token;
   bool insecure = false;
   Options opt;
+  BlobLimits blob;
   ServerOptions sopt;
 };
 
@@ -125,6 +127,14 @@ void add_flags(CLI::App& app, Flags& f) {
                  "the store's size cap; past it writes fail as on a full disk (0: none)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--max-blob-bytes", f.blob.max_blob_bytes,
+                 "one blob (PUT /v1/blobs/...) at most this many bytes")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--max-blob-store-bytes", f.blob.max_total_bytes,
+                 "all blobs together at most this many bytes; beyond, uploads get 507")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--log-level", f.level, "log level")
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
@@ -155,6 +165,7 @@ int main(int argc, char** argv) {
   }
   f.opt.data_dir = f.data;
   try {
+    f.opt.blobs = std::make_shared<BlobStore>(f.data, f.blob, f.opt.clock);
     serve_until_signal(f.opt, f.sopt);
   } catch (const std::exception& e) {
     std::cerr << "relief-coordinator: " << e.what() << "\n";

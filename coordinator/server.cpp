@@ -24,6 +24,7 @@
 #include <thread>
 #include <vector>
 
+#include "coordinator/blob_store.h"
 #include "proto/job.h"
 
 namespace relief::coordinator {
@@ -319,6 +320,8 @@ struct Server::Impl {
         {"GET", "/v1/jobs/" + id, Auth::kClient, &Impl::get_job, 0},
         {"DELETE", "/v1/jobs/" + id, Auth::kClient, &Impl::cancel_job, small},
         {"GET", "/v1/jobs/" + id + "/image\\.(exr|png)", Auth::kClient, &Impl::job_image, 0},
+        {"PUT", "/v1/blobs/([^/]{1,128})", Auth::kClient, &Impl::put_blob, blob_limit()},
+        {"GET", "/v1/blobs/([^/]{1,128})", Auth::kWorker, &Impl::get_blob, 0},
         // ----- worker routes
         {"POST", "/v1/workers/register", Auth::kWorker, &Impl::register_worker, small},
         {"POST", "/v1/workers/" + id + "/deregister", Auth::kWorker, &Impl::deregister_worker,
@@ -333,6 +336,28 @@ struct Server::Impl {
     };
     for (const auto& r : table)
       routes.push_back({r.method, std::regex(r.pattern), r.auth, r.handle, r.body_limit});
+  }
+
+  // ----- blobs (blob_store.h; docs/http-api.md, "Blobs")
+
+  std::size_t blob_limit() const {
+    return c.options().blobs ? static_cast<std::size_t>(c.options().blobs->limits().max_blob_bytes)
+                             : 0;
+  }
+  BlobStore& blob_store() const {
+    if (!c.options().blobs) throw ApiError(404, "not_found", "this coordinator keeps no blobs");
+    return *c.options().blobs;
+  }
+  void put_blob(Request, Response res, Match m, Body body, const Caller&) {
+    if (!c.read_only_reason().empty()) {
+      throw ApiError(503, "read_only", "the store takes no writes: " + c.read_only_reason());
+    }
+    const bool created = blob_store().put(m[1], body);
+    res.status = created ? 201 : 200;
+    res.set_content(dump(json{{"blob", std::string(m[1])}, {"bytes", body.size()}}), kJson);
+  }
+  void get_blob(Request, Response res, Match m, Body, const Caller&) {
+    res.set_content(blob_store().get(m[1]), "application/octet-stream");
   }
 
   // ----- public routes
@@ -759,7 +784,7 @@ struct Server::Impl {
     });
     // The largest body any route takes; each route's own limit is applied
     // by screen() and with_body().
-    http.set_payload_max_length(std::max(opt.max_body_bytes, result_limit));
+    http.set_payload_max_length(std::max({opt.max_body_bytes, result_limit, blob_limit()}));
   }
 };
 

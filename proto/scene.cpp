@@ -322,6 +322,43 @@ void read_shaders(Reader& top, const std::string& base_dir, Scene& s, const Limi
   }
 }
 
+// ---- textures ----
+
+void read_textures(Reader& top, Scene& s) {
+  const json* tx = top.get("textures");
+  if (!tx) return;
+  if (!tx->is_object()) return top.error("textures", "must be an object");
+  if (static_cast<int>(tx->size()) > kMaxTextures) {
+    return top.error("textures", "more than " + std::to_string(kMaxTextures) + " textures");
+  }
+  for (auto it = tx->begin(); it != tx->end(); ++it) {
+    const std::string path = "textures." + it.key();
+    if (it.key().empty() || it.key().size() > kMaxTextureName) {
+      top.error_at(
+          path, "a texture name must have 1 to " + std::to_string(kMaxTextureName) + " characters");
+      continue;
+    }
+    Reader r(*it, path, top.errors());
+    TextureRef t;
+    r.string("wrap", t.wrap, {"periodic", "black", "clamp"});
+    r.string("blob", t.blob);
+    if (!t.blob.empty() && (t.blob.size() != 64 ||
+                            t.blob.find_first_not_of("0123456789abcdef") != std::string::npos)) {
+      r.error("blob", "must be a SHA-256 in lower-case hex (64 characters)");
+      t.blob.clear();
+    }
+    if (const json* b = r.get("bytes")) {
+      if (!b->is_number_unsigned()) {
+        r.error("bytes", "must be an integer >= 0");
+      } else {
+        t.bytes = b->get<std::uint64_t>();
+      }
+    }
+    if (r.has("bytes") != r.has("blob")) r.error("", "\"blob\" and \"bytes\" go together");
+    s.textures[it.key()] = t;
+  }
+}
+
 // ---- lights ----
 
 Light read_light(const json& j, const std::string& path, std::vector<Error>& errors) {
@@ -510,6 +547,8 @@ void read_sections(const json& j, const std::string& base_dir, Scene& s, std::ve
   if (const json* c = top.get("camera")) read_camera(*c, s.camera, errors, lim);
   if (const json* r = top.get("render")) read_render(*r, s.render, errors, lim);
   read_shaders(top, base_dir, s, lim);
+  read_textures(top, s);
+  s.base_dir = base_dir;
   read_lights(top, s, lim);
   read_objects(top, s, lim);
   read_outputs(top, s);

@@ -6,11 +6,14 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "shaders/range/texture_bounds.h"
 #include "shaders/range/transform.h"
 #include "shaders/range/vec3.h"
 
@@ -108,6 +111,19 @@ struct Object {
   ShaderRef displacement, surface;
 };
 
+/// An entry of "textures" (docs/scene-format.md): the options of a texture
+/// file a shader names, and on a farm job the blob that holds its bytes.
+struct TextureRef {
+  std::string blob;         ///< SHA-256 hex of the file; empty: a local file
+  std::uint64_t bytes = 0;  ///< the blob's size
+  std::string wrap;         ///< default wrap mode: "" (periodic), periodic, black, clamp
+};
+
+/// Binds a texture() file name while a shader compiles (see
+/// shading::CompileOptions::textures).
+using TextureResolver =
+    std::function<bool(const std::string& name, texture::Slot& slot, std::string& error)>;
+
 struct Scene {
   Camera camera;
   RenderSettings render;
@@ -115,7 +131,18 @@ struct Scene {
   std::vector<Light> lights;
   std::vector<Object> objects;
   std::vector<std::string> outputs{"rgba", "z", "n", "cost"};
+  /// "textures", by the file name the shaders use.
+  std::map<std::string, TextureRef> textures;
+  /// The folder texture names resolve against: the scene file's (empty for
+  /// a farm job, whose textures come as blobs).
+  std::string base_dir;
+  /// Set by whoever renders (worker/texture.h); unset, lookups read 0.
+  TextureResolver texture_resolver;
 };
+
+/// Largest texture entries a scene may list, and the longest name.
+constexpr int kMaxTextures = 256;
+constexpr std::size_t kMaxTextureName = 1024;
 
 struct Error {
   std::string path;     ///< JSON path, e.g. "objects[2].shape.radius"

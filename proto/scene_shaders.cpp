@@ -237,6 +237,7 @@ shading::CompiledShader compile_ref(const Scene& s, const ShaderRef& ref, const 
   for (const auto& [k, v] : ref.params) co.params[k] = shading::ParamValue{v.v, v.text};
   co.to_space["object"] = to_object;
   co.to_space["shader"] = to_object;
+  co.textures = s.texture_resolver;
   std::string file = "builtin.sl", source = fallback;
   if (!ref.shader.empty()) {
     auto it = s.shaders.find(ref.shader);

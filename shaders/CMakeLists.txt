@@ -37,12 +37,14 @@ add_library(relief_shaders
   range/linear_approx.cpp
   range/noise_core.cpp
   range/transform.cpp
+  range/texture_bounds.cpp
   tape/tape.cpp
   tape/eval.cpp
   compile/compile.cpp
   compile/lower_builtins.cpp
   compile/lower_lighting.cpp
   compile/lower_noise.cpp
+  compile/lower_texture.cpp
   ${RELIEF_LANG_SOURCES}
   ${RELIEF_STOCK_CPP}
 )
@@ -59,6 +61,8 @@ if(RELIEF_BUILD_TESTS)
   relief_add_test(range_alloc_test SOURCES range/alloc_test.cpp LIBS relief::shaders
     LABELS range)
   relief_add_test(tape_test SOURCES tape/tape_test.cpp LIBS relief::shaders LABELS tape)
+  relief_add_test(texture_test SOURCES range/texture_bounds_test.cpp compile/lower_texture_test.cpp
+    LIBS relief::shaders relief::render LABELS range)
   relief_add_test(noise_core_test SOURCES range/noise_core_test.cpp LIBS relief::shaders
     LABELS range)
   relief_add_test(compile_test SOURCES compile/compile_test.cpp compile/tape_golden_test.cpp
@@ -87,8 +91,9 @@ if(RELIEF_FUZZ)
   target_link_libraries(lang_fuzz PRIVATE relief::warnings)
   # The whole compiler and evaluator, with a soundness oracle.
   add_executable(compile_fuzz compile/compile_fuzz.cpp range/interval.cpp range/linear_approx.cpp
-                 range/noise_core.cpp range/transform.cpp tape/tape.cpp tape/eval.cpp compile/compile.cpp
-                 compile/lower_builtins.cpp compile/lower_lighting.cpp compile/lower_noise.cpp
+                 range/noise_core.cpp range/transform.cpp range/texture_bounds.cpp tape/tape.cpp tape/eval.cpp
+                 compile/compile.cpp compile/lower_builtins.cpp compile/lower_lighting.cpp
+                 compile/lower_noise.cpp compile/lower_texture.cpp
                  ${RELIEF_LANG_SOURCES} ${RELIEF_STOCK_CPP})
   target_include_directories(compile_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
   target_compile_options(compile_fuzz PRIVATE ${RELIEF_FUZZ_FLAGS})

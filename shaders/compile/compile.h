@@ -9,6 +9,7 @@
 #pragma once
 
 #include <array>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -18,6 +19,7 @@
 #include "shaders/lang/globals.h"
 #include "shaders/lang/source.h"
 #include "shaders/lang/types.h"
+#include "shaders/range/texture_bounds.h"
 #include "shaders/range/transform.h"
 #include "shaders/tape/tape.h"
 
@@ -47,6 +49,11 @@ struct CompileOptions {
   /// lowers to N itself, 9 instructions less, and under ranges no
   /// widening by a second normalization.
   bool unit_normal = false;
+  /// Binds a texture() file name: sets slot.map (and the scene's default
+  /// options for it) or returns false with `error` (a missing or unreadable
+  /// file). Unset: lookups compile without maps and read 0, which is what
+  /// checks that evaluate no texels (shader check, job validation) want.
+  std::function<bool(const std::string& name, texture::Slot& slot, std::string& error)> textures;
 };
 
 struct CompiledShader {

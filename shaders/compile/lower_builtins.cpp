@@ -70,6 +70,7 @@ Lowerer::BuiltinLowering Lowerer::special_lowering(BuiltinId id) {
   };
   static const std::array kSpecial = {
       Special{BuiltinId::kLog, &Lowerer::log_call},
+      Special{BuiltinId::kTexture, &Lowerer::texture_call},
       Special{BuiltinId::kAtan, &Lowerer::atan_call},
       Special{BuiltinId::kMin, &Lowerer::min_max},
       Special{BuiltinId::kMax, &Lowerer::min_max},

@@ -310,6 +310,9 @@ class Lowerer {
   Value calculatenormal(const Expr& e, const std::vector<Value>& a);
   Value area(const Expr& e, const std::vector<Value>& a);
 
+  // ---- textures (lower_texture.cpp) ----
+  Value texture_call(const Expr& e, const std::vector<Value>& a);
+
   // ---- noise (lower_noise.cpp) ----
   Value noise_call(const Expr& e, const std::vector<Value>& a);
   std::uint32_t noise_periods(const Expr& e, const std::vector<Value>& a, std::size_t from);

@@ -113,6 +113,13 @@ const Entry kEntries[] = {
     {BuiltinId::kDiffuse, "diffuse", P | kSurfaceOnly, {"color(normal)"}},
     {BuiltinId::kSpecular, "specular", P | kSurfaceOnly, {"color(normal,vector,float)"}},
     {BuiltinId::kPhong, "phong", P | kSurfaceOnly, {"color(normal,vector,float)"}},
+    // s and t default to the globals; texture(name[channel], ...) arrives
+    // with its channel as a trailing "firstchannel" option (the parser).
+    {BuiltinId::kTexture,
+     "texture",
+     P,
+     {"float(string,[options...])", "float(string,float,float,[options...])",
+      "color(string,[options...])", "color(string,float,float,[options...])"}},
 };
 
 [[noreturn]] void bad(std::string_view sig) {
@@ -148,6 +155,10 @@ Type parse_type(std::string_view word, std::string_view sig, ParamClass& cls) {
   }
   if (word == "basis") {
     cls = ParamClass::kBasis;
+    return Type::kString;
+  }
+  if (word == "options") {
+    cls = ParamClass::kOptions;
     return Type::kString;
   }
   bad(sig);
@@ -228,6 +239,9 @@ constexpr std::array<std::string_view, 5> kSpaces = {"current", "object", "shade
                                                      "camera"};
 constexpr std::array<std::string_view, 3> kColorSpaces = {"rgb", "hsv", "hsl"};
 constexpr std::array<std::string_view, 2> kBases = {"catmull-rom", "linear"};
+constexpr std::array<std::string_view, 14> kTextureOptions = {
+    "blur", "sblur", "tblur", "width", "swidth",  "twidth",       "filter",
+    "fill", "wrap",  "swrap", "twrap", "samples", "firstchannel", "lerp"};
 
 }  // namespace
 
@@ -243,6 +257,8 @@ std::string BuiltinOverload::signature(std::string_view name) const {
       s += "string space";
     } else if (p.cls == ParamClass::kBasis) {
       s += "string basis";
+    } else if (p.cls == ParamClass::kOptions) {
+      s += "\"option\", value";
     } else {
       s += type_name(p.type);
     }
@@ -266,5 +282,9 @@ const Builtin* find_builtin(std::string_view name) {
 std::span<const std::string_view> coordinate_spaces() { return kSpaces; }
 std::span<const std::string_view> color_spaces() { return kColorSpaces; }
 std::span<const std::string_view> spline_bases() { return kBases; }
+std::span<const std::string_view> texture_options() { return kTextureOptions; }
+bool texture_option_is_string(std::string_view name) {
+  return name == "filter" || name == "wrap" || name == "swrap" || name == "twrap";
+}
 
 }  // namespace relief::lang

@@ -82,6 +82,8 @@ enum class BuiltinId : std::uint16_t {
   kDiffuse,
   kSpecular,
   kPhong,
+  // textures
+  kTexture,
   kCount,
 };
 
@@ -91,6 +93,9 @@ enum class ParamClass : std::uint8_t {
   kOutput,  ///< written by the call: the argument must be a writable variable
   kSpace,   ///< a string naming a coordinate space; literals are validated
   kBasis,   ///< a string naming a spline basis; literals are validated
+  /// texture()'s optional tail: "name", value pairs; the names are string
+  /// literals from texture_options(), each value of the type its name takes.
+  kOptions,
 };
 
 struct BuiltinParam {
@@ -136,5 +141,9 @@ std::span<const std::string_view> coordinate_spaces();
 std::span<const std::string_view> color_spaces();
 /// Bases accepted by spline().
 std::span<const std::string_view> spline_bases();
+/// Option names texture() accepts, and whether the option's value is a
+/// string ("filter", "wrap", ...) rather than a float.
+std::span<const std::string_view> texture_options();
+bool texture_option_is_string(std::string_view name);
 
 }  // namespace relief::lang

@@ -563,11 +563,24 @@ class Checker {
     int cost = 0;
     for (std::size_t i = 0; i < e.operands.size() && cost >= 0; ++i) {
       Type from = e.operands[i]->type, to = c.param_type(i);
+      if (c.param_class(i) == ParamClass::kOptions) {
+        cost = options_cost(c, e, i) ? cost : -1;
+        continue;
+      }
       int k = c.param_class(i) == ParamClass::kOutput ? (from == to ? 0 : -1)
                                                       : conversion_cost(from, to);
       cost = k < 0 ? -1 : cost + k;
     }
     return cost;
+  }
+
+  // texture()'s "name", value pairs: a string name, then a float or a
+  // string, never a name without its value.
+  static bool options_cost(const Candidate& c, const Expr& e, std::size_t i) {
+    std::size_t first = c.builtin->overloads[c.overload].params.size() - 1;
+    Type from = e.operands[i]->type;
+    if ((i - first) % 2 == 0) return from == Type::kString && i + 1 < e.operands.size();
+    return from == Type::kString || conversion_cost(from, Type::kFloat) >= 0;
   }
 
   // Lowest cost wins; among equals, the one returning the context's type,
@@ -650,6 +663,33 @@ class Checker {
       case ParamClass::kValue:
         coerce(arg, c.param_type(i), "argument " + std::to_string(i + 1) + " of " + quoted(e.text));
         break;
+      case ParamClass::kOptions:
+        check_option(e, c, i);
+        break;
+    }
+  }
+
+  // One argument of texture()'s option tail: names are literals texture()
+  // knows; a value has the type its name takes.
+  void check_option(Expr& e, const Candidate& c, std::size_t i) {
+    std::size_t first = c.builtin->overloads[c.overload].params.size() - 1;
+    ExprPtr& arg = e.operands[i];
+    if ((i - first) % 2 == 0) {
+      auto names = texture_options();
+      if (arg->kind != ExprKind::kString) {
+        error(start_loc(*arg), "a texture option name must be a string literal");
+      } else if (std::find(names.begin(), names.end(), arg->text) == names.end()) {
+        error(arg->loc,
+              "unknown texture option " + quoted(arg->text) + "; expected one of " + join(names));
+      }
+      return;
+    }
+    const Expr& name = *e.operands[i - 1];
+    if (name.kind != ExprKind::kString) return;
+    if (texture_option_is_string(name.text)) {
+      coerce(arg, Type::kString, "the texture option " + quoted(name.text));
+    } else {
+      coerce(arg, Type::kFloat, "the texture option " + quoted(name.text));
     }
   }
 

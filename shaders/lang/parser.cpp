@@ -418,12 +418,29 @@ class Parser {
           ExprPtr e = make(ExprKind::kCall, t.loc);
           e->text = std::string(t.text);
           advance();
+          ExprPtr channel;  // texture(name[channel], ...)
+          SourceLoc channel_loc;
           if (!at(Tok::kRParen)) {
             do {
-              e->operands.push_back(expression());
+              if (e->text == "texture" && e->operands.empty() &&
+                  (at(Tok::kString) || at(Tok::kIdentifier)) && peek().kind == Tok::kLBracket) {
+                e->operands.push_back(primary());
+                channel_loc = advance().loc;
+                channel = expression();
+                expect(Tok::kRBracket);
+              } else {
+                e->operands.push_back(expression());
+              }
             } while (accept(Tok::kComma));
           }
           expect(Tok::kRParen);
+          if (channel) {
+            // The channel travels as texture()'s "firstchannel" option.
+            ExprPtr name = make(ExprKind::kString, channel_loc);
+            name->text = "firstchannel";
+            e->operands.push_back(std::move(name));
+            e->operands.push_back(std::move(channel));
+          }
           return finish(std::move(e));
         }
         ExprPtr e = make(ExprKind::kVariable, t.loc);

@@ -229,6 +229,7 @@ class Verifier {
     if (n < o.min_args || (!o.variadic && n > o.params.size())) return fail("built-in arity");
     for (std::size_t i = 0; i < n; ++i) {
       const BuiltinParam& p = o.params[std::min(i, o.params.size() - 1)];
+      if (p.cls == ParamClass::kOptions) continue;  // the checker typed each pair
       same(e.operands[i]->type, p.type, "built-in argument");
       if (p.cls == ParamClass::kOutput && e.operands[i]->kind != ExprKind::kVariable) {
         fail("output argument is not a variable");

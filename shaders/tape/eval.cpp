@@ -2,6 +2,7 @@
 #include "shaders/tape/eval.h"
 
 #include "shaders/range/range.h"
+#include "shaders/range/texture_eval.h"
 #include "shaders/tape/compute.h"
 
 namespace relief::tape {
@@ -101,6 +102,14 @@ bool Evaluator<T>::run_region(std::size_t pc, std::size_t end) {
         if (pc == kStopped) [[unlikely]]
           return false;
         continue;
+      case Op::kTexture: {
+        static const texture::Slot kNone;  // a tape built without its slots reads 0
+        const texture::Slot& slot = in.imm < tape_.textures.size() ? tape_.textures[in.imm] : kNone;
+        ++ops_;
+        regs[in.dst] = texture::lookup<T>(slot, regs[in.a], regs[in.b]);
+        ++pc;
+        continue;
+      }
       default:
         break;
     }

@@ -64,11 +64,12 @@ namespace relief::tape {
   X(kSelect, 3) /* a ? b : c, both evaluated; undecided: the hull, discontinuous */   \
   X(kDu, 1)     /* derivatives: exact in Dual; unbounded under ranges; 0 in float */  \
   X(kDv, 1)                                                                           \
-  X(kIf, 1)    /* a = condition; imm = then length, b = else length, c = phis */      \
-  X(kPhi, 2)   /* after an if: dst = a (then) or b (else), or their hull */           \
-  X(kLoop, 1)  /* a = condition; imm = cond length, b = body length, c = carries */   \
-  X(kCarry, 1) /* after kLoop: dst = loop variable, a = its initial value */          \
-  X(kNext, 1)  /* after the body: dst = loop variable, a = its next value */
+  X(kIf, 1)      /* a = condition; imm = then length, b = else length, c = phis */    \
+  X(kPhi, 2)     /* after an if: dst = a (then) or b (else), or their hull */         \
+  X(kLoop, 1)    /* a = condition; imm = cond length, b = body length, c = carries */ \
+  X(kCarry, 1)   /* after kLoop: dst = loop variable, a = its initial value */        \
+  X(kNext, 1)    /* after the body: dst = loop variable, a = its next value */        \
+  X(kTexture, 2) /* texture(): a = s, b = t, imm = index into Tape::textures */
 
 enum class Op : std::uint8_t {
 #define RELIEF_OP_ENUM(name, arity) name,
@@ -83,7 +84,7 @@ inline constexpr int kOpCount = static_cast<int>(Op::kCount);
 int arity(Op op);
 std::string_view op_name(Op op);
 /// Control opcodes (kIf .. kNext) structure the tape; the rest compute.
-inline bool is_control(Op op) { return op >= Op::kIf; }
+inline bool is_control(Op op) { return op >= Op::kIf && op <= Op::kNext; }
 inline bool is_comparison(Op op) { return op >= Op::kLt && op <= Op::kNot; }
 
 }  // namespace relief::tape

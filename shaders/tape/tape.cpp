@@ -92,6 +92,7 @@ struct Builder::Impl {
   std::vector<Constant> constants;
   std::vector<std::string> inputs;
   std::vector<double> immediates;
+  std::vector<texture::Slot> textures;
   std::vector<Node> root;
   std::vector<std::vector<Node>*> region{&root};
   std::vector<Node*> open;  // open if/loop nodes
@@ -149,6 +150,11 @@ std::uint32_t Builder::immediate(double v) {
   return static_cast<std::uint32_t>(impl_->immediates.size() - 1);
 }
 
+std::uint32_t Builder::texture(texture::Slot slot) {
+  impl_->textures.push_back(std::move(slot));
+  return static_cast<std::uint32_t>(impl_->textures.size() - 1);
+}
+
 bool Builder::is_constant(Reg r) const { return impl_->constant_of(r) != nullptr; }
 double Builder::constant_value(Reg r) const {
   const Constant* c = impl_->constant_of(r);
@@ -161,7 +167,8 @@ Reg Builder::emit(Op op, Reg a, Reg b, Reg c, std::uint32_t imm) {
   const Constant* ca = n > 0 ? m.constant_of(a) : nullptr;
   const Constant* cb = n > 1 ? m.constant_of(b) : nullptr;
   const Constant* cc = n > 2 ? m.constant_of(c) : nullptr;
-  bool foldable = op != Op::kDu && op != Op::kDv && (n < 1 || ca) && (n < 2 || cb) && (n < 3 || cc);
+  bool foldable = op != Op::kDu && op != Op::kDv && op != Op::kTexture && (n < 1 || ca) &&
+                  (n < 2 || cb) && (n < 3 || cc);
   if (foldable) {
     const double* per = m.immediates.empty() ? nullptr : m.immediates.data() + imm;
     Constant zero;
@@ -546,6 +553,7 @@ Tape Builder::finish(const std::vector<std::string>& live_outputs) {
   int depth = 0, carries = 0;
   flatten(root, code, 0, 0, depth, carries);
   Tape t = renumber(code, m.kind, m.index, m.constants, m.inputs, m.immediates, outs);
+  t.textures = m.textures;
   t.max_loop_depth = depth;
   t.max_carries = carries;
   return t;

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "shaders/range/interval.h"
+#include "shaders/range/texture_bounds.h"
 #include "shaders/tape/opcode.h"
 
 namespace relief::tape {
@@ -48,6 +49,7 @@ struct Tape {
   std::vector<Constant> constants;
   std::vector<std::string> input_names;  ///< e.g. "P.x", "u"
   std::vector<double> immediates;        ///< pnoise periods
+  std::vector<texture::Slot> textures;   ///< kTexture lookups (imm indexes)
   std::vector<Instr> code;
   std::uint32_t num_regs = 0;
   /// Named outputs, e.g. "P" -> 3 registers.
@@ -80,6 +82,8 @@ class Builder {
   /// constant, and reuses an identical instruction visible from here.
   Reg emit(Op op, Reg a, Reg b = kNoReg, Reg c = kNoReg, std::uint32_t imm = 0);
   std::uint32_t immediate(double v);
+  /// A texture lookup's slot (the imm of its kTexture).
+  std::uint32_t texture(texture::Slot slot);
   bool is_constant(Reg r) const;
   double constant_value(Reg r) const;
 

@@ -4,7 +4,7 @@ find_package(PkgConfig REQUIRED)
 find_package(spdlog REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
-add_library(relief_worker_daemon worker.cpp health.cpp)
+add_library(relief_worker_daemon worker.cpp health.cpp blob_cache.cpp)
 add_library(relief::worker_daemon ALIAS relief_worker_daemon)
 target_include_directories(relief_worker_daemon PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(relief_worker_daemon PRIVATE RELIEF_VERSION="${PROJECT_VERSION}")

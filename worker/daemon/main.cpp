@@ -48,6 +48,15 @@ int main(int argc, char** argv) {
                  "wall-clock limit in seconds of one tile, the job's set-up included; past it "
                  "the tile fails (default 300, 0: none)")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--blob-cache-dir", o.blob_dir,
+                 "folder of the jobs' blobs (textures), kept across jobs (default: "
+                 "$TMPDIR/relief-worker-blobs-UID)");
+  app.add_option("--blob-cache-bytes", o.blob_cache_bytes,
+                 "the blob folder's budget; least recently used blobs go first (default 4 GiB)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--max-blob-bytes", o.max_blob_bytes,
+                 "the largest blob this worker fetches (default 1 GiB)")
+      ->check(CLI::PositiveNumber);
   bool verbose = false;
   app.add_flag("-v,--verbose", verbose, "debug logging");
   app.footer(

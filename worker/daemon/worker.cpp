@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <cstdlib>
 #include <list>
 #include <map>
 #include <mutex>
@@ -18,7 +19,9 @@
 #include "proto/job.h"
 #include "proto/relief.pb.h"
 #include "proto/scene.h"
+#include "worker/daemon/blob_cache.h"
 #include "worker/render.h"
+#include "worker/texture.h"
 
 namespace relief::worker_daemon {
 
@@ -216,6 +219,25 @@ struct Worker::Impl {
   std::mt19937 rng{std::random_device{}()};
   int backoff_ms = 0, idle_ms = 0;
   int corrupt_left = 0;
+  std::unique_ptr<BlobCache> blob_cache;  // made at the first job that names a blob
+
+  /// A blob's file, fetched once by hash (GET /v1/blobs/{sha256}).
+  std::string blob_path(const std::string& sha) {
+    if (!blob_cache) {
+      std::string dir = opt.blob_dir;
+      if (dir.empty()) {
+        const char* tmp = std::getenv("TMPDIR");
+        dir = std::string(tmp && *tmp ? tmp : "/tmp") + "/relief-worker-blobs-" +
+              std::to_string(getuid());
+      }
+      blob_cache = std::make_unique<BlobCache>(dir, opt.blob_cache_bytes, opt.max_blob_bytes);
+    }
+    return blob_cache->path(sha, [this](const std::string& h) {
+      auto r = t->call("GET", "/v1/blobs/" + h, "", opt.upload_timeout_ms);
+      if (!r.ok()) throw std::runtime_error("cannot fetch blob " + h + ": " + r.error_message());
+      return r.body;
+    });
+  }
 
   Impl(Worker& wk, Options o, std::unique_ptr<Transport> tr)
       : w(wk), opt(std::move(o)), t(std::move(tr)) {
@@ -433,6 +455,8 @@ struct Worker::Impl {
       ro.threads = opt.threads;
       ro.setup_cancel = &heartbeat.cancel_flag();
       if (opt.cache_bytes != -2) s->render.cache_bytes = opt.cache_bytes;
+      s->texture_resolver = render::blob_texture_resolver(
+          *s, [this](const std::string& sha) { return blob_path(sha); });
       try {
         auto t0 = Clock::now();
         job->renderer = std::make_unique<render::Renderer>(*s, ro);

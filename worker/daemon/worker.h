@@ -56,6 +56,12 @@ struct Options {
   double tile_time_limit_s = 300;
   long request_timeout_ms = 30000;
   long upload_timeout_ms = 120000;
+  /// Jobs' blobs (textures), kept across jobs (blob_cache.h): the folder
+  /// (empty: $TMPDIR/relief-worker-blobs-UID), the budget of the folder and
+  /// the largest blob taken.
+  std::string blob_dir;
+  std::uint64_t blob_cache_bytes = std::uint64_t{4} << 30;
+  std::uint64_t max_blob_bytes = std::uint64_t{1} << 30;
 };
 
 /// Exit codes of run().
