@@ -62,6 +62,9 @@ bool write(const std::string& path, int w, int h, int ch, OIIO::TypeDesc type, c
   auto out = OIIO::ImageOutput::create(path);
   if (!out) return false;
   OIIO::ImageSpec spec(w, h, ch, type);
+  // A fixed time stamp: the TIFF writer stamps the current time otherwise,
+  // and the bytes (the blob's hash) must not depend on when they were made.
+  spec.attribute("DateTime", "2026:01:01 00:00:00");
   if (!out->open(path, spec) || !out->write_image(type, data)) {
     std::fprintf(stderr, "terrain_gen: %s: %s\n", path.c_str(), out->geterror().c_str());
     return false;

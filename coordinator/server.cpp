@@ -682,7 +682,8 @@ struct Server::Impl {
     }
     return ApiError(413, "too_large",
                     "the body is " + std::to_string(bytes) + " bytes; this route takes at most " +
-                        std::to_string(rt.body_limit));
+                        std::to_string(rt.body_limit) +
+                        (rt.handle == &Impl::put_blob ? " (--max-blob-bytes)" : ""));
   }
 
   /// A request with a body (screened already): the body read under its

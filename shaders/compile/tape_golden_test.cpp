@@ -476,6 +476,8 @@ const std::map<std::string, std::uint64_t> kGolden = {
     {"scenes/smooth.json/0/plastic", 0x3d90ee459ddf840full},
     {"scenes/spikes.json/0/matte", 0x2d8976a81fb0a336ull},
     {"scenes/spikes.json/0/spikes", 0x7727eff5c677a093ull},
+    {"scenes/terrain.json/0/terrain", 0x4822c731ef99d932ull},
+    {"scenes/terrain.json/0/terrain_color", 0x560a00be12b7bb7eull},
     {"scenes/stress/amplitude-1e-7.json/0/d", 0xbdd940f7ad77cfe1ull},
     {"scenes/stress/amplitude-1e-7.json/0/matte", 0x30e04f15407c4ad6ull},
     {"scenes/stress/amplitude-1e3.json/0/d", 0x92496c87af188120ull},

@@ -100,7 +100,7 @@ def case_terrain():
 
 def case_blob_attacks():
     with Cluster("blob_attacks", client_token="ct", worker_token="wt",
-                 coord_args=["--max-blob-bytes", "4000000"]) as c:
+                 coord_args=["--max-blob-bytes", "8000000"]) as c:
         c.start_coordinator()
         wtmp = os.path.join(c.dir, "wtmp")
         os.makedirs(wtmp)
@@ -114,9 +114,10 @@ def case_blob_attacks():
         st, _, body = c.api("PUT", "/v1/blobs/NOTAHASH", data, ctype="application/octet-stream")
         check(st == 400 and error_code(body) == "bad_hash", "bad hash: %d %s" % (st, body))
         # Oversized: past --max-blob-bytes, refused before the body is read.
-        big = b"x" * 4000001
+        big = b"x" * 8000001
         st, _, body = c.api("PUT", "/v1/blobs/" + sha(big), big, ctype="application/octet-stream")
-        check(st == 413 and error_code(body) == "too_large", "oversized: %d %s" % (st, body[:200]))
+        check(st == 413 and error_code(body) == "too_large" and b"--max-blob-bytes" in body,
+              "oversized: %d %s" % (st, body[:200]))
         # No auth: PUT needs the client token, GET the worker token.
         st, _, body = c.api("PUT", "/v1/blobs/" + good, data, token=None,
                             ctype="application/octet-stream")
