@@ -22,7 +22,7 @@ target_link_libraries(relief-coordinator PRIVATE relief::coordinator CLI11::CLI1
                       relief::warnings)
 
 if(RELIEF_BUILD_TESTS)
-  relief_add_test(coordinator_test SOURCES coordinator_test.cpp crash_test.cpp
+  relief_add_test(coordinator_test SOURCES coordinator_test.cpp crash_test.cpp blob_store_test.cpp
     LIBS relief::coordinator relief::render PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO
     LABELS coordinator TIMEOUT 120)
   target_compile_definitions(coordinator_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -451,3 +451,43 @@ TEST(SceneHardening, PositionsScalesAndValuesHaveDocumentedRanges) {
 
 }  // namespace
 }  // namespace relief::scene
+
+namespace relief::scene {
+namespace {
+
+TEST(Scene, TexturesParseAndTheirErrorsNameTheirPath) {
+  nlohmann::json j = nlohmann::json::parse(kMinimal);
+  const std::string sha(64, 'a');
+  j["textures"] = {{"t/h.tif", {{"wrap", "clamp"}}}, {"t/c.png", {{"blob", sha}, {"bytes", 12}}}};
+  std::vector<Error> errs;
+  auto s = parse_scene(j.dump(), "/some/dir", errs);
+  ASSERT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
+  EXPECT_EQ(s->textures.at("t/h.tif").wrap, "clamp");
+  EXPECT_EQ(s->textures.at("t/c.png").blob, sha);
+  EXPECT_EQ(s->textures.at("t/c.png").bytes, 12u);
+  EXPECT_EQ(s->base_dir, "/some/dir");
+  expect_error([](nlohmann::json& k) { k["textures"] = 3; }, "textures: must be an object");
+  expect_error(
+      [](nlohmann::json& k) {
+        k["textures"]["a.tif"] = {{"wrap", "mirror"}};
+      },
+      "textures.a.tif.wrap");
+  expect_error(
+      [](nlohmann::json& k) {
+        k["textures"]["a.tif"] = {{"blob", "XYZ"}, {"bytes", 1}};
+      },
+      "textures.a.tif.blob: must be a SHA-256");
+  expect_error(
+      [&](nlohmann::json& k) {
+        k["textures"]["a.tif"] = {{"blob", std::string(64, 'b')}};
+      },
+      "\"blob\" and \"bytes\" go together");
+  expect_error(
+      [](nlohmann::json& k) {
+        k["textures"]["a.tif"] = {{"bogus", 1}};
+      },
+      "textures.a.tif.bogus: unknown field");
+}
+
+}  // namespace
+}  // namespace relief::scene

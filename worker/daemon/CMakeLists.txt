@@ -16,7 +16,7 @@ target_link_libraries(relief-worker PRIVATE relief::worker_daemon CLI11::CLI11 s
                       relief::warnings)
 
 if(RELIEF_BUILD_TESTS)
-  relief_add_test(worker_daemon_test SOURCES worker_test.cpp
+  relief_add_test(worker_daemon_test SOURCES worker_test.cpp blob_cache_test.cpp
     LIBS relief::worker_daemon relief::http relief::proto PkgConfig::HTTPLIB
          nlohmann_json::nlohmann_json LABELS farm)
   target_compile_definitions(worker_daemon_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
