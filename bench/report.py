@@ -730,6 +730,11 @@ def main():
                          "(docs/results/error-vs-time-summary.md)")
     ap.add_argument("--summary-size", type=int,
                     help="section 5's side-by-side size (quick: 128, full: 512)")
+    ap.add_argument("--tess", help="comma-separated tessellation sizes for section 1 "
+                                   "(e.g. 64,128,256,512,1024,2048)")
+    ap.add_argument("--ref-bounds", choices=["affine", "reduced-affine", "interval"],
+                    help="the reference's range domain (default affine)")
+    ap.add_argument("--timeout", type=int, help="seconds one render may take")
     ap.add_argument("--scenes",
                     help="comma-separated scenes for --section errors (e.g. terrain): section 1 "
                          "alone, written to docs/results/error-vs-time-SCENES.md and .csv")
@@ -759,6 +764,12 @@ def main():
         cfg["summary_size"] = a.summary_size
     if a.size:
         cfg["size"] = a.size
+    if a.tess:
+        cfg["tess"] = [int(x) for x in a.tess.split(",")]
+    if a.ref_bounds:
+        cfg["ref_bounds"] = a.ref_bounds
+    if a.timeout:
+        cfg["timeout"] = a.timeout
     cfg["mem_limit"] = a.mem_limit_gib * 2**30
     work = a.keep or tempfile.mkdtemp(prefix="relief-report-")
     os.makedirs(work, exist_ok=True)

@@ -8,7 +8,8 @@
 #     --quick: 128x128, fewer settings (< 10 min); its summary at 128x128
 #     --section summary: section 5's side-by-side summary alone, written to
 #       docs/results/error-vs-time-summary.md (with --quick: at 128x128)
-#     --section errors --scenes terrain: section 1 alone for those scenes,
+#     --section errors --scenes terrain [--tess N,N..] [--ref-bounds D] [--timeout S]:
+#       section 1 alone for those scenes,
 #       written to docs/results/error-vs-time-terrain.md and .csv
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)

@@ -6,6 +6,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "shaders/range/fp.h"
+
 namespace relief::texture {
 
 namespace {
@@ -128,12 +130,122 @@ std::shared_ptr<const TextureMap> TextureMap::build(Image image, std::string nam
   // exact ends), so lo/hi bound every level's means.
   const Level& top = t->levels_.back();
   for (int ch = 0; ch < nc; ++ch) t->global_.emplace_back(top.lo[ch], top.hi[ch]);
+  const Level& base0 = t->levels_.front();
+  for (int ch = 0; ch < nc; ++ch) {
+    t->dx_.push_back(build_diffs(base0.mean, base0.w, base0.h, nc, ch, true));
+    t->dy_.push_back(build_diffs(base0.mean, base0.w, base0.h, nc, ch, false));
+  }
   return t;
+}
+
+TextureMap::Diffs TextureMap::build_diffs(const std::vector<float>& texels, int w, int h,
+                                          int channels, int c, bool along_x) {
+  Diffs d;
+  Diffs::L base;
+  base.w = along_x ? w - 1 : w;
+  base.h = along_x ? h : h - 1;
+  if (base.w <= 0 || base.h <= 0) return d;  // one texel wide: no differences
+  const std::size_t n = static_cast<std::size_t>(base.w) * base.h;
+  base.lo.resize(n);
+  for (int j = 0; j < base.h; ++j) {
+    for (int i = 0; i < base.w; ++i) {
+      std::size_t a = (static_cast<std::size_t>(j) * w + i) * channels + c;
+      std::size_t b = along_x ? a + channels : a + static_cast<std::size_t>(w) * channels;
+      // In double, then rounded outward to float so the pyramid holds it.
+      double diff = double(texels[b]) - double(texels[a]);
+      float f = static_cast<float>(diff);
+      base.lo[static_cast<std::size_t>(j) * base.w + i] = f;
+    }
+  }
+  base.hi = base.lo;
+  for (std::size_t k = 0; k < n; ++k) {
+    std::size_t j = k / base.w, i = k % base.w;
+    std::size_t a = (j * w + i) * channels + c;
+    std::size_t b = along_x ? a + channels : a + static_cast<std::size_t>(w) * channels;
+    double diff = double(texels[b]) - double(texels[a]);
+    if (double(base.lo[k]) > diff) base.lo[k] = std::nextafter(base.lo[k], -INFINITY);
+    if (double(base.hi[k]) < diff) base.hi[k] = std::nextafter(base.hi[k], INFINITY);
+  }
+  d.levels.push_back(std::move(base));
+  while (d.levels.back().w > 1 || d.levels.back().h > 1) {
+    const Diffs::L& p = d.levels.back();
+    Diffs::L l;
+    l.w = (p.w + 1) / 2;
+    l.h = (p.h + 1) / 2;
+    l.lo.resize(static_cast<std::size_t>(l.w) * l.h);
+    l.hi.resize(l.lo.size());
+    for (int j = 0; j < l.h; ++j) {
+      int j0 = 2 * j, j1 = std::min(2 * j + 1, p.h - 1);
+      for (int i = 0; i < l.w; ++i) {
+        int i0 = 2 * i, i1 = std::min(2 * i + 1, p.w - 1);
+        auto at = [&](int ii, int jj) { return static_cast<std::size_t>(jj) * p.w + ii; };
+        std::size_t o = static_cast<std::size_t>(j) * l.w + i;
+        l.lo[o] = std::min(std::min(p.lo[at(i0, j0)], p.lo[at(i1, j0)]),
+                           std::min(p.lo[at(i0, j1)], p.lo[at(i1, j1)]));
+        l.hi[o] = std::max(std::max(p.hi[at(i0, j0)], p.hi[at(i1, j0)]),
+                           std::max(p.hi[at(i0, j1)], p.hi[at(i1, j1)]));
+      }
+    }
+    d.levels.push_back(std::move(l));
+  }
+  return d;
+}
+
+Interval TextureMap::Diffs::query(int x0, int x1, int y0, int y1) const {
+  int span = std::max(x1 - x0, y1 - y0) + 1;
+  int k = 0;
+  while (k + 1 < static_cast<int>(levels.size()) && (span >> (k + 1)) >= 2) ++k;
+  const L& l = levels[k];
+  float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+  for (int j = y0 >> k; j <= (y1 >> k); ++j) {
+    for (int i = x0 >> k; i <= (x1 >> k); ++i) {
+      std::size_t q = static_cast<std::size_t>(j) * l.w + i;
+      lo = std::min(lo, l.lo[q]);
+      hi = std::max(hi, l.hi[q]);
+    }
+  }
+  return Interval(lo, hi);
+}
+
+bool TextureMap::linear(int channel, const Interval& s, const Interval& t, const LookupOptions& o,
+                        Linear& out) const {
+  int c = map_channel(channel);
+  if (c < 0 || o.sblur > 0.0 || o.tblur > 0.0) return false;
+  if ((s.flags | t.flags) & kMaybeNaN) return false;
+  if (!std::isfinite(s.lo) || !std::isfinite(s.hi) || !std::isfinite(t.lo) || !std::isfinite(t.hi))
+    return false;
+  if (dx_[c].levels.empty() || dy_[c].levels.empty()) return false;
+  // The texel cells the box reaches, with the margin bounds() uses: every
+  // bilinear lookup in it reads texels i0 .. i1 + 1 by j0 .. j1 + 1, all
+  // inside the image, so no wrap mode applies.
+  const double x0 = s.lo * width_ - 0.5, x1 = s.hi * width_ - 0.5;
+  const double y0 = t.lo * height_ - 0.5, y1 = t.hi * height_ - 0.5;
+  if (!(x0 >= 1.0 && y0 >= 1.0 && x1 < width_ - 2.0 && y1 < height_ - 2.0)) return false;
+  const int i0 = static_cast<int>(std::floor(x0)) - 1, i1 = static_cast<int>(std::floor(x1)) + 1;
+  const int j0 = static_cast<int>(std::floor(y0)) - 1, j1 = static_cast<int>(std::floor(y1)) + 1;
+  // d/ds = w ((1 - fy) dx(i, j) + fy dx(i, j + 1)): dx over i in [i0, i1],
+  // rows [j0, j1 + 1]; d/dt likewise with dy.
+  Interval gx = dx_[c].query(i0, std::min(i1, width_ - 2), j0, std::min(j1 + 1, height_ - 1));
+  Interval gy = dy_[c].query(i0, std::min(i1 + 1, width_ - 1), j0, std::min(j1, height_ - 2));
+  out.gs = Interval(fp::down(gx.lo * width_), fp::up(gx.hi * width_));
+  out.gt = Interval(fp::down(gy.lo * height_), fp::up(gy.hi * height_));
+  out.sc = 0.5 * (s.lo + s.hi);
+  out.tc = 0.5 * (t.lo + t.hi);
+  out.centre = sample(channel, out.sc, out.tc, o);
+  // The centre's own rounding, and the lookups' (what the tape's point
+  // evaluations return), each a few ulps of the largest texel read.
+  Interval box = rect_bounds(c, std::max(i0, 0), std::min(i1 + 1, width_ - 1), std::max(j0, 0),
+                             std::min(j1 + 1, height_ - 1));
+  out.pad = 2e-12 * std::max(std::fabs(box.lo), std::fabs(box.hi)) + 1e-300;
+  return true;
 }
 
 std::size_t TextureMap::bytes() const {
   std::size_t b = 0;
   for (const Level& l : levels_) b += (l.mean.size() + l.lo.size() + l.hi.size()) * sizeof(float);
+  for (const auto* diffs : {&dx_, &dy_})
+    for (const Diffs& d : *diffs)
+      for (const Diffs::L& l : d.levels) b += (l.lo.size() + l.hi.size()) * sizeof(float);
   return b;
 }
 
@@ -210,13 +322,13 @@ double TextureMap::sample(int channel, double s, double t, const LookupOptions& 
 }
 
 void TextureMap::axis_ranges(int level, long long i0, long long i1, bool horizontal, Wrap wrap,
-                             std::vector<std::pair<int, int>>& out, bool& outside) const {
+                             Ranges& out, bool& outside) const {
   const long long n = horizontal ? levels_[level].w : levels_[level].h;
   const long long n0 = horizontal ? width_ : height_;
   auto to_base = [&](long long a, long long b) {
     long long x0 = a << level;
     long long x1 = std::min(((b + 1) << level) - 1, n0 - 1);
-    out.emplace_back(static_cast<int>(x0), static_cast<int>(x1));
+    out.add(static_cast<int>(x0), static_cast<int>(x1));
   };
   if (i1 - i0 + 1 >= n && wrap == Wrap::kPeriodic) {
     to_base(0, n - 1);
@@ -304,7 +416,7 @@ Interval TextureMap::bounds(int channel, const Interval& s, const Interval& t,
     i1 = floor_ll(x1) + 2;
     return true;
   };
-  std::vector<std::pair<int, int>> xs, ys;
+  Ranges xs, ys;
   bool outside = false;
   for (int level = first; level <= last; ++level) {
     const Level& l = levels_[level];
@@ -312,25 +424,25 @@ Interval TextureMap::bounds(int channel, const Interval& s, const Interval& t,
     if (index_range(s.lo, s.hi, l.w, i0, i1)) {
       axis_ranges(level, i0, i1, true, o.swrap, xs, outside);
     } else {
-      xs.emplace_back(0, width_ - 1);
+      xs.add(0, width_ - 1);
       if (o.swrap == Wrap::kBlack) outside = true;
     }
     if (index_range(t.lo, t.hi, l.h, j0, j1)) {
       axis_ranges(level, j0, j1, false, o.twrap, ys, outside);
     } else {
-      ys.emplace_back(0, height_ - 1);
+      ys.add(0, height_ - 1);
       if (o.twrap == Wrap::kBlack) outside = true;
     }
   }
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (const auto& [x0, x1] : xs) {
-    for (const auto& [y0, y1] : ys) {
-      Interval r = rect_bounds(c, x0, x1, y0, y1);
+  for (int a = 0; a < xs.n; ++a) {
+    for (int b = 0; b < ys.n; ++b) {
+      Interval r = rect_bounds(c, xs.r[a].first, xs.r[a].second, ys.r[b].first, ys.r[b].second);
       lo = std::min(lo, r.lo);
       hi = std::max(hi, r.hi);
     }
   }
-  if (outside || xs.empty() || ys.empty()) {
+  if (outside || xs.n == 0 || ys.n == 0) {
     lo = std::min(lo, 0.0);
     hi = std::max(hi, 0.0);
   }

@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "shaders/range/interval.h"
@@ -48,6 +49,14 @@ struct Image {
   std::vector<float> texels;
 };
 
+/// A lookup over an (s, t) box as a linear function: for every (s, t) in
+/// the box, value = centre + gs (s - sc) + gt (t - tc) + e with gs in
+/// [gs.lo, gs.hi], gt likewise, |e| <= pad (the rounding of `centre`).
+struct Linear {
+  double sc = 0, tc = 0, centre = 0, pad = 0;
+  Interval gs, gt;
+};
+
 class TextureMap {
  public:
   /// Builds the pyramids. Throws std::invalid_argument when the image is
@@ -60,7 +69,7 @@ class TextureMap {
   int height() const { return height_; }
   int channels() const { return channels_; }
   int levels() const { return static_cast<int>(levels_.size()); }
-  /// Bytes held by the texels and both pyramids.
+  /// Bytes held by the texels and the pyramids.
   std::size_t bytes() const;
 
   /// The lookup at (s, t) of `channel` (past the last channel: fill; a
@@ -74,12 +83,27 @@ class TextureMap {
   /// rounding included; flags are the inputs'. NaN-flagged or unbounded
   /// inputs widen it to the texture's global range and 0.
   Interval bounds(int channel, const Interval& s, const Interval& t, const LookupOptions& o) const;
+  /// The lookup over the box as a Linear form, from min-max pyramids of the
+  /// texel differences (the bilinear interpolant's partial derivatives are
+  /// convex combinations of them). False where it does not apply: a blur,
+  /// a box whose texels reach past the image (wrap, clamp or black would
+  /// change the differences), unbounded or NaN-flagged inputs.
+  bool linear(int channel, const Interval& s, const Interval& t, const LookupOptions& o,
+              Linear& out) const;
 
  private:
   struct Level {
     int w = 0, h = 0;
     std::vector<float> mean;    ///< channels interleaved (the mip)
     std::vector<float> lo, hi;  ///< min and max of the level-0 texels covered
+  };
+  /// Level-0 texel ranges of one axis: at most two levels read, each at
+  /// most two ranges (a periodic range across the seam). Fixed-size: a
+  /// bound allocates nothing.
+  struct Ranges {
+    std::pair<int, int> r[4];
+    int n = 0;
+    void add(int a, int b) { r[n++] = {a, b}; }
   };
   int map_channel(int channel) const;
   double texel(const Level& l, int c, long long i, long long j, const LookupOptions& o) const;
@@ -88,14 +112,27 @@ class TextureMap {
   /// Level-0 texel range [x0, x1] a level-L index range [i0, i1] covers
   /// (wrapped or clipped); `outside` is set when black wrap reaches past the
   /// image.
-  void axis_ranges(int level, long long i0, long long i1, bool horizontal, Wrap wrap,
-                   std::vector<std::pair<int, int>>& out, bool& outside) const;
+  void axis_ranges(int level, long long i0, long long i1, bool horizontal, Wrap wrap, Ranges& out,
+                   bool& outside) const;
   Interval rect_bounds(int c, int x0, int x1, int y0, int y1) const;
+  /// Min-max pyramid of one channel's level-0 texel differences along x
+  /// (T[i+1][j] - T[i][j]) or y, queried like rect_bounds.
+  struct Diffs {
+    struct L {
+      int w = 0, h = 0;
+      std::vector<float> lo, hi;
+    };
+    std::vector<L> levels;
+    Interval query(int x0, int x1, int y0, int y1) const;
+  };
+  static Diffs build_diffs(const std::vector<float>& texels, int w, int h, int channels, int c,
+                           bool along_x);
 
   std::string name_;
   int width_ = 0, height_ = 0, channels_ = 0;
   std::vector<Level> levels_;
   std::vector<Interval> global_;  ///< per channel
+  std::vector<Diffs> dx_, dy_;    ///< per channel
 };
 
 /// One texture() lookup of a tape: the map (nullptr: a lookup compiled

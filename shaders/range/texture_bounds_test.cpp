@@ -267,6 +267,38 @@ TEST(TextureBounds, BoundsShrinkWithTheRange) {
   EXPECT_GE(all.hi, 63.0);
 }
 
+TEST(TextureBounds, AffineFormsCarryTheSlope) {
+  // A ramp of slope 64 per unit s: over a small cell the affine forms know
+  // the lookup is 64 s + const, so lookup - 64 s is nearly a point, where
+  // centre + error would leave the whole range.
+  Image img{64, 4, 1, {}};
+  for (int j = 0; j < 4; ++j)
+    for (int i = 0; i < 64; ++i) img.texels.push_back(float(i));
+  Slot slot;
+  slot.map = TextureMap::build(img, "ramp");
+  for (int k = 0; k < 2; ++k) {
+    const double s0 = 0.3, s1 = 0.34;
+    double width = 0;
+    if (k == 0) {
+      ReducedAffine u = ReducedAffine::variable(s0, s1, 0);
+      ReducedAffine v = ReducedAffine::variable(0.5, 0.5, 1);
+      Interval d = range_of(lookup<ReducedAffine>(slot, u, v) - ReducedAffine(64.0) * u);
+      width = d.hi - d.lo;
+    } else {
+      AffineSymbols::reset();
+      Affine u = Affine::variable(s0, s1, kSymbolU), v = Affine::variable(0.5, 0.5, kSymbolV);
+      Interval d = range_of(lookup<Affine>(slot, u, v) - Affine(64.0) * u);
+      width = d.hi - d.lo;
+    }
+    EXPECT_LT(width, 1e-6) << (k ? "affine" : "reduced affine");
+  }
+  // Past the image's edge (wrap applies) the form falls back to the range.
+  ReducedAffine u = ReducedAffine::variable(0.99, 1.01, 0), v(0.5);
+  Interval edge = range_of(lookup<ReducedAffine>(slot, u, v));
+  EXPECT_LE(edge.lo, 0.0);
+  EXPECT_GE(edge.hi, 63.0);
+}
+
 TEST(TextureBounds, RefusesNonFiniteTexels) {
   Image img{2, 2, 1, {0.0f, 1.0f, std::nanf(""), 2.0f}};
   EXPECT_THROW(TextureMap::build(img, "bad"), std::invalid_argument);
