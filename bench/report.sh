@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The error-against-time report: docs/results/error-vs-time.md, its CSV and
 # plots, regenerated in one run (bench/report.py holds the study).
-#   bench/report.sh [--quick] [--size N] [--mem-limit-gib G] [--section all|summary]
+#   bench/report.sh [--quick] [--size N] [--mem-limit-gib G] [--section all|summary|errors]
 #                   [--summary-size N] [--scenes a,b]
 #     full: 256x256, median of 3, every setting (about 35 minutes on 2 cores),
 #       and section 5's summary at 512x512
@@ -9,6 +9,9 @@
 #     --section summary: section 5's side-by-side summary alone, written to
 #       docs/results/error-vs-time-summary.md (with --quick: at 128x128);
 #       with --scenes, those scenes only, to error-vs-time-summary-<scenes>.md
+#     --section errors --scenes terrain [--tess N,N..] [--ref-bounds D] [--timeout S]:
+#       section 1 alone for those scenes,
+#       written to docs/results/error-vs-time-terrain.md and .csv
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -16,7 +19,9 @@ if [ ! -f build/build.ninja ]; then
   deploy/install-deps.sh
   cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 fi
-cmake --build build --target relief exr_compare dce_bench >/dev/null
+cmake --build build --target relief exr_compare dce_bench terrain_gen >/dev/null
+# The terrain scene's textures (scenes/textures/, not committed: 8 MiB).
+[ -f scenes/textures/terrain_height.tif ] || build/bin/terrain_gen scenes/textures >/dev/null
 # Plots need matplotlib (bench only; the tests do not).
 # A machine without the index would wait on pip for long: it gets a minute.
 python3 -c "import matplotlib" 2>/dev/null || timeout 60 python3 -m pip install -q matplotlib ||

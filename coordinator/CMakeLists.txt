@@ -23,7 +23,7 @@ add_custom_command(
   VERBATIM)
 
 add_library(relief_coordinator db.cpp store.cpp coordinator.cpp http_front.cpp server.cpp process.cpp
-            ${CMAKE_CURRENT_BINARY_DIR}/ui_files.cpp)
+            blob_store.cpp ${CMAKE_CURRENT_BINARY_DIR}/ui_files.cpp)
 add_library(relief::coordinator ALIAS relief_coordinator)
 target_include_directories(relief_coordinator PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(relief_coordinator PUBLIC relief::proto relief::image
@@ -35,7 +35,7 @@ target_link_libraries(relief-coordinator PRIVATE relief::coordinator CLI11::CLI1
                       relief::warnings)
 
 if(RELIEF_BUILD_TESTS)
-  relief_add_test(coordinator_test SOURCES coordinator_test.cpp crash_test.cpp
+  relief_add_test(coordinator_test SOURCES coordinator_test.cpp crash_test.cpp blob_store_test.cpp
     LIBS relief::coordinator relief::render PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO
     LABELS coordinator TIMEOUT 120)
   target_compile_definitions(coordinator_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
