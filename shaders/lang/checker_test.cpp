@@ -79,9 +79,8 @@ displacement d(float Km = AMP; float f = FREQ) {
 }
 )",
                      files);
-  // The function-like macro is the one error: everything else is accepted.
-  EXPECT_EQ(run->errors(),
-            std::vector<std::string>{"7:13: function-like macros are not supported"});
+  // Function-like macros are accepted too.
+  EXPECT_EQ(run->errors(), std::vector<std::string>{});
   auto good = compile(R"(#include <relief.h>
 #include "util/shape.h"
 #define FREQ 12

@@ -43,10 +43,12 @@ void Diagnostics::report(Severity severity, const SourceManager& sources, Source
   d.severity = severity;
   d.message = std::move(message);
   if (loc.file < sources.size()) {
-    d.file = sources.name(loc.file);
-    d.line = loc.line == 0 ? 1 : loc.line;
+    const std::uint32_t physical = loc.line == 0 ? 1 : loc.line;
+    SourceManager::Presumed where = sources.presumed(SourceLoc{loc.file, physical, 0, 0});
+    d.file = where.name;
+    d.line = where.line;
     d.column = loc.column == 0 ? 1 : loc.column;
-    d.source_line = std::string(sources.line_text(loc.file, d.line));
+    d.source_line = std::string(sources.line_text(loc.file, physical));
   } else {
     d.file = "<unknown>";
   }

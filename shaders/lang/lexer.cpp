@@ -58,6 +58,9 @@ constexpr std::array kOperators = {
     Operator{"!=", Tok::kNe},          Operator{"==", Tok::kEq},
     Operator{"<=", Tok::kLe},          Operator{">=", Tok::kGe},
     Operator{"&&", Tok::kAndAnd},      Operator{"||", Tok::kOrOr},
+    Operator{"##", Tok::kHashHash},    Operator{"<<", Tok::kShl},
+    Operator{">>", Tok::kShr},         Operator{"&", Tok::kAmp},
+    Operator{"|", Tok::kPipe},         Operator{"~", Tok::kTilde},
     Operator{"(", Tok::kLParen},       Operator{")", Tok::kRParen},
     Operator{"{", Tok::kLBrace},       Operator{"}", Tok::kRBrace},
     Operator{"[", Tok::kLBracket},     Operator{"]", Tok::kRBracket},
@@ -444,6 +447,18 @@ std::string_view tok_name(Tok kind) {
       return "'--'";
     case Tok::kHash:
       return "'#'";
+    case Tok::kHashHash:
+      return "'##'";
+    case Tok::kAmp:
+      return "'&'";
+    case Tok::kPipe:
+      return "'|'";
+    case Tok::kTilde:
+      return "'~'";
+    case Tok::kShl:
+      return "'<<'";
+    case Tok::kShr:
+      return "'>>'";
   }
   return "token";
 }

@@ -82,6 +82,13 @@ enum class Tok : std::uint8_t {
   kPlusPlus,
   kMinusMinus,
   kHash,
+  // preprocessor-only: `##` in macro bodies, and the bitwise operators of #if
+  kHashHash,
+  kAmp,
+  kPipe,
+  kTilde,
+  kShl,
+  kShr,
 };
 
 /// How a token is spelled in messages, e.g. "'+'" or "identifier".

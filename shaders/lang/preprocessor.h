@@ -1,8 +1,16 @@
-// Preprocessor: #include against a virtual file set, object-like #define,
-// #undef, #ifdef/#ifndef/#if/#elif/#else/#endif, #pragma once, #error.
-// Tokens keep the location of the file they came from, so a diagnostic in an
-// included file names that file; macro-expanded tokens carry the location of
-// the macro's use.
+// Preprocessor: the C preprocessor as RenderMan shader compilers use it.
+// #include against a virtual file set (never the filesystem), object-like and
+// function-like #define (with `#`, `##` and `...`/__VA_ARGS__), #undef,
+// #ifdef/#ifndef/#if/#elif/#else/#endif with C constant expressions and
+// `defined`, #line, #pragma once, #error, __LINE__ and __FILE__.
+//
+// Expansion follows the C standard's rescanning rules (Prosser's hide-set
+// algorithm), so a macro never expands inside its own expansion.
+//
+// Locations: a token keeps the file, line and column it was written at. A
+// token that comes from a macro's body reports at the outermost use of the
+// macro in the file being read, and a token passed as a macro argument keeps
+// its own place, so a diagnostic always points into the user's text.
 #pragma once
 
 #include <vector>

@@ -4,6 +4,13 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
 #include "shaders/lang/test_support.h"
 
 namespace relief::lang {
@@ -146,11 +153,121 @@ TEST(Preprocessor, ExponentialMacrosHitTheTokenLimit) {
   EXPECT_LE(p->tokens.size(), 10001u);
 }
 
-TEST(Preprocessor, FunctionLikeMacrosAreRejected) {
-  auto p = pre("#define SQ(x) x*x\n");
-  EXPECT_EQ(p->first_error(), "main.sl:1:11: function-like macros are not supported");
+TEST(Preprocessor, FunctionLikeMacros) {
+  auto p = pre("#define SQ(x) ((x)*(x))\n#define ADD(a, b) a + b\nSQ(1 + 2) ADD(f(1, 2), 3)");
+  EXPECT_EQ(p->text(), "( ( 1 + 2 ) * ( 1 + 2 ) ) f ( 1 , 2 ) + 3");
+  EXPECT_FALSE(p->diags.has_errors());
   // With a space the parenthesis belongs to the body: an object-like macro.
-  EXPECT_FALSE(pre("#define P0 (0)\n")->diags.has_errors());
+  EXPECT_EQ(pre("#define P0 (0)\nP0")->text(), "( 0 )");
+  // The name alone is not a use; arguments may span lines.
+  EXPECT_EQ(pre("#define F(x) [x]\nF + F\n(\n a\n)")->text(), "F + [ a ]");
+}
+
+TEST(Preprocessor, ArgumentsArePreExpandedAndRescanned) {
+  // The classic examples of the C standard, 6.10.3.5.
+  auto p = pre(
+      "#define x 3\n#define f(a) f(x * (a))\n#undef x\n#define x 2\n#define g f\n#define t(a) a\n"
+      "#define z z[0]\n#define h g(~\n#define m(a) a(w)\n#define w 0,1\n"
+      "f(y+1) + f(f(z)) % t(t(g)(0) + t)(1);\ng(x+(3,4)-w) | h 5) & m(f)^m(m);");
+  EXPECT_EQ(p->text(),
+            "f ( 2 * ( y + 1 ) ) + f ( 2 * ( f ( 2 * ( z [ 0 ] ) ) ) ) % f ( 2 * ( 0 ) ) + t ( 1 ) "
+            "; f ( 2 * ( 2 + ( 3 , 4 ) - 0 , 1 ) ) | f ( 2 * ( ~ 5 ) ) & f ( 2 * ( 0 , 1 ) ) ^ m "
+            "( 0 , 1 ) ;");
+  EXPECT_FALSE(p->diags.has_errors()) << p->diags.to_string();
+}
+
+TEST(Preprocessor, StringizeAndPaste) {
+  auto p =
+      pre("#define STR(x) #x\n#define XSTR(x) STR(x)\n#define CAT(a, b) a ## b\n#define V 12\n"
+          "STR(a  +  \"q\") XSTR(V) CAT(foo, bar) CAT(1, 5) CAT(, x) CAT(y, ) CAT(V, 3)");
+  EXPECT_EQ(p->text(), R"("a + \"q\"" "12" foobar 15 x y V3)");
+  EXPECT_FALSE(p->diags.has_errors()) << p->diags.to_string();
+  ASSERT_GE(p->tokens.size(), 5u);
+  EXPECT_EQ(p->tokens[0].kind, Tok::kString);
+  EXPECT_EQ(p->tokens[0].value, "a + \"q\"");
+  EXPECT_EQ(p->tokens[3].kind, Tok::kNumber);
+  EXPECT_EQ(p->tokens[3].number, 15.0);
+}
+
+TEST(Preprocessor, VariadicMacros) {
+  auto p =
+      pre("#define F(fmt, ...) g(fmt, __VA_ARGS__)\n#define N(...) [__VA_ARGS__]\n"
+          "F(1, 2, 3) F(1) N() N(a, (b, c))");
+  EXPECT_EQ(p->text(), "g ( 1 , 2 , 3 ) g ( 1 , ) [ ] [ a , ( b , c ) ]");
+  EXPECT_FALSE(p->diags.has_errors()) << p->diags.to_string();
+}
+
+TEST(Preprocessor, MacroErrors) {
+  EXPECT_EQ(pre("#define F(x) x\nF(1, 2)")->first_error(),
+            "main.sl:2:1: macro 'F' takes 1 argument, but 2 given");
+  EXPECT_EQ(pre("#define F(x, y) x\n  F(1)")->first_error(),
+            "main.sl:2:3: macro 'F' takes 2 arguments, but 1 given");
+  EXPECT_EQ(pre("#define F(x) x\nF(1\n")->first_error(),
+            "main.sl:2:1: unterminated argument list invoking macro 'F'");
+  EXPECT_EQ(pre("#define F(x) #y\n")->first_error(),
+            "main.sl:1:14: '#' is not followed by a macro parameter");
+  EXPECT_EQ(pre("#define F(x) ## x\n")->first_error(),
+            "main.sl:1:14: '##' cannot appear at either end of a macro expansion");
+  EXPECT_EQ(pre("#define F(x, x) x\n")->first_error(),
+            "main.sl:1:14: duplicate macro parameter 'x'");
+  EXPECT_EQ(pre("#define F(x y) x\n")->first_error(),
+            "main.sl:1:13: expected ',' or ')' in macro parameters");
+  EXPECT_EQ(pre("#define F(x\n")->first_error(),
+            "main.sl:1:11: expected ',' or ')' in macro parameters");
+  EXPECT_EQ(pre("#define C(a, b) a ## b\nC(+, /)")->first_error(),
+            "main.sl:2:1: pasting '+' and '/' does not give a valid token");
+  EXPECT_EQ(pre("#define defined 1\n")->first_error(),
+            "main.sl:1:9: 'defined' cannot be defined as a macro");
+}
+
+TEST(Preprocessor, ExpansionKeepsTheUsersLocations) {
+  // Body tokens report at the macro's use, argument tokens where they are.
+  auto p = pre("#define F(x) (x + 1)\n#define G(y) F(y)\nfloat a =\n   G( b );");
+  ASSERT_GE(p->tokens.size(), 8u);
+  EXPECT_EQ(p->text(), "float a = ( b + 1 ) ;");
+  EXPECT_EQ(p->tokens[3].loc.line, 4u);  // '(' from F's body: at G's use
+  EXPECT_EQ(p->tokens[3].loc.column, 4u);
+  EXPECT_EQ(p->tokens[4].loc.line, 4u);  // b: where it is written
+  EXPECT_EQ(p->tokens[4].loc.column, 7u);
+  auto run = compile(
+      "#define filterwidth(x) max(abs(Du(x)*du) + abs(Dv(x)*dv), MINFILTWIDTH)\n"
+      "displacement d() {\n  float w = filterwidth(s);\n  P += w * N;\n}\n");
+  ASSERT_FALSE(run->ok());
+  EXPECT_EQ(run->text(),
+            "test.sl:3:13: error: use of undeclared variable 'MINFILTWIDTH'\n"
+            "  float w = filterwidth(s);\n"
+            "            ^\n");
+}
+
+TEST(Preprocessor, LineAndFile) {
+  VirtualFiles files = {{"h.h", "__FILE__ __LINE__"}};
+  auto p = pre("__LINE__\n#define L __LINE__\n\nL __FILE__\n#include \"h.h\"\n", files);
+  EXPECT_EQ(p->text(), "1 4 \"main.sl\" \"h.h\" 1");
+  auto q = pre("#line 100 \"user.sl\"\n__LINE__ __FILE__\n#line 7\nx __LINE__ +;\n");
+  EXPECT_EQ(q->text(), "100 \"user.sl\" x 7 + ;");
+  // Diagnostics follow #line, and still show the physical source line.
+  auto run = compile("#line 20 \"orig.sl\"\ndisplacement d() { P += ; }\n");
+  ASSERT_FALSE(run->ok());
+  EXPECT_EQ(run->text(),
+            "orig.sl:20:25: error: expected expression, found ';'\n"
+            "displacement d() { P += ; }\n"
+            "                        ^\n");
+  EXPECT_EQ(pre("#line x\n")->first_error(), "main.sl:1:7: #line expects a positive line number");
+}
+
+TEST(Preprocessor, IfFullConstantExpressions) {
+  auto p =
+      pre("#define F(a) ((a) * 2)\n"
+          "#if F(3) == 6 && (5 & 3) == 1 && (5 | 2) == 7 && (6 ^ 3) == 5 && (1 << 4) == 16\n yes1\n"
+          "#endif\n"
+          "#if ~0 == -1 && (32 >> 2) == 8 && (2 ? 3 : 4) == 3 && -7 % 3 == -1\n yes2\n#endif\n"
+          "#if defined(F) && !defined(G) || 0\n yes3\n#elif 1\n no\n#endif\n");
+  EXPECT_EQ(p->text(), "yes1 yes2 yes3");
+}
+
+TEST(Preprocessor, IncludeThroughAMacro) {
+  VirtualFiles files = {{"a.h", "x"}};
+  EXPECT_EQ(pre("#define H \"a.h\"\n#include H\ny", files)->text(), "x y");
 }
 
 TEST(Preprocessor, MacroRedefinitionWarns) {
@@ -251,6 +368,71 @@ TEST(Preprocessor, TooManyIncludes) {
   limits.max_include_files = 20;
   EXPECT_EQ(pre(src, files, limits)->first_error(),
             "main.sl:21:10: too many #include directives (limit 20)");
+}
+
+// Differential test: the system's C preprocessor (GCC's cpp), where there is
+// one, gives the same tokens for inputs that exercise the expansion rules.
+std::string system_cpp(const std::string& text) {
+  std::filesystem::path dir = std::filesystem::temp_directory_path();
+  std::filesystem::path in = dir / ("relief_pp_" + std::to_string(::getpid()) + ".c");
+  {
+    std::ofstream f(in);
+    f << text;
+  }
+  std::string cmd = "cpp -P -undef -nostdinc " + in.string() + " 2>/dev/null";
+  std::string out;
+  if (FILE* p = ::popen(cmd.c_str(), "r")) {
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+    if (::pclose(p) != 0) out = "<cpp failed>";
+  }
+  std::filesystem::remove(in);
+  // Spell cpp's output with our lexer (no preprocessing) for a like-for-like
+  // comparison of tokens.
+  SourceManager sources;
+  Diagnostics diags;
+  std::vector<Token> toks;
+  lex_file(sources, sources.add("cpp.out", out), diags, toks, 1u << 20);
+  std::string joined;
+  for (const Token& t : toks) joined += (joined.empty() ? "" : " ") + std::string(t.text);
+  return joined;
+}
+
+TEST(Preprocessor, MatchesTheSystemCpp) {
+  if (std::system("cpp --version >/dev/null 2>&1") != 0) GTEST_SKIP() << "no cpp on PATH";
+  const char* cases[] = {
+      // C standard 6.10.3.5, examples 3, 4 and 7 (the parts RSL can lex).
+      "#define x 3\n#define f(a) f(x * (a))\n#undef x\n#define x 2\n#define g f\n"
+      "#define z z[0]\n#define h g(~\n#define m(a) a(w)\n#define w 0,1\n#define t(a) a\n"
+      "#define p() int\n#define q(x) x\n#define r(x,y) x ## y\n"
+      "f(y+1) + f(f(z)) % t(t(g)(0) + t)(1);\ng(x+(3,4)-w) | h 5) & m(f)^m(m);\n"
+      "p() i[q()] = { q(1), r(2,3), r(4,), r(,5), r(,) };\n",
+      "#define str(s) # s\n#define xstr(s) str(s)\n#define INCFILE(n) vers ## n\n"
+      "xstr(INCFILE(2).h) str( a   b ) xstr(x  y)\n",
+      "#define hash_hash # ## #\n#define mkstr(a) # a\n#define in_between(a) mkstr(a)\n"
+      "#define join(c, d) in_between(c hash_hash d)\nchar p[] = join(x, y);\n",
+      "#define debug(...) f(__VA_ARGS__)\n#define showlist(...) puts(#__VA_ARGS__)\n"
+      "debug(\"Flag\"); debug(x, y, z); showlist(The first, second, and third items.);\n",
+      // Nesting, rescanning into the following text, self reference.
+      "#define AA BB\n#define BB AA\n#define F(x) G\n#define G(y) [y]\n#define H F(0)\n"
+      "AA BB F(1)(2) H(3) F(F(1))\n#define foo foo a\nfoo\n#define lp (\n#define k(x) <x>\n"
+      "k lp 1)\n",
+      // The filter-width macros of Advanced RenderMan, as the corpus uses them.
+      "#define MINFILTWIDTH 1.0e-6\n#define filterwidth(x) max (abs(Du(x)*du) + "
+      "abs(Dv(x)*dv), MINFILTWIDTH)\n#define fadeout(g,g_avg,featuresize,fwidth) \\\n"
+      "        mix (g, g_avg, smoothstep(.2,.6,fwidth/featuresize))\n"
+      "#define snoise(p) (2 * (float noise(p)) - 1)\n"
+      "fadeout(snoise(P*filterwidth(s)), 0, 1, filterwidth(t))\n",
+      "#if defined(A) || (2 * 3 == 6 && (7 & 3) == 3 && (1 << 3) == 8)\nyes\n#else\nno\n#endif\n"
+      "#define V 2\n#if V == 1\none\n#elif V == 2\ntwo\n#endif\n",
+  };
+  for (const char* c : cases) {
+    SCOPED_TRACE(c);
+    auto p = pre(c);
+    EXPECT_FALSE(p->diags.has_errors()) << p->diags.to_string();
+    EXPECT_EQ(p->text(), system_cpp(c));
+  }
 }
 
 }  // namespace

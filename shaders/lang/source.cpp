@@ -27,4 +27,25 @@ std::string_view SourceManager::line_text(std::uint32_t file, std::uint32_t line
   return view;
 }
 
+void SourceManager::add_line_mark(std::uint32_t file, std::uint32_t from_line,
+                                  std::uint32_t presumed_line, std::string presumed_name) {
+  if (file >= files_.size()) return;
+  files_[file]->marks.push_back(LineMark{from_line, presumed_line, std::move(presumed_name)});
+}
+
+SourceManager::Presumed SourceManager::presumed(SourceLoc loc) const {
+  Presumed p;
+  if (loc.file >= files_.size()) return p;
+  const File& f = *files_[loc.file];
+  p.name = f.name;
+  p.line = loc.line;
+  // The last mark at or before this line decides.
+  for (const LineMark& m : f.marks) {
+    if (m.from_line > loc.line) break;
+    p.name = m.presumed_name;
+    p.line = m.presumed_line + (loc.line - m.from_line);
+  }
+  return p;
+}
+
 }  // namespace relief::lang

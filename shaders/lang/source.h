@@ -44,11 +44,30 @@ class SourceManager {
   /// when out of range.
   std::string_view line_text(std::uint32_t file, std::uint32_t line) const;
 
+  /// `#line`: from physical line `from_line` of `file` on, lines count from
+  /// `presumed_line` and the file is called `presumed_name` in messages.
+  void add_line_mark(std::uint32_t file, std::uint32_t from_line, std::uint32_t presumed_line,
+                     std::string presumed_name);
+
+  /// The file name and line a diagnostic at `loc` reports: the physical ones,
+  /// unless a `#line` directive renumbered them.
+  struct Presumed {
+    std::string name;
+    std::uint32_t line = 0;
+  };
+  Presumed presumed(SourceLoc loc) const;
+
  private:
+  struct LineMark {
+    std::uint32_t from_line;
+    std::uint32_t presumed_line;
+    std::string presumed_name;
+  };
   struct File {
     std::string name;
     std::string text;
     std::vector<std::uint32_t> line_starts;  // byte offset of each line's first char
+    std::vector<LineMark> marks;             // #line directives, in order of from_line
   };
   std::vector<std::unique_ptr<File>> files_;
 };
