@@ -139,6 +139,7 @@ void Lowerer::stmt(const Stmt& s) {
       stmts(s.stmts, 0);
       break;
     case StmtKind::kEmpty:
+    case StmtKind::kFunction:  // inlined where it is called
       break;
     case StmtKind::kExpr:
       expr(*s.expr);

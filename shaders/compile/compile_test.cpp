@@ -177,6 +177,32 @@ void extra_soundness() {
 
 TYPED_TEST(StockSoundness, ShadersBeyondTheLibrary) { extra_soundness<TypeParam>(); }
 
+TEST(Compile, ALocalMayShadowAGlobal) {
+  // The local `t` hides the global t in its block only; the outer read sees
+  // the global again.
+  CompiledShader sh = compile_or_die(
+      "shadow.sl",
+      "displacement d() {\n  float k = t;\n  {\n    float t = 0.5;\n    k += t;\n  }\n"
+      "  P += (k + t) * N;\n}");
+  tape::Evaluator<double> ev(sh.full);
+  geo::ShapeParams patch;
+  auto P = displaced(ev, sh.full, patch, 0.3, 0.3, 0.2, 0.2);
+  EXPECT_DOUBLE_EQ(P[2], 0.2 + 0.5 + 0.2);
+}
+
+TEST(Compile, NestedFunctionsReadTheirParentsVariables) {
+  CompiledShader sh = compile_or_die(
+      "nested.sl",
+      "float b(float x, period) {\n  float nedge = 0.5 / period;\n"
+      "  float integral(float t) {\n    extern float nedge;\n    return t - nedge;\n  }\n"
+      "  return integral(x) * 2;\n}\n"
+      "displacement d() { P += b(s, 4) * N; }\n");
+  tape::Evaluator<double> ev(sh.full);
+  geo::ShapeParams patch;
+  auto P = displaced(ev, sh.full, patch, 0.75, 0.75, 0.2, 0.2);
+  EXPECT_DOUBLE_EQ(P[2], (0.75 - 0.125) * 2);
+}
+
 TEST(Compile, BoundingTapeIsShorterAndGivesTheSameP) {
   CompiledShader sh = stock("wave.sl");
   EXPECT_LT(sh.bound.length(), sh.full.length());

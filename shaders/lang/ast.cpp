@@ -210,6 +210,8 @@ std::string dump(const Stmt& s, bool with_types) {
              opt(s.body, with_types) + ")";
     case StmtKind::kEmpty:
       return ";";
+    case StmtKind::kFunction:
+      return "(function " + (s.function ? s.function->name : std::string("?")) + ")";
   }
   return "?";
 }

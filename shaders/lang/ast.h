@@ -179,9 +179,11 @@ enum class StmtKind : std::uint8_t {
   kIlluminate,
   kSolar,
   kEmpty,
+  kFunction,  ///< a nested function definition (RSL allows them in any block)
 };
 
 struct Stmt;
+struct FunctionDecl;
 using StmtPtr = std::unique_ptr<Stmt>;
 
 struct Declarator {
@@ -214,6 +216,8 @@ struct Stmt {
   std::vector<ExprPtr> args;      ///< parser only: the raw (...) of illuminance & co.
   Symbol* light_L = nullptr;      ///< kIlluminance: L inside the body
   Symbol* light_Cl = nullptr;     ///< kIlluminance: Cl inside the body
+
+  FunctionDecl* function = nullptr;  ///< kFunction: the definition (owned by Program)
 };
 
 /// A parameter of a shader or user function.
@@ -234,6 +238,9 @@ struct FunctionDecl {
   Type return_type = Type::kVoid;
   std::vector<ParamDecl> params;
   StmtPtr body;  ///< kBlock
+  /// Defined inside another function's (or the shader's) body: visible only
+  /// there, and its `extern` declarations may name the enclosing variables.
+  bool nested = false;
 
   // Filled in by the checker.
   struct CallSite {

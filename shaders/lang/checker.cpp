@@ -82,7 +82,11 @@ class Checker {
     kind_ = program_.shader->kind;
     make_globals();
     register_functions();
-    for (auto& fn : program_.functions) check_function(*fn);
+    for (auto& fn : program_.functions) {
+      local_functions_.clear();
+      if (!fn->nested) check_function(*fn);  // nested ones: where they are defined
+    }
+    local_functions_.clear();
     check_shader(*program_.shader);
     find_recursion();
     return diags_.error_count() == errors_before;
@@ -138,12 +142,20 @@ class Checker {
 
   // Declares `name` in the innermost scope, reporting redefinitions. User
   // functions may reuse global names (`float f(float t)` is common); in the
-  // shader itself a local `P` hiding the global P is an error.
+  // shader itself a local may hide a global (with a warning), a parameter not.
   Symbol* declare(std::string_view name, SourceLoc loc, SymbolKind kind, Type type) {
-    if (!function_ && globals_.count(name)) {
+    if (!function_ && globals_.count(name) && kind == SymbolKind::kLocal) {
+      // RenderMan compilers accept a local that hides a global (`float t =
+      // ...`); say so, since reads of the name in its scope no longer see the
+      // global.
+      warning(loc, "local variable " + quoted(name) + " shadows the " +
+                       std::string(name == "PI" ? "constant " : "shader global ") + quoted(name) +
+                       " in its scope");
+    } else if (!function_ && globals_.count(name)) {
       error(loc, "cannot redeclare " + std::string(name == "PI" ? "constant " : "shader global ") +
                      quoted(name));
-    } else if (auto it = scopes_.back().find(name); it != scopes_.back().end()) {
+    }
+    if (auto it = scopes_.back().find(name); it != scopes_.back().end()) {
       error(loc, "redefinition of " + quoted(name) + " (previous declaration at " +
                      where(sources_, it->second->loc) + ")");
     }
@@ -538,7 +550,12 @@ class Checker {
   // The user functions named `name`, then the built-in's overloads.
   std::vector<Candidate> candidates_for(const std::string& name) const {
     std::vector<Candidate> candidates;
-    if (auto it = functions_.find(name); it != functions_.end()) {
+    for (auto it = local_functions_.rbegin(); it != local_functions_.rend(); ++it) {
+      if ((*it)->name == name) candidates.push_back(Candidate{*it, nullptr, -1});
+    }
+    if (!candidates.empty()) {
+      // Nested functions hide global ones of the same name.
+    } else if (auto it = functions_.find(name); it != functions_.end()) {
       for (FunctionDecl* f : it->second) candidates.push_back(Candidate{f, nullptr, -1});
     }
     if (const Builtin* b = find_builtin(name)) {
@@ -793,7 +810,44 @@ class Checker {
         return light_statement(s);
       case StmtKind::kEmpty:
         return;
+      case StmtKind::kFunction:
+        return nested_function(*s.function);
     }
+  }
+
+  // A function defined in a block: visible from here to the end of the
+  // enclosing top-level function (or shader), preferred there over global
+  // functions of the same name. Its body sees its own scopes, the globals,
+  // and, through `extern`, the variables visible where it is defined.
+  void nested_function(FunctionDecl& fn) {
+    for (const FunctionDecl* other : local_functions_) {
+      if (other->name == fn.name && param_types(*other) == param_types(fn)) {
+        error(fn.loc, "redefinition of function " + quoted(fn.name + "(" + param_types(fn) + ")") +
+                          " (previous definition at " + where(sources_, other->loc) + ")");
+        return;
+      }
+    }
+    local_functions_.push_back(&fn);
+    const FunctionDecl* saved_function = function_;
+    GlobalSet* saved_reads = reads_;
+    GlobalSet* saved_writes = writes_;
+    std::vector<FunctionDecl::CallSite>* saved_calls = calls_;
+    int saved_loops = loop_depth_, saved_illuminance = illuminance_depth_;
+    std::vector<Scope> saved_scopes;
+    saved_scopes.swap(scopes_);
+    std::size_t enclosing_size = enclosing_.size();
+    enclosing_.insert(enclosing_.end(), saved_scopes.begin(), saved_scopes.end());
+    loop_depth_ = 0;
+    illuminance_depth_ = 0;
+    check_function(fn);
+    enclosing_.resize(enclosing_size);
+    scopes_.swap(saved_scopes);
+    function_ = saved_function;
+    reads_ = saved_reads;
+    writes_ = saved_writes;
+    calls_ = saved_calls;
+    loop_depth_ = saved_loops;
+    illuminance_depth_ = saved_illuminance;
   }
 
   // An expression whose value is dropped should do something.
@@ -839,6 +893,21 @@ class Checker {
   void decl(Stmt& s) {
     for (Declarator& d : s.declarators) {
       if (s.is_extern) {
+        // In a nested function, extern names a variable of the enclosing code.
+        Symbol* outer = nullptr;
+        for (auto it = enclosing_.rbegin(); it != enclosing_.rend() && !outer; ++it) {
+          if (auto found = it->find(d.name); found != it->end()) outer = found->second;
+        }
+        if (outer && outer->kind != SymbolKind::kGlobal) {
+          if (outer->type != s.decl_type) {
+            error(d.loc, "extern " + quoted(d.name) + " is declared " + tname(s.decl_type) +
+                             " but the enclosing variable is " + tname(outer->type));
+          }
+          if (d.init) error(start_loc(*d.init), "an extern declaration cannot have an initializer");
+          d.symbol = outer;
+          scopes_.back()[d.name] = outer;
+          continue;
+        }
         Symbol* g = nullptr;
         if (auto it = globals_.find(d.name); it != globals_.end()) g = it->second;
         if (!g || g->kind != SymbolKind::kGlobal) {
@@ -985,6 +1054,7 @@ class Checker {
     std::map<std::string, const FunctionDecl*> signatures;
     for (auto& fn : program_.functions) {
       function_names_.insert(fn->name);
+      if (fn->nested) continue;  // registered where it is defined
       std::string key = fn->name + "(" + param_types(*fn) + ")";
       auto [it, inserted] = signatures.emplace(key, fn.get());
       if (!inserted) {
@@ -1171,6 +1241,10 @@ class Checker {
   Scope globals_;
   std::vector<Scope> scopes_;
   std::map<std::string, std::vector<FunctionDecl*>, std::less<>> functions_;
+  /// Nested functions defined so far in the top-level function being checked.
+  std::vector<FunctionDecl*> local_functions_;
+  /// While checking a nested function: the scopes where it was defined.
+  std::vector<Scope> enclosing_;
   std::set<std::string, std::less<>> function_names_;
 
   const FunctionDecl* function_ = nullptr;  // null while checking the shader

@@ -523,10 +523,40 @@ TEST(CheckerError, Redefinition) {
   EXPECT_TRUE(compile("displacement d() { float a = 1; { float a = 2; } }")->ok());
 }
 
+TEST(Checker, NestedFunctions) {
+  // As in Advanced RenderMan's patterns.h: two nested functions of one name in
+  // different functions, one reading its parent's local through extern.
+  auto run = compile(
+      "float integral(float t) { return -1; }\n"
+      "float a(float x) {\n  float integral(float t) { return t * t; }\n  return integral(x);\n}\n"
+      "float b(float x, period) {\n  float nedge = 0.5 / period;\n"
+      "  float integral(float t) {\n    extern float nedge;\n    return t - nedge;\n  }\n"
+      "  return integral(x);\n}\n"
+      "displacement d() { P += (a(s) + b(t, 2) + integral(u)) * N; }\n");
+  ASSERT_TRUE(run->ok()) << run->text();
+  EXPECT_EQ(errors("float f(float x) {\n  float g(float t) {\n    extern float y;\n    return t;\n"
+                   "  }\n  return g(x);\n}\ndisplacement d() { P += f(s) * N; }"),
+            one("3:18: extern 'y' does not name a global of displacement shaders"));
+  EXPECT_EQ(errors("float f(float x) {\n  float g(float t) { return t; }\n  float g(float t) { "
+                   "return t; }\n  return g(x);\n}\ndisplacement d() { P += f(s) * N; }"),
+            one("3:9: redefinition of function 'g(float)' (previous definition at test.sl:2:9)"));
+  // A nested function is not visible outside its parent.
+  EXPECT_EQ(errors("float f(float x) {\n  float g(float t) { return t; }\n  return g(x);\n}\n"
+                   "displacement d() { P += g(s) * N; }"),
+            one("5:25: call to unknown function 'g'"));
+}
+
 TEST(CheckerError, RedeclaringGlobals) {
-  EXPECT_EQ(errors("displacement d() { point P = 0; }"),
-            one("1:26: cannot redeclare shader global 'P'"));
+  // A parameter cannot take a global's name; a local may hide one, with a warning.
   EXPECT_EQ(errors("displacement d(float PI = 3) {}"), one("1:22: cannot redeclare constant 'PI'"));
+  EXPECT_EQ(errors("displacement d(float t = 3) {}"),
+            one("1:22: cannot redeclare shader global 't'"));
+  auto shadow = compile("displacement d() {\n  float t = 0.5;\n  P += t * N;\n}");
+  ASSERT_TRUE(shadow->ok()) << shadow->text();
+  EXPECT_EQ(shadow->text(),
+            "test.sl:2:9: warning: local variable 't' shadows the shader global 't' in its scope\n"
+            "  float t = 0.5;\n"
+            "        ^\n");
   // A name that is a global of another kind only is free.
   EXPECT_TRUE(compile("displacement d() { color Ci = 1; }")->ok());
   // User functions may reuse global names for their parameters and locals.

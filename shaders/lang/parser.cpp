@@ -514,8 +514,24 @@ class Parser {
       default:
         break;
     }
+    if (starts_nested_function()) {
+      StmtPtr s = make_stmt(StmtKind::kFunction, t.loc);
+      std::unique_ptr<FunctionDecl> fn = function_definition();
+      fn->nested = true;
+      s->function = fn.get();
+      program_->functions.push_back(std::move(fn));
+      return s;
+    }
     if (starts_declaration()) return declaration();
     return expression_statement(t);
+  }
+
+  // [uniform|varying] (type|void) name '(' inside a block: a nested function.
+  bool starts_nested_function() const {
+    std::size_t k = 0;
+    while (peek(k).kind == Tok::kUniform || peek(k).kind == Tok::kVarying) ++k;
+    if (!is_type_keyword(peek(k).kind) && peek(k).kind != Tok::kVoid) return false;
+    return peek(k + 1).kind == Tok::kIdentifier && peek(k + 2).kind == Tok::kLParen;
   }
 
   // if (expr) statement [else statement]
@@ -725,7 +741,11 @@ class Parser {
       }
       return;
     }
-    // A user function: [uniform|varying] (type|void) name (params) { ... }
+    program_->functions.push_back(function_definition());
+  }
+
+  // A user function: [uniform|varying] (type|void) name (params) { ... }
+  std::unique_ptr<FunctionDecl> function_definition() {
     while (at(Tok::kUniform) || at(Tok::kVarying)) advance();
     auto fn = std::make_unique<FunctionDecl>();
     if (accept(Tok::kVoid)) {
@@ -751,7 +771,7 @@ class Parser {
            "called before their definition");
     }
     fn->body = block();
-    program_->functions.push_back(std::move(fn));
+    return fn;
   }
 
   const std::vector<Token>& toks_;

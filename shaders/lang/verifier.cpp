@@ -268,6 +268,7 @@ class Verifier {
       case StmtKind::kBreak:
       case StmtKind::kContinue:
       case StmtKind::kEmpty:
+      case StmtKind::kFunction:  // verified with the program's functions
         return;
     }
   }
