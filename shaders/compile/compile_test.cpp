@@ -108,6 +108,16 @@ TYPED_TEST(StockSoundness, DenseSamplingLiesInsideTheBox) {
 // noise, splines, user functions with output parameters, loops with a
 // data-dependent trip count, derivatives in P.
 const char* kExtra[] = {
+    R"(displacement rnd(float Km = 0.1) {
+         color c = random();
+         P += Km * (random() + 0.5 * comp(c, 1) - 0.25 * float random()) * N;
+       })",
+    R"(float ramp(float x, period) {
+         float nedge = 0.3 / period;
+         float integral(float t) { extern float nedge; return floor(t) + max(0, t - nedge); }
+         return integral(x * 3) - integral(x);
+       }
+       displacement nest(float Km = 0.1) { float t = ramp(s, 2); P += Km * t * N; })",
     R"(displacement steps(float Km = 0.2) {
          float h = 0;
          if (u > 0.5) h = sin(10 * v); else h = mod(7 * u + v, 0.3);
@@ -176,6 +186,32 @@ void extra_soundness() {
 }
 
 TYPED_TEST(StockSoundness, ShadersBeyondTheLibrary) { extra_soundness<TypeParam>(); }
+
+TEST(Compile, RandomIsAFunctionOfTheSurfacePoint) {
+  CompiledShader sh = compile_or_die("rnd.sl",
+                                     "displacement d() { float a = random(); color c = random();\n"
+                                     "  P += point(a, comp(c, 0), comp(c, 2)); }");
+  tape::Evaluator<double> ev(sh.full);
+  geo::ShapeParams patch;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  double sum = 0;
+  int differ = 0;
+  const int n = 2000;
+  for (int i = 0; i < n; ++i) {
+    double u = uni(rng), v = uni(rng);
+    auto p = displaced(ev, sh.full, patch, u, u, v, v);
+    auto again = displaced(ev, sh.full, patch, u, u, v, v);
+    double a = p[0] - u, c0 = p[1] - v, c2 = p[2];
+    EXPECT_EQ(a, again[0] - u);  // the same point gives the same value
+    EXPECT_GE(a, 0.0);
+    EXPECT_LE(a, 1.0);
+    differ += a != c0 && c0 != c2;  // call sites and channels are independent
+    sum += a;
+  }
+  EXPECT_GT(differ, n * 99 / 100);
+  EXPECT_NEAR(sum / n, 0.5, 0.05);
+}
 
 TEST(Compile, ALocalMayShadowAGlobal) {
   // The local `t` hides the global t in its block only; the outer read sees

@@ -102,6 +102,8 @@ Lowerer::BuiltinLowering Lowerer::special_lowering(BuiltinId id) {
       Special{BuiltinId::kSnoise, &Lowerer::noise_call},
       Special{BuiltinId::kPnoise, &Lowerer::noise_call},
       Special{BuiltinId::kCellnoise, &Lowerer::noise_call},
+      Special{BuiltinId::kRandom, &Lowerer::random_call},
+      Special{BuiltinId::kCtransform, &Lowerer::ctransform},
       Special{BuiltinId::kAmbient, &Lowerer::lighting},
       Special{BuiltinId::kDiffuse, &Lowerer::lighting},
       Special{BuiltinId::kSpecular, &Lowerer::lighting},
@@ -318,6 +320,20 @@ Value Lowerer::transform_call(const Expr& e, const std::vector<Value>& a) {
                                                  : Type::kNormal;
   if (a.size() == 2) return transform("current", a[0].text, a[1], t);
   return transform(a[0].text, a[1].text, a[2], t);
+}
+
+/// ctransform([from,] to, color): only between "rgb" and itself so far; the
+/// hsv and hsl conversions have no range bounds yet, and say so.
+Value Lowerer::ctransform(const Expr& e, const std::vector<Value>& a) {
+  const std::string from = a.size() == 3 ? a[0].text : "rgb";
+  const std::string to = a.size() == 3 ? a[1].text : a[0].text;
+  for (const std::string& space : {from, to}) {
+    if (space != "rgb") {
+      throw LowerError{e.loc, "ctransform() to or from colour space '" + space +
+                                  "' is not supported (only \"rgb\")"};
+    }
+  }
+  return a.back();
 }
 
 // ---- derivatives ----

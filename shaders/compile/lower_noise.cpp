@@ -32,6 +32,27 @@ Value Lowerer::noise_call(const Expr& e, const std::vector<Value>& a) {
   return v;
 }
 
+/// random(): cellnoise on a lattice of 2^20 cells per unit of the surface
+/// parameters (u, v), so the value depends only on where the sample lies on
+/// the surface: the same image whatever the threads, tiles or workers. Each
+/// call site gets its own lattice offset, so two calls differ. Under ranges
+/// it is cellnoise's bound over the cells the range covers (its full range
+/// [0, 1] once that is many cells), and discontinuous.
+Value Lowerer::random_call(const Expr& e, const std::vector<Value>&) {
+  constexpr double kCells = 1048576.0;
+  const double site = 0.5 + static_cast<double>(random_calls_++) * 7.0;
+  Reg u = read(global(GlobalId::kU), e.loc)[0], v = read(global(GlobalId::kV), e.loc)[0];
+  Reg x = op(Op::kMul, u, k(kCells)), y = op(Op::kMul, v, k(kCells));
+  auto channel = [&](int c) {
+    return op(Op::kCellnoise3, op(Op::kAdd, x, k(kChannelOffset[c][0])),
+              op(Op::kAdd, y, k(kChannelOffset[c][1])), k(site + kChannelOffset[c][2]));
+  };
+  if (!lang::is_triple(e.type)) return scalar(channel(0));
+  Value val;
+  for (int c = 0; c < 3; ++c) val.r.push_back(channel(c));
+  return val;
+}
+
 /// pnoise's periods (operands `from` on), which must be constants, as
 /// immediates; returns the index of the first.
 std::uint32_t Lowerer::noise_periods(const Expr& e, const std::vector<Value>& a, std::size_t from) {

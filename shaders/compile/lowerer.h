@@ -312,6 +312,8 @@ class Lowerer {
 
   // ---- noise (lower_noise.cpp) ----
   Value noise_call(const Expr& e, const std::vector<Value>& a);
+  Value random_call(const Expr& e, const std::vector<Value>& a);
+  Value ctransform(const Expr& e, const std::vector<Value>& a);
   std::uint32_t noise_periods(const Expr& e, const std::vector<Value>& a, std::size_t from);
   Reg noise_at(BuiltinId id, const std::vector<Reg>& position, std::uint32_t periods);
 
@@ -377,6 +379,7 @@ class Lowerer {
   const CompileOptions& opt_;
   std::unordered_map<std::string, Reg> inputs_;
   std::unordered_map<GlobalId, const Symbol*> global_syms_;
+  int random_calls_ = 0;  ///< random() call sites lowered so far
   const Symbol* shader_returned_ = nullptr;
   tape::Builder b_;
   Env env_;

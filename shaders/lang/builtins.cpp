@@ -113,6 +113,12 @@ const Entry kEntries[] = {
     {BuiltinId::kDiffuse, "diffuse", P | kSurfaceOnly, {"color(normal)"}},
     {BuiltinId::kSpecular, "specular", P | kSurfaceOnly, {"color(normal,vector,float)"}},
     {BuiltinId::kPhong, "phong", P | kSurfaceOnly, {"color(normal,vector,float)"}},
+    {BuiltinId::kCtransform,
+     "ctransform",
+     P,
+     {"color(string,color)", "color(string,string,color)"}},
+    // Not pure: two calls give different values (at the same point, too).
+    {BuiltinId::kRandom, "random", kDiscontinuous | kNoise, {"float()", "%()"}},
 };
 
 [[noreturn]] void bad(std::string_view sig) {

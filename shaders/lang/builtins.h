@@ -82,6 +82,9 @@ enum class BuiltinId : std::uint16_t {
   kDiffuse,
   kSpecular,
   kPhong,
+  // added later: appended, so that the ids above keep their numbers
+  kCtransform,
+  kRandom,
   kCount,
 };
 
