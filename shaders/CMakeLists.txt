@@ -64,6 +64,9 @@ if(RELIEF_BUILD_TESTS)
   relief_add_test(compile_test SOURCES compile/compile_test.cpp compile/tape_golden_test.cpp
     LIBS relief::shaders relief::render LABELS compile)
   target_compile_definitions(compile_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  relief_add_test(rsl_corpus_test SOURCES compile/corpus_test.cpp
+    LIBS relief::shaders relief::render LABELS compile)
+  target_compile_definitions(rsl_corpus_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   relief_add_test(lang_test
     SOURCES lang/lexer_test.cpp lang/preprocessor_test.cpp lang/parser_test.cpp
             lang/checker_test.cpp lang/diagnostics_test.cpp lang/builtins_test.cpp

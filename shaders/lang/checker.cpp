@@ -567,8 +567,12 @@ class Checker {
   }
 
   void unknown_function(const Expr& e) {
+    static const std::set<std::string, std::less<>> kTextureFunctions = {
+        "texture", "environment", "shadow", "bump", "textureinfo"};
     if (lookup(e.text)) {
       error(e.loc, quoted(e.text) + " is a variable, not a function");
+    } else if (kTextureFunctions.count(e.text)) {
+      error(e.loc, e.text + "() is not supported: texture lookups are not available yet");
     } else {
       error(e.loc, "call to unknown function " + quoted(e.text));
     }
