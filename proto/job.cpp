@@ -33,6 +33,7 @@ std::optional<std::string> inline_scene(const std::string& json_text, const std:
   for (const std::string& name : used) {
     const scene::ShaderSource& src = s->shaders.at(name);
     shaders[name] = json{{"source", src.source}};
+    if (!src.includes.empty()) shaders[name]["includes"] = src.includes;
   }
   if (shaders.empty()) {
     j.erase("shaders");

@@ -1,5 +1,7 @@
 #include "proto/job.h"
 
+#include "proto/scene_shaders.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -48,6 +50,42 @@ TEST(Floats, RoundTrip) {
   ASSERT_TRUE(decode_floats(b, w));
   EXPECT_EQ(v, w);
   EXPECT_FALSE(decode_floats("abc", w));
+}
+
+TEST(InlineScene, CarriesTheHeadersBesideTheShader) {
+  // A shader that includes a header of its own folder (the RSL corpus's
+  // k3d_dented.sl is one): the job carries the header inline, and the
+  // inlined scene still compiles with no files around.
+  std::string scene = R"({
+    "camera": {"width": 16, "height": 16},
+    "shaders": {"d": {"path": "../tests/rsl-corpus/k3d/k3d_dturb.sl"}},
+    "objects": [{"shape": {"type": "sphere"}, "displacement": {"shader": "d"}}]})";
+  std::vector<scene::Error> errors;
+  auto out = inline_scene(scene, RELIEF_SOURCE_DIR "/scenes", errors);
+  ASSERT_TRUE(out) << (errors.empty() ? "" : errors[0].to_string());
+  auto j = nlohmann::json::parse(*out);
+  ASSERT_TRUE(j["shaders"]["d"].contains("includes"));
+  EXPECT_TRUE(j["shaders"]["d"]["includes"].contains("k3d_filterwidth.h"));
+  std::vector<scene::Error> again;
+  auto s = scene::parse_scene(*out, "", again);
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->shaders.at("d").includes.count("k3d_rmannotes.h"), 1u);
+  EXPECT_TRUE(scene::check_shaders(*s).empty());
+  // Without its headers the same source does not compile.
+  j["shaders"]["d"].erase("includes");
+  auto bare = scene::parse_scene(j.dump(), "", again);
+  ASSERT_TRUE(bare);
+  EXPECT_TRUE(bare->shaders.at("d").includes.empty());
+  auto errs = scene::check_shaders(*bare);
+  ASSERT_EQ(errs.size(), 1u);
+  EXPECT_NE(errs[0].message.find("cannot find include file 'k3d_rmannotes.h'"), std::string::npos)
+      << errs[0].message;
+  // "includes" must be an object of strings.
+  j["shaders"]["d"]["includes"] = {{"a.h", 3}};
+  std::vector<scene::Error> bad;
+  EXPECT_FALSE(scene::parse_scene(j.dump(), "", bad));
+  ASSERT_FALSE(bad.empty());
+  EXPECT_EQ(bad[0].path, "shaders.d.includes.a.h");
 }
 
 TEST(InlineScene, InlinesUsedShadersAndDropsTheRest) {

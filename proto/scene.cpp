@@ -282,7 +282,40 @@ bool read_shader_file(Reader& r, const std::string& base_dir, const std::string&
   ss << in.rdbuf();
   src.source = ss.str();
   src.file = p.string();
+  // The headers beside the shader travel with it (a job carries them inline).
+  std::size_t total = 0;
+  for (const auto& e : std::filesystem::directory_iterator(p.parent_path(), ec)) {
+    if (e.path().extension() != ".h" || !e.is_regular_file(ec)) continue;
+    total += e.file_size(ec);
+    if (total > lim.max_shader_bytes) {
+      r.error("path", "the headers beside the shader are over the limit of " +
+                          std::to_string(lim.max_shader_bytes) + " bytes in total");
+      return false;
+    }
+    std::ifstream h(e.path(), std::ios::binary);
+    std::ostringstream hs;
+    hs << h.rdbuf();
+    src.includes[e.path().filename().string()] = hs.str();
+  }
   return true;
+}
+
+/// "includes": {"name.h": "text", ...}, the headers a job's shader includes.
+void read_includes(Reader& r, ShaderSource& src, const Limits& lim) {
+  const json* found = r.get("includes");
+  if (!found) return;
+  const json& inc = *found;
+  if (!inc.is_object()) return r.error("includes", "must be an object of file name to text");
+  std::size_t total = 0;
+  for (auto it = inc.begin(); it != inc.end(); ++it) {
+    if (!it->is_string()) return r.error("includes." + it.key(), "must be a string");
+    total += it->get_ref<const std::string&>().size();
+    if (total > lim.max_shader_bytes) {
+      return r.error("includes", "is over the limit of " + std::to_string(lim.max_shader_bytes) +
+                                     " bytes in total");
+    }
+    src.includes[it.key()] = it->get<std::string>();
+  }
 }
 
 /// One entry of "shaders": exactly one of a file `path` and inline `source`.
@@ -301,9 +334,11 @@ std::optional<ShaderSource> read_shader(const json& j, const std::string& name,
     return std::nullopt;
   }
   if (has_path) {
+    if (r.has("includes")) r.error("includes", "comes from the files beside \"path\"");
     if (!read_shader_file(r, base_dir, file, src, lim)) return std::nullopt;
     return src;
   }
+  read_includes(r, src, lim);
   if (src.source.size() > lim.max_shader_bytes) {
     r.error("source", "is over the limit of " + std::to_string(lim.max_shader_bytes) + " bytes");
     return std::nullopt;

@@ -67,6 +67,9 @@ struct ShaderSource {
   std::string name;
   std::string file;  ///< for messages: the path, or "<name>.sl" for inline source
   std::string source;
+  /// Headers the source may #include, by name (on top of the stock library):
+  /// the *.h files beside a `path`, or the job's inline "includes".
+  std::map<std::string, std::string, std::less<>> includes;
 };
 
 struct Light {

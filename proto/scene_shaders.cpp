@@ -173,7 +173,8 @@ void collect_loops(const lang::Stmt* s, int depth,
 /// finish. The first loop of the source when none alone does; nullptr when
 /// the source has none in its own file (the loop is in an include).
 const lang::Stmt* runaway_loop(const lang::CheckedProgram& prog, const std::string& file,
-                               const std::string& source, const shading::CompileOptions& co) {
+                               const std::string& source, const lang::VirtualFiles& includes,
+                               const shading::CompileOptions& co) {
   std::vector<std::pair<int, const lang::Stmt*>> loops;
   collect_loops(prog.shader().body.get(), 0, loops);
   for (const lang::FunctionDecl* f : prog.info.functions) collect_loops(f->body.get(), 0, loops);
@@ -191,7 +192,7 @@ const lang::Stmt* runaway_loop(const lang::CheckedProgram& prog, const std::stri
     std::string cut = source;
     cut.insert(at + 1, " break; ");
     lang::Diagnostics d;
-    auto sh = shading::compile_shader(file, cut, lang::stock_library(), d, co);
+    auto sh = shading::compile_shader(file, cut, includes, d, co);
     if (sh && probe_ok(*sh, co.lights, nullptr)) return loop;
   }
   const auto first = std::min_element(loops.begin(), loops.end(), [](const auto& a, const auto& b) {
@@ -238,6 +239,7 @@ shading::CompiledShader compile_ref(const Scene& s, const ShaderRef& ref, const 
   co.to_space["object"] = to_object;
   co.to_space["shader"] = to_object;
   std::string file = "builtin.sl", source = fallback;
+  lang::VirtualFiles includes = lang::stock_library();
   if (!ref.shader.empty()) {
     auto it = s.shaders.find(ref.shader);
     if (it == s.shaders.end()) {
@@ -247,19 +249,23 @@ shading::CompiledShader compile_ref(const Scene& s, const ShaderRef& ref, const 
     }
     file = it->second.file;
     source = it->second.source;
+    lang::VirtualFiles job(it->second.includes.begin(), it->second.includes.end());
+    includes = lang::include_set(job);
   }
   lang::Diagnostics d;
   // The front end alone first: the lowering trusts kinds and parameter
   // types, so they are checked before it runs.
-  auto prog = lang::compile_frontend(file, source, lang::stock_library(), d);
+  auto prog = lang::compile_frontend(file, source, includes, d);
   if (!prog) throw ShaderCompileError(d);
   check_kind_and_params(*prog, ref, slot);
-  auto sh = shading::compile_shader(file, source, lang::stock_library(), d, co);
+  auto sh = shading::compile_shader(file, source, includes, d, co);
   if (!sh) throw ShaderCompileError(d);
-  if (probed && !probed->insert(probe_key(source, ref, slot, lights)).second) return *sh;
+  std::string key = probe_key(source, ref, slot, lights);
+  for (const auto& [name, text] : includes) key += "|" + name + "|" + text;
+  if (probed && !probed->insert(key).second) return *sh;
   std::array<double, 2> where{};
   if (!probe_ok(*sh, lights, &where)) {
-    const lang::Stmt* loop = runaway_loop(*prog, file, source, co);
+    const lang::Stmt* loop = runaway_loop(*prog, file, source, includes, co);
     lang::Diagnostics pd;
     pd.error(prog->sources, loop ? loop->loc : prog->shader().loc,
              "'" + prog->info.name + "' runs past the instruction budget of " +

@@ -3,6 +3,7 @@
 add_subdirectory(e2e)
 add_subdirectory(deploy)
 add_subdirectory(stress)
+add_subdirectory(rsl-corpus)
 
 # Formatting: fails when a source file differs from clang-format's output.
 find_program(RELIEF_CLANG_FORMAT NAMES clang-format clang-format-14)
