@@ -108,6 +108,12 @@ TYPED_TEST(StockSoundness, DenseSamplingLiesInsideTheBox) {
 // noise, splines, user functions with output parameters, loops with a
 // data-dependent trip count, derivatives in P.
 const char* kExtra[] = {
+    R"(displacement bases(float Km = 0.1) {
+         float a = spline("bspline", u, 0, 1, -0.5, 0.8, 0.2, 1);
+         float b = spline("bezier", v, 0, 1, -1, 0.5, 0.9, 0, 1);
+         color c = spline("hermite", u * v, color(0), color(1, 0, 2), color(1), color(-1, 0, 0));
+         P += Km * (a + b + comp(c, 0) + comp(c, 2)) * N;
+       })",
     R"(displacement rnd(float Km = 0.1) {
          color c = random();
          P += Km * (random() + 0.5 * comp(c, 1) - 0.25 * float random()) * N;
@@ -211,6 +217,35 @@ TEST(Compile, RandomIsAFunctionOfTheSurfacePoint) {
   }
   EXPECT_GT(differ, n * 99 / 100);
   EXPECT_NEAR(sum / n, 0.5, 0.05);
+}
+
+TEST(Compile, SplineBasesMatchTheirMatrices) {
+  // One segment each, against the RISpec basis matrices written out.
+  CompiledShader sh = compile_or_die(
+      "bases.sl",
+      "displacement d() { P = point(spline(\"bspline\", u, 1, 5, -2, 3),\n"
+      "  spline(\"bezier\", u, 1, 5, -2, 3), spline(\"hermite\", u, 1, 5, -2, 3)); }");
+  tape::Evaluator<double> ev(sh.full);
+  geo::ShapeParams patch;
+  for (double x : {0.0, 0.1, 0.37, 0.5, 0.9, 1.0}) {
+    auto p = displaced(ev, sh.full, patch, x, x, 0.5, 0.5);
+    double b0 = (1 - x) * (1 - x) * (1 - x) / 6, b1 = (3 * x * x * x - 6 * x * x + 4) / 6;
+    double b2 = (-3 * x * x * x + 3 * x * x + 3 * x + 1) / 6, b3 = x * x * x / 6;
+    EXPECT_NEAR(p[0], b0 * 1 + b1 * 5 + b2 * -2 + b3 * 3, 1e-12) << x;
+    double y = 1 - x;
+    EXPECT_NEAR(p[1], y * y * y * 1 + 3 * y * y * x * 5 + 3 * y * x * x * -2 + x * x * x * 3,
+                1e-12);
+    // Hermite: points 1 and -2, tangents 5 and 3.
+    double h00 = 2 * x * x * x - 3 * x * x + 1, h10 = x * x * x - 2 * x * x + x;
+    double h01 = -2 * x * x * x + 3 * x * x, h11 = x * x * x - x * x;
+    EXPECT_NEAR(p[2], h00 * 1 + h10 * 5 + h01 * -2 + h11 * 3, 1e-12);
+  }
+  lang::Diagnostics d;
+  EXPECT_FALSE(compile_shader("b.sl",
+                              "displacement d() { P += spline(\"bezier\", u, 0, 1, 2, 3, 4) * N; }",
+                              lang::stock_library(), d));
+  EXPECT_NE(d.to_string().find("a bezier spline needs 4 + 3n knots, not 5"), std::string::npos)
+      << d.to_string();
 }
 
 TEST(Compile, ALocalMayShadowAGlobal) {

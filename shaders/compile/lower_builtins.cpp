@@ -188,6 +188,30 @@ Value Lowerer::catmull_rom(const std::vector<Value>& kn, std::size_t sidx, Reg x
   return seg;
 }
 
+/// One segment of a cubic spline in RenderMan's matrix form:
+/// [x^3 x^2 x 1] M [p0 p1 p2 p3]^T / scale, in Horner form. M holds integers
+/// and `scale` divides once at the end, so no inexact constant enters.
+Value Lowerer::cubic_segment(const std::vector<Value>& kn, std::size_t first,
+                             const double (&m)[4][4], double scale, Reg x) {
+  Value seg;
+  for (std::size_t c = 0; c < kn[first].r.size(); ++c) {
+    Reg coef[4];
+    for (int row = 0; row < 4; ++row) {
+      Reg sum = tape::kNoReg;
+      for (int j = 0; j < 4; ++j) {
+        if (m[row][j] == 0) continue;
+        Reg term = m[row][j] == 1 ? kn[first + j][c] : op(Op::kMul, kn[first + j][c], k(m[row][j]));
+        sum = sum == tape::kNoReg ? term : op(Op::kAdd, sum, term);
+      }
+      coef[row] = sum == tape::kNoReg ? k(0.0) : sum;
+    }
+    Reg v = coef[0];
+    for (int row = 1; row < 4; ++row) v = op(Op::kAdd, op(Op::kMul, v, x), coef[row]);
+    seg.r.push_back(scale == 1 ? v : op(Op::kDiv, v, k(scale)));
+  }
+  return seg;
+}
+
 /// spline([basis,] t, knots...): every segment is evaluated, and selects
 /// keep the one t falls in (segment i from t * segments >= i on).
 Value Lowerer::spline(const Expr& e, const std::vector<Value>& a) {
@@ -196,14 +220,30 @@ Value Lowerer::spline(const Expr& e, const std::vector<Value>& a) {
   Reg t = op(Op::kClamp, a[first][0], k(0.0), k(1.0));
   std::vector<Value> kn(a.begin() + first + 1, a.end());
   bool linear = basis == "linear";
-  std::size_t nseg = linear ? kn.size() - 1 : (kn.size() >= 4 ? kn.size() - 3 : 1);
-  if (!linear && kn.size() < 4) throw LowerError{e.loc, "catmull-rom spline needs 4 knots"};
+  // RenderMan's basis matrices (RiBezierBasis & co.), times `scale`, and
+  // each basis's step between segments.
+  static const double kBezier[4][4] = {{-1, 3, -3, 1}, {3, -6, 3, 0}, {-3, 3, 0, 0}, {1, 0, 0, 0}};
+  static const double kBspline[4][4] = {{-1, 3, -3, 1}, {3, -6, 3, 0}, {-3, 0, 3, 0}, {1, 4, 1, 0}};
+  static const double kHermite[4][4] = {{2, 1, -2, 1}, {-3, -2, 3, -1}, {0, 1, 0, 0}, {1, 0, 0, 0}};
+  const double(*matrix)[4][4] = basis == "bezier"    ? &kBezier
+                                : basis == "bspline" ? &kBspline
+                                : basis == "hermite" ? &kHermite
+                                                     : nullptr;
+  const double scale = basis == "bspline" ? 6.0 : 1.0;
+  const std::size_t step = basis == "bezier" ? 3 : basis == "hermite" ? 2 : 1;
+  if (!linear && kn.size() < 4) throw LowerError{e.loc, basis + " spline needs 4 knots"};
+  if (matrix && (kn.size() - 4) % step != 0) {
+    throw LowerError{e.loc, "a " + basis + " spline needs 4 + " + std::to_string(step) +
+                                "n knots, not " + std::to_string(kn.size())};
+  }
+  std::size_t nseg = linear ? kn.size() - 1 : (kn.size() - 4) / step + 1;
   Reg ts = op(Op::kMul, t, k(double(nseg)));
   Value r;
   for (std::size_t sidx = 0; sidx < nseg; ++sidx) {
     Reg x = op(Op::kSub, ts, k(double(sidx)));  // local parameter in [0,1]
-    Value seg =
-        linear ? map3(Op::kMix, kn[sidx], kn[sidx + 1], scalar(x)) : catmull_rom(kn, sidx, x);
+    Value seg = linear   ? map3(Op::kMix, kn[sidx], kn[sidx + 1], scalar(x))
+                : matrix ? cubic_segment(kn, sidx * step, *matrix, scale, x)
+                         : catmull_rom(kn, sidx, x);
     if (sidx == 0) {
       r = seg;
       continue;

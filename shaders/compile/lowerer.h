@@ -294,6 +294,8 @@ class Lowerer {
   Value filterstep(const Expr& e, const std::vector<Value>& a);
   Value spline(const Expr& e, const std::vector<Value>& a);
   Value catmull_rom(const std::vector<Value>& knots, std::size_t segment, Reg x);
+  Value cubic_segment(const std::vector<Value>& knots, std::size_t first, const double (&m)[4][4],
+                      double scale, Reg x);
   Value component(const Expr& e, const std::vector<Value>& a);
   Value set_component(const Expr& e, const std::vector<Value>& a);
   Value dot_call(const Expr& e, const std::vector<Value>& a);

@@ -233,7 +233,8 @@ const std::vector<Builtin>& table() {
 constexpr std::array<std::string_view, 5> kSpaces = {"current", "object", "shader", "world",
                                                      "camera"};
 constexpr std::array<std::string_view, 3> kColorSpaces = {"rgb", "hsv", "hsl"};
-constexpr std::array<std::string_view, 2> kBases = {"catmull-rom", "linear"};
+constexpr std::array<std::string_view, 5> kBases = {"catmull-rom", "linear", "bspline", "bezier",
+                                                    "hermite"};
 
 }  // namespace
 

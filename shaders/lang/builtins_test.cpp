@@ -146,7 +146,7 @@ TEST(Builtins, Flags) {
 TEST(Builtins, SpaceNames) {
   std::set<std::string_view> spaces(coordinate_spaces().begin(), coordinate_spaces().end());
   EXPECT_EQ(spaces, (std::set<std::string_view>{"object", "shader", "world", "camera", "current"}));
-  EXPECT_EQ(spline_bases().size(), 2u);
+  EXPECT_EQ(spline_bases().size(), 5u);
 }
 
 }  // namespace

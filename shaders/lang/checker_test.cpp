@@ -589,8 +589,9 @@ TEST(CheckerError, UnknownSpaces) {
 }
 
 TEST(CheckerError, UnknownSplineBasis) {
-  EXPECT_EQ(errors("displacement d() { float f = spline(\"bezier\", u, 0, 1, 2, 3); }"),
-            one("1:37: unknown spline basis 'bezier'; expected catmull-rom, linear"));
+  EXPECT_EQ(errors("displacement d() { float f = spline(\"kochanek\", u, 0, 1, 2, 3); }"),
+            one("1:37: unknown spline basis 'kochanek'; expected catmull-rom, linear, bspline, "
+                "bezier, hermite"));
 }
 
 TEST(CheckerError, Tuples) {
