@@ -69,7 +69,7 @@ struct ShaderSource {
   std::string source;
   /// Headers the source may #include, by name (on top of the stock library):
   /// the *.h files beside a `path`, or the job's inline "includes".
-  std::map<std::string, std::string, std::less<>> includes;
+  std::map<std::string, std::string, std::less<>> includes = {};
 };
 
 struct Light {
