@@ -294,6 +294,8 @@ class Lowerer {
   Value filterstep(const Expr& e, const std::vector<Value>& a);
   Value spline(const Expr& e, const std::vector<Value>& a);
   Value catmull_rom(const std::vector<Value>& knots, std::size_t segment, Reg x);
+  Value cubic_segment(const std::vector<Value>& knots, std::size_t first, const double (&m)[4][4],
+                      double scale, Reg x);
   Value component(const Expr& e, const std::vector<Value>& a);
   Value set_component(const Expr& e, const std::vector<Value>& a);
   Value dot_call(const Expr& e, const std::vector<Value>& a);
@@ -315,6 +317,8 @@ class Lowerer {
 
   // ---- noise (lower_noise.cpp) ----
   Value noise_call(const Expr& e, const std::vector<Value>& a);
+  Value random_call(const Expr& e, const std::vector<Value>& a);
+  Value ctransform(const Expr& e, const std::vector<Value>& a);
   std::uint32_t noise_periods(const Expr& e, const std::vector<Value>& a, std::size_t from);
   Reg noise_at(BuiltinId id, const std::vector<Reg>& position, std::uint32_t periods);
 
@@ -381,6 +385,7 @@ class Lowerer {
   const CompileOptions& opt_;
   std::unordered_map<std::string, Reg> inputs_;
   std::unordered_map<GlobalId, const Symbol*> global_syms_;
+  int random_calls_ = 0;  ///< random() call sites lowered so far
   const Symbol* shader_returned_ = nullptr;
   tape::Builder b_;
   Env env_;

@@ -120,6 +120,12 @@ const Entry kEntries[] = {
      P,
      {"float(string,[options...])", "float(string,float,float,[options...])",
       "color(string,[options...])", "color(string,float,float,[options...])"}},
+    {BuiltinId::kCtransform,
+     "ctransform",
+     P,
+     {"color(string,color)", "color(string,string,color)"}},
+    // Not pure: two calls give different values (at the same point, too).
+    {BuiltinId::kRandom, "random", kDiscontinuous | kNoise, {"float()", "%()"}},
 };
 
 [[noreturn]] void bad(std::string_view sig) {
@@ -242,6 +248,8 @@ constexpr std::array<std::string_view, 2> kBases = {"catmull-rom", "linear"};
 constexpr std::array<std::string_view, 14> kTextureOptions = {
     "blur", "sblur", "tblur", "width", "swidth",  "twidth",       "filter",
     "fill", "wrap",  "swrap", "twrap", "samples", "firstchannel", "lerp"};
+constexpr std::array<std::string_view, 5> kBases = {"catmull-rom", "linear", "bspline", "bezier",
+                                                    "hermite"};
 
 }  // namespace
 

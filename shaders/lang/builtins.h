@@ -84,6 +84,9 @@ enum class BuiltinId : std::uint16_t {
   kPhong,
   // textures
   kTexture,
+  // added later: appended, so that the ids above keep their numbers
+  kCtransform,
+  kRandom,
   kCount,
 };
 

@@ -269,6 +269,7 @@ class Verifier {
       case StmtKind::kBreak:
       case StmtKind::kContinue:
       case StmtKind::kEmpty:
+      case StmtKind::kFunction:  // verified with the program's functions
         return;
     }
   }
