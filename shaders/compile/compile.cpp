@@ -317,6 +317,12 @@ Value Lowerer::binary(const Expr& e) {
       return cross(a, c);
     case BinaryOp::kEq:
     case BinaryOp::kNe: {
+      // Strings are constants (literals and uniform parameters, folded):
+      // their comparison is one too (`if (mapname != "")`).
+      if (e.operands[0]->type == Type::kString || e.operands[1]->type == Type::kString) {
+        bool same = a.text == c.text;
+        return scalar(k(e.binary_op == BinaryOp::kEq ? same : !same));
+      }
       // Triples are equal when every component is.
       Reg all = op(Op::kEq, a[0], c[0]);
       for (std::size_t i = 1; i < std::max(a.r.size(), c.r.size()); ++i)

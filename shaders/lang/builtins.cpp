@@ -244,7 +244,6 @@ const std::vector<Builtin>& table() {
 constexpr std::array<std::string_view, 5> kSpaces = {"current", "object", "shader", "world",
                                                      "camera"};
 constexpr std::array<std::string_view, 3> kColorSpaces = {"rgb", "hsv", "hsl"};
-constexpr std::array<std::string_view, 2> kBases = {"catmull-rom", "linear"};
 constexpr std::array<std::string_view, 14> kTextureOptions = {
     "blur", "sblur", "tblur", "width", "swidth",  "twidth",       "filter",
     "fill", "wrap",  "swrap", "twrap", "samples", "firstchannel", "lerp"};
