@@ -24,8 +24,8 @@
 #include <thread>
 #include <vector>
 
-#include "coordinator/ui_files.h"
 #include "coordinator/blob_store.h"
+#include "coordinator/ui_files.h"
 #include "proto/job.h"
 
 namespace relief::coordinator {

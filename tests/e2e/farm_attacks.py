@@ -358,6 +358,10 @@ def case_full_disk():
         def frozen_with_a_lease():
             for w in c.workers:
                 w.send_signal(signal.SIGSTOP)
+            # An upload the worker sent just before it stopped may still be
+            # on its way: let it land, so that the lease counted is one the
+            # worker still holds.
+            time.sleep(0.3)
             if c.job(jid)["tiles_running"] >= 1:
                 return True
             for w in c.workers:
