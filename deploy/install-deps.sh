@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package relief needs to build, test and run.
 # Idempotent: packages already present are skipped, and apt-get runs only when
-# something is missing. See ../shared/DEPENDENCIES.md for the list and its pitfalls.
+# something is missing. The packages are listed below, grouped by what needs them.
 set -euo pipefail
 
 PACKAGES=(
