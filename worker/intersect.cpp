@@ -1029,7 +1029,11 @@ WallCrossing Intersector::wall_crossing(const Ray& r, Hit& h, double limit) {
       lo = t;
     }
   }
-  if (!found) return WallCrossing::kNone;
+  // No crossing seen: no hit in the box, when the steps were within the
+  // tolerance; with coarser steps (a chord of more than kWallMaxSamples
+  // tolerances) a thin sliver could lie between two, and the caller keeps
+  // its old rule.
+  if (!found) return steps <= kWallMaxSamples ? WallCrossing::kNone : WallCrossing::kUnknown;
   for (int it = 0; it < kWallMaxBisections; ++it) {
     if ((hi - lo) * dir_length <= kWallPrecision * footprint_at(lo)) break;
     double mid = 0.5 * (lo + hi);

@@ -178,8 +178,9 @@ class Intersector {
   Vec3<double> point_of(const tape::Evaluator<Dual>& ev) const;
   /// A wall's hit (h.wall, h.cell) moved to where the ray crosses the
   /// displaced surface between h.t and `limit` (kCrossed); kNone when every
-  /// sample lies on one side, kUnknown when a sample cannot tell (h
-  /// unchanged in both).
+  /// sample, at steps within the tolerance, lies on one side; kUnknown when
+  /// a sample cannot tell or the steps had to be coarser (h unchanged in
+  /// both).
   WallCrossing wall_crossing(const Ray& ray, Hit& h, double limit);
   /// Newton from (start_u, start_v) and h.t, the cell's centre when NaN.
   bool refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h,
