@@ -109,10 +109,12 @@ namespace {
   return !(lo > hi);
 }
 
-/// slab() on a box given by its float ends (a cache node's, exactly).
-[[gnu::always_inline]] inline bool slab_floats(const SlabRay& r, double tmin, double tmax,
-                                               const float* box_lo, const float* box_hi, double& t0,
-                                               double& t1) {
+/// slab() on a box given by its ends per axis: a cache node's floats
+/// (exactly) or a Box's doubles.
+template <class T>
+[[gnu::always_inline]] inline bool slab_ends(const SlabRay& r, double tmin, double tmax,
+                                             const T* box_lo, const T* box_hi, double& t0,
+                                             double& t1) {
   double lo = tmin, hi = tmax;
   if (!slab_axis_mode(r.mode[0], r.o.x, r.d.x, r.inv.x, box_lo[0], box_hi[0], lo, hi) ||
       !slab_axis_mode(r.mode[1], r.o.y, r.d.y, r.inv.y, box_lo[1], box_hi[1], lo, hi) ||
@@ -125,14 +127,8 @@ namespace {
 }  // namespace
 
 bool slab(const SlabRay& r, double tmin, double tmax, const Box& b, double& t0, double& t1) {
-  double lo = tmin, hi = tmax;
-  if (!slab_axis_mode(r.mode[0], r.o.x, r.d.x, r.inv.x, b.lo.x, b.hi.x, lo, hi) ||
-      !slab_axis_mode(r.mode[1], r.o.y, r.d.y, r.inv.y, b.lo.y, b.hi.y, lo, hi) ||
-      !slab_axis_mode(r.mode[2], r.o.z, r.d.z, r.inv.z, b.lo.z, b.hi.z, lo, hi))
-    return false;
-  t0 = lo;
-  t1 = hi;
-  return true;
+  const double lo[3] = {b.lo.x, b.lo.y, b.lo.z}, hi[3] = {b.hi.x, b.hi.y, b.hi.z};
+  return slab_ends(r, tmin, tmax, lo, hi, t0, t1);
 }
 
 bool slab(const Ray& r, const Box& b, double& t0, double& t1) {
@@ -689,7 +685,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     c.box.maybe_nan = n.maybe_nan();
     c.split_u = n.split_u();
     ++stats.boxes_tested;
-    return slab_floats(slab_ray, r.tmin, r.tmax, n.lo, n.hi, c.t0, c.t1);
+    return slab_ends(slab_ray, r.tmin, r.tmax, n.lo, n.hi, c.t0, c.t1);
   };
   // Best first: the cells that may hold a hit, in a heap on where the ray
   // enters their box. Under boxes that enter before the ray starts (t0 at
