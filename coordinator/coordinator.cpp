@@ -242,6 +242,28 @@ std::vector<std::string> check_scene_textures(scene::Scene& sc, BlobStore* blobs
     throw err;
   }
   sc.texture_resolver = nullptr;
+  // Meshes: a job carries each model as a blob (relief submit uploads it).
+  for (std::size_t i = 0; i < sc.objects.size(); ++i) {
+    const scene::Shape& sh = sc.objects[i].shape;
+    if (sh.type != "mesh") continue;
+    const std::string path = "objects[" + std::to_string(i) + "].shape";
+    auto info = blobs && !sh.blob.empty() ? blobs->info(sh.blob) : std::nullopt;
+    if (sh.blob.empty() || !info || info->bytes != sh.bytes) {
+      ApiError err(400, "missing_blob",
+                   sh.blob.empty()
+                       ? "mesh '" + sh.file +
+                             "' is not shipped with the job: a job names each model by its "
+                             "\"blob\" and \"bytes\" (relief submit uploads it)"
+                       : "mesh '" + sh.file + "': blob " + sh.blob + " (" +
+                             std::to_string(sh.bytes) +
+                             " bytes) is not on the coordinator; upload it first with PUT "
+                             "/v1/blobs/" +
+                             sh.blob + " (relief submit does)");
+      err.path = path;
+      throw err;
+    }
+    shas.push_back(sh.blob);
+  }
   return shas;
 }
 

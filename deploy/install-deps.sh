@@ -21,6 +21,7 @@ PACKAGES=(
   curl python3
   python3-yaml
   chromium fonts-dejavu-core
+  libassimp-dev assimp-testmodels
 )
 
 missing=()

@@ -446,12 +446,37 @@ void read_quadric(Reader& r, Shape& shape) {
   if (t == "disk") r.number("height", shape.height, -kMaxCoordinate, kMaxCoordinate);
 }
 
+/// A mesh's file, its blob on a farm job, and the crease angle.
+void read_mesh(Reader& r, Shape& shape) {
+  r.required("file");
+  r.string("file", shape.file);
+  if (r.has("file") && shape.file.empty()) r.error("file", "must not be empty");
+  if (shape.file.size() > kMaxMeshFileName)
+    r.error("file", "is longer than " + std::to_string(kMaxMeshFileName) + " characters");
+  if (shape.file.find('\0') != std::string::npos) r.error("file", "must not hold a NUL");
+  r.number("crease_angle", shape.crease_angle, 0, 180);
+  r.string("blob", shape.blob);
+  if (!shape.blob.empty() &&
+      (shape.blob.size() != 64 ||
+       shape.blob.find_first_not_of("0123456789abcdef") != std::string::npos))
+    r.error("blob", "must be a SHA-256 in lower-case hex (64 characters)");
+  if (const json* b = r.get("bytes")) {
+    if (!b->is_number_unsigned()) {
+      r.error("bytes", "must be an integer >= 0");
+    } else {
+      shape.bytes = b->get<std::uint64_t>();
+    }
+  }
+  if (r.has("bytes") != r.has("blob")) r.error("", "\"blob\" and \"bytes\" go together");
+}
+
 void read_shape(const json& j, const std::string& path, Shape& shape, std::vector<Error>& errors) {
   Reader r(j, path, errors);
   r.required("type");
-  r.string("type", shape.type, {"patch", "sphere", "disk", "cylinder"});
+  r.string("type", shape.type, {"patch", "sphere", "disk", "cylinder", "mesh"});
   if (shape.type == "patch") read_patch_corners(r, shape);
   read_quadric(r, shape);
+  if (shape.type == "mesh") read_mesh(r, shape);
 }
 
 /// [degrees, axis x, axis y, axis z]; a bad element leaves the rest unread.

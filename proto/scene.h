@@ -102,10 +102,18 @@ struct Transform {
 };
 
 struct Shape {
-  std::string type;  ///< patch | sphere | disk | cylinder
+  std::string type;  ///< patch | sphere | disk | cylinder | mesh
   std::array<Vec3, 4> P{{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}}};
   double radius = 1, zmin = -1, zmax = 1, height = 0, thetamax = 360;
+  /// mesh: the model file (OBJ or PLY), relative to the scene's folder; on
+  /// a farm job the blob that holds it (SHA-256 hex) and its size.
+  std::string file, blob;
+  std::uint64_t bytes = 0;
+  /// mesh: normals the file lacks are computed, smooth within this angle.
+  double crease_angle = 180;
 };
+/// The longest mesh file name a scene may give.
+constexpr std::size_t kMaxMeshFileName = 1024;
 
 struct Object {
   std::string name;
@@ -165,6 +173,10 @@ struct Scene {
   std::string base_dir;
   /// Set by whoever renders (worker/texture.h); unset, lookups read 0.
   TextureResolver texture_resolver;
+  /// A farm job's blobs (mesh files) by SHA-256: the local file that holds
+  /// one (a worker's blob cache); it throws when the blob cannot be had.
+  /// Unset: a scene whose meshes name a blob cannot be rendered.
+  std::function<std::string(const std::string& sha256)> blob_path;
 };
 
 /// Largest texture entries a scene may list, and the longest name.

@@ -167,6 +167,26 @@ std::optional<Hit> intersect_patch(const geo::ShapeParams& s, const Ray& r) {
   return best;
 }
 
+/// A mesh triangle, in double (Moller and Trumbore); (u, v) on its folded
+/// square from the barycentric coordinates: u = b1 + b2, v = b2 / u.
+std::optional<Hit> intersect_triangle(const geo::ShapeParams& s, const Ray& r) {
+  const Vec3<double>&a = s.corners[0], &b = s.corners[1], &c = s.corners[3];
+  const Vec3<double> e1 = b - a, e2 = c - a, pv = cross(r.d, e2);
+  const double det = dot(e1, pv);
+  if (!(det != 0.0) || !std::isfinite(det)) return std::nullopt;
+  const Vec3<double> tv = r.o - a;
+  const double b1 = dot(tv, pv) / det;
+  const Vec3<double> qv = cross(tv, e1);
+  const double b2 = dot(r.d, qv) / det, t = dot(e2, qv) / det;
+  if (!(b1 >= 0 && b2 >= 0 && b1 + b2 <= 1) || !(t > r.tmin && t < r.tmax)) return std::nullopt;
+  Hit h;
+  h.t = t;
+  h.u = b1 + b2;
+  h.v = h.u > 0 ? b2 / h.u : 0.5;
+  h.refined = true;
+  return h;
+}
+
 }  // namespace
 
 std::optional<Hit> intersect_analytic(const geo::ShapeParams& s, const Ray& r) {
@@ -179,6 +199,8 @@ std::optional<Hit> intersect_analytic(const geo::ShapeParams& s, const Ray& r) {
       return intersect_cylinder(s, r);
     case geo::ShapeParams::Type::kPatch:
       return intersect_patch(s, r);
+    case geo::ShapeParams::Type::kTriangle:
+      return intersect_triangle(s, r);
   }
   return std::nullopt;
 }

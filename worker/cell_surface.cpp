@@ -32,8 +32,10 @@ SurfaceNeeds needs_of(const GlobalInputs& in) {
 }
 
 CellSurface::CellSurface(const ShapeParams& shape, const GlobalInputs& in)
-    : shape_(shape), needs_(needs_of(in)) {
-  if (shape.type != ShapeParams::Type::kPatch) return;
+    : shape_(shape), needs_(needs_of(in)), patch_needs_(needs_) {
+  triangle_ = shape.type == ShapeParams::Type::kTriangle;
+  if (triangle_) patch_needs_ = SurfaceNeeds{needs_.P, false, false, false};
+  if (shape.type != ShapeParams::Type::kPatch && !triangle_) return;
   const auto& p = shape.corners;  // (0,0) (1,0) (0,1) (1,1)
   Bilinear b;
   b.p00 = p[0];
@@ -45,7 +47,7 @@ CellSurface::CellSurface(const ShapeParams& shape, const GlobalInputs& in)
   if (!std::isfinite(b.magnitude)) return;  // the generic path handles it
   b.flat = b.d.x == 0.0 && b.d.y == 0.0 && b.d.z == 0.0;
   patch_ = b;
-  if (b.flat) {
+  if (b.flat && !triangle_) {
     // The tangents of a parallelogram are constants, up to rounding; bounded
     // with the rounding of the widest cell (hu = hv = 1), the normal holds
     // every cell's, and is computed once.
@@ -72,22 +74,22 @@ SurfacePoint<Dual> CellSurface::patch_dual(const Dual& u, const Dual& v) const {
       out[k] = Dual(value[k], by_u[k] * u.du + by_v[k] * v.du, by_u[k] * u.dv + by_v[k] * v.dv);
     return out;
   };
-  if (needs_.P) sp.P = chain(b.p00 + b.b * u.v + b.c * v.v + b.d * (u.v * v.v), pu, pv);
+  if (patch_needs_.P) sp.P = chain(b.p00 + b.b * u.v + b.c * v.v + b.d * (u.v * v.v), pu, pv);
   const Vec3<double> zero;
-  bool tangents = needs_.dPdu || needs_.dPdv || (needs_.N && !b.flat);
+  bool tangents = patch_needs_.dPdu || patch_needs_.dPdv || (patch_needs_.N && !b.flat);
   if (tangents) {
     sp.dPdu = chain(pu, zero, b.d);  // d/du (b + d v) = 0, d/dv = d
     sp.dPdv = chain(pv, b.d, zero);
   }
-  if (needs_.N) {
+  if (patch_needs_.N) {
     if (b.flat) {
       for (int k = 0; k < 3; ++k) sp.N[k] = Dual(b.flat_normal[k], 0.0, 0.0);
     } else {
       sp.N = normalize(cross(sp.dPdu, sp.dPdv));
     }
   }
-  if (!needs_.dPdu) sp.dPdu = {};
-  if (!needs_.dPdv) sp.dPdv = {};
+  if (!patch_needs_.dPdu) sp.dPdu = {};
+  if (!patch_needs_.dPdv) sp.dPdv = {};
   return sp;
 }
 
@@ -103,7 +105,7 @@ bool CellSurface::patch_reduced_affine(const ReducedAffine& u, const ReducedAffi
   const double m = b.magnitude * fp::kStep * kPatchRounding;
   const double tiny = kPatchUnderflow * fp::kTiny;
   RangeFlags f = u.flags | v.flags;
-  if (needs_.P) {
+  if (patch_needs_.P) {
     // P(e_u, e_v) = A + B e_u + C e_v + D e_u e_v with e_u e_v in [-1, 1].
     double rnd = m * (1.0 + hu + hv + hu * hv) + tiny;
     for (int k = 0; k < 3; ++k) {
@@ -116,7 +118,7 @@ bool CellSurface::patch_reduced_affine(const ReducedAffine& u, const ReducedAffi
     }
   }
   // dPdu = b + d v and dPdv = c + d u: affine in the other parameter.
-  bool tangents = needs_.dPdu || needs_.dPdv || (needs_.N && !b.normal);
+  bool tangents = patch_needs_.dPdu || patch_needs_.dPdv || (patch_needs_.N && !b.normal);
   if (tangents) {
     double rnd_u = fp::sum_up(m * (1.0 + hv) + tiny), rnd_v = fp::sum_up(m * (1.0 + hu) + tiny);
     for (int k = 0; k < 3; ++k) {
@@ -126,7 +128,7 @@ bool CellSurface::patch_reduced_affine(const ReducedAffine& u, const ReducedAffi
       sp.dPdv[k].normalize();
     }
   }
-  if (needs_.N) {
+  if (patch_needs_.N) {
     if (b.normal) {
       sp.N = *b.normal;
       for (int k = 0; k < 3; ++k) sp.N[k].flags |= f;
@@ -134,8 +136,8 @@ bool CellSurface::patch_reduced_affine(const ReducedAffine& u, const ReducedAffi
       sp.N = normalize(cross(sp.dPdu, sp.dPdv));
     }
   }
-  if (!needs_.dPdu) sp.dPdu = {};
-  if (!needs_.dPdv) sp.dPdv = {};
+  if (!patch_needs_.dPdu) sp.dPdu = {};
+  if (!patch_needs_.dPdv) sp.dPdv = {};
   return true;
 }
 

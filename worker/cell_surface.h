@@ -28,10 +28,10 @@ class CellSurface {
     if constexpr (std::is_same_v<T, ReducedAffine>) {
       if (patch_) {
         SurfacePoint<T> sp;
-        if (patch_reduced_affine(u, v, sp)) return sp;
+        if (patch_reduced_affine(u, v, sp)) return triangle_ ? with_triangle(u, v, sp) : sp;
       }
     } else if constexpr (std::is_same_v<T, Dual>) {
-      if (patch_) return patch_dual(u, v);
+      if (patch_) return triangle_ ? with_triangle(u, v, patch_dual(u, v)) : patch_dual(u, v);
     }
     return evaluate(shape_, u, v, needs_);
   }
@@ -60,8 +60,22 @@ class CellSurface {
   /// rule, a flat patch's normal a constant.
   SurfacePoint<Dual> patch_dual(const Dual& u, const Dual& v) const;
 
+  /// A mesh triangle: P from the patch paths (its fold is the bilinear
+  /// patch A, B, A, C), the rest (interpolated normal, s, t, barycentric u
+  /// and v) from geo::evaluate.
+  template <class T>
+  SurfacePoint<T> with_triangle(const T& u, const T& v, const SurfacePoint<T>& patch) const {
+    SurfacePoint<T> sp =
+        evaluate(shape_, u, v, SurfaceNeeds{false, needs_.N, needs_.dPdu, needs_.dPdv});
+    sp.P = patch.P;
+    return sp;
+  }
+
   ShapeParams shape_;
   SurfaceNeeds needs_;
+  /// What the patch paths compute: needs_, or P alone for a triangle.
+  SurfaceNeeds patch_needs_;
+  bool triangle_ = false;
   std::optional<Bilinear> patch_;
 };
 

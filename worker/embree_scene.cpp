@@ -24,7 +24,7 @@ struct Context {
   RTCIntersectContext base;
   SceneQuery* query;
   double best_t;
-  unsigned best_id;
+  unsigned best_id, best_prim;
   bool hit;
 };
 
@@ -32,6 +32,10 @@ struct Geo {
   std::array<double, 6> box;
   unsigned id;
   bool mesh = false;
+  /// One box per primitive (a displaced mesh's triangles); nullptr: `box`.
+  const std::vector<std::array<double, 6>>* prims = nullptr;
+  /// The primitive ids the BVH holds (the others, huge, are tested always).
+  std::vector<unsigned> ids;
 };
 
 void bounds_fn(const RTCBoundsFunctionArguments* args) {
@@ -39,13 +43,14 @@ void bounds_fn(const RTCBoundsFunctionArguments* args) {
   // geometry's user data.
   const Geo* g = static_cast<const Geo*>(args->geometryUserPtr);
   RTCBounds* b = args->bounds_o;
+  const std::array<double, 6>& box = g->prims ? (*g->prims)[g->ids[args->primID]] : g->box;
   // Only boxes within kHuge reach the BVH (see EmbreeScene::Impl::always).
-  b->lower_x = fp::to_float_down(g->box[0]);
-  b->lower_y = fp::to_float_down(g->box[1]);
-  b->lower_z = fp::to_float_down(g->box[2]);
-  b->upper_x = fp::to_float_up(g->box[3]);
-  b->upper_y = fp::to_float_up(g->box[4]);
-  b->upper_z = fp::to_float_up(g->box[5]);
+  b->lower_x = fp::to_float_down(box[0]);
+  b->lower_y = fp::to_float_down(box[1]);
+  b->lower_z = fp::to_float_down(box[2]);
+  b->upper_x = fp::to_float_up(box[3]);
+  b->upper_y = fp::to_float_up(box[4]);
+  b->upper_z = fp::to_float_up(box[5]);
 }
 
 void intersect_fn(const RTCIntersectFunctionNArguments* args) {
@@ -56,14 +61,16 @@ void intersect_fn(const RTCIntersectFunctionNArguments* args) {
   // The closest hit so far may be a triangle, which Embree recorded in tfar
   // without touching the context: a user geometry must come closer than both.
   double limit = std::min(ctx->best_t, static_cast<double>(rh->ray.tfar));
-  auto t = ctx->query->intersect(g->id, limit);
+  const unsigned prim = g->prims ? g->ids[args->primID] : 0;
+  auto t = ctx->query->intersect(g->id, prim, limit);
   if (t && *t < limit) {
     ctx->best_t = *t;
     ctx->best_id = g->id;
+    ctx->best_prim = prim;
     ctx->hit = true;
     rh->ray.tfar = fp::to_float_up(*t);  // culls only boxes that start beyond the hit
     rh->hit.geomID = g->id;
-    rh->hit.primID = 0;
+    rh->hit.primID = args->primID;
   }
 }
 
@@ -72,7 +79,8 @@ void occluded_fn(const RTCOccludedFunctionNArguments* args) {
   Context* ctx = reinterpret_cast<Context*>(args->context);
   const Geo* g = static_cast<const Geo*>(args->geometryUserPtr);
   RTCRay* r = reinterpret_cast<RTCRay*>(args->ray);
-  if (ctx->query->occluded(g->id, ctx->best_t)) {
+  const unsigned prim = g->prims ? g->ids[args->primID] : 0;
+  if (ctx->query->occluded(g->id, prim, ctx->best_t)) {
     ctx->hit = true;
     r->tfar = -std::numeric_limits<float>::infinity();
   }
@@ -101,9 +109,9 @@ struct EmbreeScene::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
   std::vector<Geo> geos;
-  /// Objects whose box is huge or unbounded: every ray tests them, outside
-  /// the BVH, so that none is lost.
-  std::vector<unsigned> always;
+  /// Objects (and primitives) whose box is huge or unbounded: every ray
+  /// tests them, outside the BVH, so that none is lost.
+  std::vector<std::pair<unsigned, unsigned>> always;
   std::size_t bytes = 0;
 
   Impl() = default;
@@ -116,7 +124,8 @@ struct EmbreeScene::Impl {
 };
 
 EmbreeScene::EmbreeScene(const std::vector<std::array<double, 6>>& boxes,
-                         const std::vector<const Mesh*>& meshes)
+                         const std::vector<const Mesh*>& meshes,
+                         const std::vector<const std::vector<std::array<double, 6>>*>& prims)
     : impl_(std::make_unique<Impl>()) {
   impl_->device = rtcNewDevice(nullptr);
   if (!impl_->device) throw std::runtime_error("Embree: cannot create a device");
@@ -125,7 +134,9 @@ EmbreeScene::EmbreeScene(const std::vector<std::array<double, 6>>& boxes,
   impl_->scene = rtcNewScene(impl_->device);
   impl_->geos.resize(boxes.size());
   for (unsigned i = 0; i < boxes.size(); ++i) {
-    impl_->geos[i] = {boxes[i], i, i < meshes.size() && meshes[i] != nullptr};
+    impl_->geos[i].box = boxes[i];
+    impl_->geos[i].id = i;
+    impl_->geos[i].mesh = i < meshes.size() && meshes[i] != nullptr;
     if (impl_->geos[i].mesh) {
       const Mesh& m = *meshes[i];
       RTCGeometry g = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -141,12 +152,23 @@ EmbreeScene::EmbreeScene(const std::vector<std::array<double, 6>>& boxes,
       rtcReleaseGeometry(g);
       continue;
     }
-    if (huge(boxes[i])) {
-      impl_->always.push_back(i);
+    Geo& geo = impl_->geos[i];
+    geo.prims = i < prims.size() ? prims[i] : nullptr;
+    if (geo.prims) {
+      for (unsigned p = 0; p < geo.prims->size(); ++p) {
+        if (huge((*geo.prims)[p])) {
+          impl_->always.push_back({i, p});
+        } else {
+          geo.ids.push_back(p);
+        }
+      }
+      if (geo.ids.empty()) continue;
+    } else if (huge(boxes[i])) {
+      impl_->always.push_back({i, 0});
       continue;
     }
     RTCGeometry g = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_USER);
-    rtcSetGeometryUserPrimitiveCount(g, 1);
+    rtcSetGeometryUserPrimitiveCount(g, geo.prims ? static_cast<unsigned>(geo.ids.size()) : 1);
     rtcSetGeometryUserData(g, &impl_->geos[i]);
     rtcSetGeometryBoundsFunction(g, bounds_fn, nullptr);
     rtcSetGeometryIntersectFunction(g, intersect_fn);
@@ -189,6 +211,7 @@ std::optional<BvhHit> EmbreeScene::intersect(const Vec3<double>& o, const Vec3<d
   ctx.query = &q;
   ctx.best_t = tmax;
   ctx.best_id = 0;
+  ctx.best_prim = 0;
   ctx.hit = false;
   RTCRayHit rh;
   setup_ray(rh.ray, o, d, tmin, tmax);
@@ -197,14 +220,15 @@ std::optional<BvhHit> EmbreeScene::intersect(const Vec3<double>& o, const Vec3<d
   rtcIntersect1(impl_->scene, &ctx.base, &rh);
   bool mesh_hit = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID && rh.hit.geomID < impl_->geos.size() &&
                   impl_->geos[rh.hit.geomID].mesh;
-  for (unsigned i : impl_->always) {
+  for (auto [i, prim] : impl_->always) {
     // Up to the closest hit so far: the BVH's (a triangle's float t, widened)
     // or a user geometry's double t.
     double limit = mesh_hit ? std::min(ctx.best_t, static_cast<double>(rh.ray.tfar)) : ctx.best_t;
-    auto t = q.intersect(i, limit);
+    auto t = q.intersect(i, prim, limit);
     if (t && *t < limit) {
       ctx.best_t = *t;
       ctx.best_id = i;
+      ctx.best_prim = prim;
       ctx.hit = true;
       mesh_hit = false;
     }
@@ -224,6 +248,7 @@ std::optional<BvhHit> EmbreeScene::intersect(const Vec3<double>& o, const Vec3<d
   }
   if (!ctx.hit) return std::nullopt;
   h.object = ctx.best_id;
+  h.prim = ctx.best_prim;
   h.t = ctx.best_t;
   return h;
 }
@@ -239,8 +264,8 @@ bool EmbreeScene::occluded(const Vec3<double>& o, const Vec3<double>& d, double 
   setup_ray(r, o, d, tmin, tmax);
   rtcOccluded1(impl_->scene, &ctx.base, &r);
   if (ctx.hit || r.tfar < 0) return true;  // a triangle sets tfar to -inf
-  for (unsigned i : impl_->always)
-    if (q.occluded(i, tmax)) return true;
+  for (auto [i, prim] : impl_->always)
+    if (q.occluded(i, prim, tmax)) return true;
   return false;
 }
 

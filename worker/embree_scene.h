@@ -17,9 +17,10 @@ namespace relief::render {
 class SceneQuery {
  public:
   virtual ~SceneQuery() = default;
-  /// The object's closest hit before tmax, or nullopt.
-  virtual std::optional<double> intersect(unsigned object, double tmax) = 0;
-  virtual bool occluded(unsigned object, double tmax) = 0;
+  /// The object's closest hit before tmax, or nullopt; `prim` is the
+  /// primitive (a displaced mesh's triangle; 0 for other objects).
+  virtual std::optional<double> intersect(unsigned object, unsigned prim, double tmax) = 0;
+  virtual bool occluded(unsigned object, unsigned prim, double tmax) = 0;
 };
 
 /// A world-space triangle mesh (the tessellation baseline).
@@ -29,7 +30,8 @@ struct Mesh {
 };
 
 /// What the BVH found: the object, t, and for a mesh the triangle and its
-/// barycentric coordinates (b1, b2 of vertices 1 and 2).
+/// barycentric coordinates (b1, b2 of vertices 1 and 2); for a user
+/// geometry with primitives, the primitive.
 struct BvhHit {
   unsigned object = 0;
   double t = 0;
@@ -41,9 +43,12 @@ struct BvhHit {
 class EmbreeScene {
  public:
   /// One world-space box {lo x, lo y, lo z, hi x, hi y, hi z} per object; an
-  /// object with a mesh (meshes[i] != nullptr) is that mesh instead.
+  /// object with a mesh (meshes[i] != nullptr) is that mesh instead, and one
+  /// with primitive boxes (prims[i] != nullptr: a displaced mesh's
+  /// triangles) is one user primitive per box.
   EmbreeScene(const std::vector<std::array<double, 6>>& boxes,
-              const std::vector<const Mesh*>& meshes = {});
+              const std::vector<const Mesh*>& meshes = {},
+              const std::vector<const std::vector<std::array<double, 6>>*>& prims = {});
   ~EmbreeScene();
   EmbreeScene(const EmbreeScene&) = delete;
   EmbreeScene& operator=(const EmbreeScene&) = delete;

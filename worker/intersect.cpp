@@ -179,16 +179,23 @@ struct Intersector::Impl {
   std::vector<LinearModel> models;
   BoxCache* cache = nullptr;             ///< the thread's pool (not owned)
   std::uint32_t root = BoxCache::kNone;  ///< this object's root node in it
-  Impl(const shading::CompiledShader& sh, const geo::ShapeParams& shape)
+  /// The base surface the traversal works on: the object's shape, or the
+  /// mesh triangle `prim` (select()), whose roots are kept per triangle.
+  geo::ShapeParams shape;
+  unsigned prim = 0;
+  bool selected = false;
+  std::vector<std::uint32_t> roots;
+  Impl(const shading::CompiledShader& sh, const geo::ShapeParams& base)
       : ra(sh.bound),
         af(sh.bound),
         iv(sh.bound),
         dual(sh.bound),
         bound_in(sh.bound),
         dual_in(sh.bound),
-        cell_surface(shape, bound_in),
+        cell_surface(base, bound_in),
         bound_P(sh.bound.find_output("P")),
-        dual_P(bound_P) {}
+        dual_P(bound_P),
+        shape(base) {}
 };
 
 Intersector::Intersector(const DisplacedSurface& s)
@@ -198,7 +205,23 @@ Intersector::~Intersector() = default;
 void Intersector::set_cache(BoxCache* cache) {
   impl_->cache = cache && cache->enabled() ? cache : nullptr;
   impl_->root = BoxCache::kNone;
+  std::fill(impl_->roots.begin(), impl_->roots.end(), BoxCache::kNone);
 }
+
+void Intersector::select(const geo::ShapeParams& shape, unsigned prim) {
+  Impl& im = *impl_;
+  if (im.selected && prim == im.prim) return;
+  im.selected = true;
+  if (im.roots.size() <= std::max(prim, im.prim))
+    im.roots.resize(std::max(prim, im.prim) + 1, BoxCache::kNone);
+  im.roots[im.prim] = im.root;
+  im.prim = prim;
+  im.root = im.roots[prim];
+  im.shape = shape;
+  im.cell_surface = geo::CellSurface(shape, im.bound_in);
+}
+
+const geo::ShapeParams& Intersector::shape() const { return impl_->shape; }
 
 CacheNode Intersector::node(double u0, double u1, double v0, double v1, LinearModel* model) {
   std::array<double, 2> w{};
@@ -457,7 +480,7 @@ std::optional<std::pair<Vec3<double>, Vec3<double>>> Intersector::wall_plane(dou
   Vec3<double> jump = centre_b - centre_a;
   // The base surface's tangents at the centre map parameter directions to
   // world ones; the fit works in their lengths' units.
-  auto sp = geo::evaluate(s_.shape, 0.5 * (u0 + u1), 0.5 * (v0 + v1));
+  auto sp = geo::evaluate(impl_->shape, 0.5 * (u0 + u1), 0.5 * (v0 + v1));
   double lu = length(sp.dPdu), lv = length(sp.dPdv);
   if (!(lu > 0) || !(lv > 0)) return std::nullopt;
   double theta;
@@ -992,12 +1015,12 @@ WallCrossing Intersector::wall_crossing(const Ray& r, Hit& h, double limit) {
   // domain, over budget, not finite, or a displacement with a tangential
   // part beyond the tolerance, for which the foot's height says nothing).
   auto side = [&](double t, std::array<double, 3>& uvl) {
-    if (!geo::base_foot(s_.shape, r.o + r.d * t, uvl, guess)) return 0;
+    if (!geo::base_foot(impl_->shape, r.o + r.d * t, uvl, guess)) return 0;
     if (!(uvl[0] >= 0.0 && uvl[0] <= 1.0 && uvl[1] >= 0.0 && uvl[1] <= 1.0)) return 0;
     auto q = try_point(uvl[0], uvl[1], du_width, dv_width);
     if (!q) return 0;
     geo::SurfacePoint<double> sp =
-        geo::evaluate(s_.shape, uvl[0], uvl[1], geo::SurfaceNeeds{true, true, false, false});
+        geo::evaluate(impl_->shape, uvl[0], uvl[1], geo::SurfaceNeeds{true, true, false, false});
     Vec3<double> disp = *q - sp.P;
     double height = dot(disp, sp.N);
     if (!(length(disp - sp.N * height) <= s_.tolerance_px * footprint_at(t))) return 0;

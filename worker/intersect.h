@@ -140,6 +140,12 @@ class Intersector {
   /// cache holds, the traversal takes the same decisions: it always works on
   /// the cell's node (float box rounded outward, flags, split direction).
   void set_cache(BoxCache* cache);
+  /// Works on `shape` from now on instead of the surface's own: a mesh's
+  /// triangle `prim` (worker/mesh.h). Each triangle keeps its own root in
+  /// the cache; selecting the one already selected costs little.
+  void select(const geo::ShapeParams& shape, unsigned prim);
+  /// The base surface in use: the surface's shape or the selected one.
+  const geo::ShapeParams& shape() const;
   /// The box of the displaced surface over a cell (one range evaluation).
   Box bound(double u0, double u1, double v0, double v1, std::array<double, 2>* split = nullptr,
             LinearModel* model = nullptr);

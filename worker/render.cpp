@@ -15,6 +15,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <memory>
 #include <set>
@@ -31,6 +32,7 @@
 #include "worker/embree_scene.h"
 #include "worker/intersect.h"
 #include "worker/lights.h"
+#include "worker/mesh.h"
 #include "worker/tessellate.h"
 #include "worker/vector_math.h"
 
@@ -117,6 +119,20 @@ struct ObjectData {
   /// The tessellation baseline's mesh; none with direct geometry, and for
   /// undisplaced objects, which stay analytic.
   std::optional<TessellatedSurface> tessellation;
+  /// A mesh object's triangles (worker/mesh.h), each its own displaced
+  /// surface and Embree primitive, with their world boxes.
+  std::shared_ptr<const TriangleMesh> mesh;
+  std::vector<std::array<double, 6>> prim_boxes;
+  /// The tessellation's triangles per mesh triangle (a hit's triangle over
+  /// this is the mesh triangle it lies on).
+  unsigned tessellated_per_prim = 1;
+
+  /// The base surface of the hit's primitive: the object's shape, or the
+  /// mesh triangle the hit lies on.
+  geo::ShapeParams shape_at(const Hit& hit) const {
+    if (!mesh) return surface.shape;
+    return triangle_shape(*mesh, tessellation ? hit.prim / tessellated_per_prim : hit.prim);
+  }
 };
 
 using scene::compile_ref;  // proto/scene_shaders.h: the coordinator compiles the same way
@@ -152,8 +168,10 @@ struct ThreadState final : SceneQuery {
   std::vector<std::pair<int, int>> order;  ///< scratch: a tile's pixels in ray order
 
   Ray object_ray(unsigned i, double tmax) const;
-  std::optional<double> intersect(unsigned object, double tmax) override;
-  bool occluded(unsigned object, double tmax) override;
+  std::optional<double> intersect(unsigned object, unsigned prim, double tmax) override;
+  bool occluded(unsigned object, unsigned prim, double tmax) override;
+  /// The object's intersector, on the primitive's triangle for a mesh.
+  Intersector& intersector(unsigned object, unsigned prim);
   /// The cell boxes this thread's rays have used, from the cache or
   /// evaluated: the same count with any cache.
   std::uint64_t boxes_used() const {
@@ -181,21 +199,33 @@ Ray ThreadState::object_ray(unsigned i, double tmax) const {
   return r;
 }
 
-std::optional<double> ThreadState::intersect(unsigned i, double tmax) {
+Intersector& ThreadState::intersector(unsigned i, unsigned prim) {
+  const ObjectData& od = (*objs)[i];
+  Intersector& is = *isect[i];
+  if (od.mesh) is.select(triangle_shape(*od.mesh, prim), prim);
+  return is;
+}
+
+std::optional<double> ThreadState::intersect(unsigned i, unsigned prim, double tmax) {
   const ObjectData& od = (*objs)[i];
   Ray r = object_ray(i, tmax);
-  std::optional<Hit> h = od.undisplaced ? intersect_analytic(od.surface.shape, r)
-                                        : isect[i]->closest(r, intersect_stats);
+  std::optional<Hit> h =
+      od.undisplaced
+          ? intersect_analytic(od.mesh ? triangle_shape(*od.mesh, prim) : od.surface.shape, r)
+          : intersector(i, prim).closest(r, intersect_stats);
   if (!h) return std::nullopt;
+  h->prim = prim;
   last[i] = *h;
   return h->t;
 }
 
-bool ThreadState::occluded(unsigned i, double tmax) {
+bool ThreadState::occluded(unsigned i, unsigned prim, double tmax) {
   const ObjectData& od = (*objs)[i];
   Ray r = object_ray(i, tmax);
-  if (od.undisplaced) return intersect_analytic(od.surface.shape, r).has_value();
-  return isect[i]->occluded(r, intersect_stats);
+  if (od.undisplaced)
+    return intersect_analytic(od.mesh ? triangle_shape(*od.mesh, prim) : od.surface.shape, r)
+        .has_value();
+  return intersector(i, prim).occluded(r, intersect_stats);
 }
 
 void ThreadState::merge_into(RenderStats& stats) {
@@ -377,6 +407,8 @@ struct Renderer::Impl {
   std::vector<std::array<double, 6>> world_boxes();
   /// The tessellation baseline's meshes (nullptr: the object's box).
   std::vector<const Mesh*> tessellate_objects();
+  void load_object_mesh(std::size_t i, ObjectData& d);
+  std::array<double, 6> mesh_boxes(ThreadState& ts, std::size_t i, bool& nan);
 
   // A render call, in order.
   void report_setup_once(RenderStats& stats);
@@ -447,7 +479,10 @@ Renderer::Impl::Impl(const scene::Scene& scene_in, const RenderOptions& opt_in)
   std::vector<std::array<double, 6>> boxes = world_boxes();
   std::vector<const Mesh*> meshes = tessellate_objects();
   check_setup_cancel();
-  bvh = std::make_unique<EmbreeScene>(boxes, meshes);
+  std::vector<const std::vector<std::array<double, 6>>*> prims(objs.size(), nullptr);
+  for (std::size_t i = 0; i < objs.size(); ++i)
+    if (objs[i].mesh && !meshes[i]) prims[i] = &objs[i].prim_boxes;
+  bvh = std::make_unique<EmbreeScene>(boxes, meshes, prims);
 }
 
 /// The scene's render settings under the options; throws on a cache policy
@@ -510,6 +545,9 @@ void Renderer::Impl::compile_objects() {
     d.slots = ShadeSlots(d.shader->shade, shader_lights);
     d.surface.shape = shape_of(o.shape);
     d.undisplaced = o.displacement.shader.empty();
+    if (o.shape.type == "mesh") {
+      load_object_mesh(i, d);
+    }
     d.surface.shader = &d.displacement;
     d.surface.tolerance_px = opt.tolerance_px.value_or(s.render.tolerance_px);
     d.surface.domain = dom;
@@ -517,12 +555,58 @@ void Renderer::Impl::compile_objects() {
   }
 }
 
+/// A mesh object's model: a farm job's blob, or the file beside the scene;
+/// its triangles' notes (and UVs a shader reads but the model lacks) become
+/// warnings. Errors name the object.
+void Renderer::Impl::load_object_mesh(std::size_t i, ObjectData& d) {
+  const scene::Shape& sh = s.objects[i].shape;
+  const std::string where = "objects[" + std::to_string(i) + "].shape.file";
+  MeshOptions mo;
+  mo.crease_angle_deg = sh.crease_angle;
+  try {
+    std::string path;
+    if (!sh.blob.empty()) {
+      if (!s.blob_path) throw std::runtime_error(sh.file + ": the model's blob cannot be had here");
+      path = s.blob_path(sh.blob);
+    } else if (s.base_dir.empty() && !std::filesystem::path(sh.file).is_absolute()) {
+      throw std::runtime_error(sh.file + ": a farm job names each model by its blob");
+    } else {
+      path = (std::filesystem::path(s.base_dir) / sh.file).string();
+    }
+    d.mesh = load_mesh_file(path, sh.file, mo);
+  } catch (const Cancelled&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw std::runtime_error(where + ": " + e.what());
+  }
+  for (const std::string& n : d.mesh->notes)
+    warnings.push_back("objects[" + std::to_string(i) + "]: " + n);
+  d.surface.shape = triangle_shape(*d.mesh, 0);
+  if (!d.mesh->has_st) {
+    const geo::GlobalInputs in(d.displacement.bound);
+    bool reads = in.scalar[geo::GlobalInputs::kS] != tape::kNoReg ||
+                 in.scalar[geo::GlobalInputs::kT] != tape::kNoReg || d.slots.s != tape::kNoReg ||
+                 d.slots.t != tape::kNoReg;
+    if (reads)
+      warnings.push_back("objects[" + std::to_string(i) + "]: " + sh.file +
+                         " has no texture coordinates: s and t are 0 on it, and its shaders read "
+                         "them");
+  }
+}
+
 std::vector<std::array<double, 6>> Renderer::Impl::world_boxes() {
   std::vector<std::array<double, 6>> boxes;
   auto ts = make_state(false);
+  std::uint64_t evals = 0;
   for (std::size_t i = 0; i < objs.size(); ++i) {
     bool nan = false;
-    boxes.push_back(world_box(*ts->isect[i], objs[i], nan, opt.setup_cancel));
+    if (objs[i].mesh) {
+      boxes.push_back(mesh_boxes(*ts, i, nan));
+      evals += objs[i].mesh->triangles();
+    } else {
+      boxes.push_back(world_box(*ts->isect[i], objs[i], nan, opt.setup_cancel));
+      ++evals;
+    }
     if (!nan || objs[i].undisplaced) continue;
     std::string where = nan_sample(*ts->isect[i], opt.setup_cancel);
     if (!where.empty()) {
@@ -531,8 +615,30 @@ std::vector<std::array<double, 6>> Renderer::Impl::world_boxes() {
                          "surface has a hole, with either geometry");
     }
   }
-  setup_evals = objs.size();
+  setup_evals = evals;
   return boxes;
+}
+
+/// A mesh object's triangles' world boxes (ObjectData::prim_boxes) and
+/// their union; `nan` when the displacement may be NaN on one (the first
+/// such triangle is left selected for the NaN sampling).
+std::array<double, 6> Renderer::Impl::mesh_boxes(ThreadState& ts, std::size_t i, bool& nan) {
+  ObjectData& d = objs[i];
+  std::array<double, 6> all{fp::kInf, fp::kInf, fp::kInf, -fp::kInf, -fp::kInf, -fp::kInf};
+  d.prim_boxes.resize(d.mesh->triangles());
+  int nan_prim = -1;
+  for (std::size_t t = 0; t < d.mesh->triangles(); ++t) {
+    bool maybe_nan = false;
+    d.prim_boxes[t] = world_box(ts.intersector(i, t), d, maybe_nan, opt.setup_cancel);
+    if (maybe_nan && nan_prim < 0) nan_prim = static_cast<int>(t);
+    for (int k = 0; k < 3; ++k) {
+      all[k] = std::min(all[k], d.prim_boxes[t][k]);
+      all[3 + k] = std::max(all[3 + k], d.prim_boxes[t][3 + k]);
+    }
+  }
+  nan = nan_prim >= 0;
+  if (nan) ts.intersector(i, static_cast<unsigned>(nan_prim));
+  return all;
 }
 
 std::vector<const Mesh*> Renderer::Impl::tessellate_objects() {
@@ -542,8 +648,14 @@ std::vector<const Mesh*> Renderer::Impl::tessellate_objects() {
     ObjectData& d = objs[i];
     if (d.undisplaced) continue;
     check_setup_cancel();
-    d.tessellation =
-        tessellate(d.surface.shape, d.displacement, d.to_world, tessellation_n, threads);
+    if (d.mesh) {
+      d.tessellation =
+          tessellate_mesh(*d.mesh, d.displacement, d.to_world, tessellation_n, threads);
+      d.tessellated_per_prim = static_cast<unsigned>(tessellation_n) * tessellation_n;
+    } else {
+      d.tessellation =
+          tessellate(d.surface.shape, d.displacement, d.to_world, tessellation_n, threads);
+    }
     meshes[i] = &d.tessellation->mesh;
   }
   return meshes;
@@ -693,10 +805,20 @@ ShadedSample Renderer::Impl::shade_hit(ThreadState& ts, const WorldRay& ray,
   in.set(sl.Cs, Vec3<double>(1.0));
   in.set(sl.Os, Vec3<double>(1.0));
   in.set(sl.ambient, lights.ambient);
-  in.set(sl.u, found.hit.u);
-  in.set(sl.v, found.hit.v);
-  in.set(sl.s, found.hit.u);
-  in.set(sl.t, found.hit.v);
+  if (d.mesh) {
+    // A triangle's barycentric u, v and its interpolated s, t.
+    auto sp = geo::evaluate(d.shape_at(found.hit), found.hit.u, found.hit.v,
+                            geo::SurfaceNeeds{false, false, false, false});
+    in.set(sl.u, sp.bu);
+    in.set(sl.v, sp.bv);
+    in.set(sl.s, sp.s);
+    in.set(sl.t, sp.t);
+  } else {
+    in.set(sl.u, found.hit.u);
+    in.set(sl.v, found.hit.v);
+    in.set(sl.s, found.hit.u);
+    in.set(sl.t, found.hit.v);
+  }
   for (std::size_t li = 0; li < lights.direct.size(); ++li) {
     const Light& light = lights.direct[li];
     Vec3<double> L = light.toward(P);
@@ -728,10 +850,11 @@ Vec3<double> Renderer::Impl::surface_normal(ThreadState& ts, const Found& found)
   if (d.tessellation) return unit_or_zero(d.tessellation->shading_normal(hit));
   Vec3<double> object_normal;
   if (d.undisplaced) {
-    object_normal = geo::evaluate(d.surface.shape, hit.u, hit.v).N;
-  } else if (auto wall = hit.wall ? ts.isect[found.object]->wall_normal(hit.cell[0], hit.cell[1],
-                                                                        hit.cell[2], hit.cell[3])
-                                  : std::nullopt) {
+    object_normal = geo::evaluate(d.shape_at(hit), hit.u, hit.v).N;
+  } else if (auto wall = hit.wall
+                             ? ts.intersector(found.object, hit.prim)
+                                   .wall_normal(hit.cell[0], hit.cell[1], hit.cell[2], hit.cell[3])
+                             : std::nullopt) {
     object_normal = *wall;
   } else {
     object_normal = displacement_normal(ts, found);
@@ -744,8 +867,11 @@ Vec3<double> Renderer::Impl::surface_normal(ThreadState& ts, const Found& found)
 Vec3<double> Renderer::Impl::displacement_normal(ThreadState& ts, const Found& found) const {
   const ObjectData& d = objs[found.object];
   tape::Evaluator<Dual>& hit_tape = *ts.normal[found.object];
-  Dual du = Dual::variable(found.hit.u, 0), dv = Dual::variable(found.hit.v, 1);
-  auto sp = geo::evaluate(d.surface.shape, du, dv);
+  // On a mesh triangle's folded square, dP/dv vanishes at u = 0 (the corner
+  // A): the normal is taken a hair inside.
+  double u = d.mesh ? std::max(found.hit.u, geo::kFoldCornerU) : found.hit.u;
+  Dual du = Dual::variable(u, 0), dv = Dual::variable(found.hit.v, 1);
+  auto sp = geo::evaluate(d.shape_at(found.hit), du, dv);
   geo::bind_globals(hit_tape, ts.normal_in[found.object], sp, du, dv, kHitFilterWidth,
                     kHitFilterWidth, {0, 0, 0});
   hit_tape.run();
@@ -782,7 +908,16 @@ std::optional<Found> Renderer::Impl::closest_hit(ThreadState& ts, const WorldRay
   if (!h) return std::nullopt;
   if (!h->mesh) return Found{h->object, ts.last[h->object]};
   // A triangle: (u, v) interpolated from its vertices.
-  return Found{h->object, objs[h->object].tessellation->hit(h->t, h->prim, h->b1, h->b2)};
+  const ObjectData& d = objs[h->object];
+  Found f{h->object, d.tessellation->hit(h->t, h->prim, h->b1, h->b2)};
+  if (d.mesh) {
+    // A mesh triangle's tessellation carries barycentric coordinates (of B
+    // and C): back to its folded square.
+    double b1 = f.hit.u, b2 = f.hit.v, u = b1 + b2;
+    f.hit.u = u;
+    f.hit.v = u > 0 ? b2 / u : 0.5;
+  }
+  return f;
 }
 
 bool Renderer::Impl::any_hit(ThreadState& ts, const WorldRay& ray, double tmax) const {

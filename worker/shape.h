@@ -16,10 +16,20 @@
 namespace relief::geo {
 
 struct ShapeParams {
-  enum class Type { kPatch, kSphere, kDisk, kCylinder };
+  enum class Type { kPatch, kSphere, kDisk, kCylinder, kTriangle };
   Type type = Type::kPatch;
-  /// patch corners in the order (0,0) (1,0) (0,1) (1,1)
+  /// patch corners in the order (0,0) (1,0) (0,1) (1,1). A triangle A B C
+  /// (one of a mesh's, worker/mesh.h) keeps A, B, A, C here: the unit square
+  /// folded onto it, P(u, v) = (1 - u) A + u (1 - v) B + u v C, the edge
+  /// u = 0 collapsed to A. Its barycentric coordinates (of B and C) are
+  /// u (1 - v) and u v.
   std::array<Vec3<double>, 4> corners{{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}}};
+  /// triangle: the corners' unit shading normals (A, B, C), their texture
+  /// coordinates (s, t) and the unit face normal (Ng; zero for a triangle
+  /// of zero area).
+  std::array<Vec3<double>, 3> normals{};
+  std::array<std::array<double, 2>, 3> st{};
+  Vec3<double> face_normal{};
   double radius = 1.0;
   double zmin = -1.0, zmax = 1.0;  ///< sphere and cylinder
   double height = 0.0;             ///< disk
@@ -29,6 +39,13 @@ struct ShapeParams {
 template <class T>
 struct SurfacePoint {
   Vec3<T> P, N, dPdu, dPdv;
+  /// A mesh triangle's own globals (mesh = true): the shader's u and v are
+  /// its barycentric coordinates bu, bv (of B and C), s and t interpolated
+  /// from the corners, Ng the face normal. Other shapes bind u, v, s = u,
+  /// t = v and Ng = N.
+  bool mesh = false;
+  T bu, bv, s, t;
+  Vec3<T> Ng;
 };
 
 template <class T>
@@ -41,6 +58,41 @@ Vec3<T> vconst(const Vec3<double>& a) {
 struct SurfaceNeeds {
   bool P = true, N = true, dPdu = true, dPdv = true;
 };
+
+/// On a triangle's folded square dP/dv is u (C - B): zero on the edge u = 0,
+/// which is the corner A. A normal from the parameter derivatives (a
+/// shader's calculatenormal) is taken at u >= this instead.
+inline constexpr double kFoldCornerU = 1e-7;
+
+/// A mesh triangle (ShapeParams::Type::kTriangle) at (u, v) of its folded
+/// square: P = A + (B - A) u + (C - B) u v; N the corners' normals
+/// interpolated the same way, normalized (the direction a shader displaces
+/// along: on an edge it depends on the edge's two corners alone, so the two
+/// triangles that share the edge displace it alike); dPdu = B - A and dPdv =
+/// C - A, the derivatives along the barycentric coordinates, as for
+/// RenderMan's polygons; s, t interpolated; Ng the face normal.
+template <class T>
+void evaluate_triangle(const ShapeParams& s, const T& u, const T& v, const SurfaceNeeds& needs,
+                       SurfacePoint<T>& sp) {
+  const Vec3<double>& a = s.corners[0];
+  const Vec3<double>& b = s.corners[1];
+  const Vec3<double>& c = s.corners[3];
+  T uv = u * v;
+  if (needs.P) sp.P = vconst<T>(a) + vconst<T>(b - a) * u + vconst<T>(c - b) * uv;
+  if (needs.N) {
+    const auto& n = s.normals;
+    sp.N = normalize(vconst<T>(n[0]) + vconst<T>(n[1] - n[0]) * u + vconst<T>(n[2] - n[1]) * uv);
+  }
+  if (needs.dPdu) sp.dPdu = vconst<T>(b - a);
+  if (needs.dPdv) sp.dPdv = vconst<T>(c - a);
+  sp.mesh = true;
+  sp.bu = u - uv;
+  sp.bv = uv;
+  const auto& st = s.st;
+  sp.s = u * (st[1][0] - st[0][0]) + uv * (st[2][0] - st[1][0]) + st[0][0];
+  sp.t = u * (st[1][1] - st[0][1]) + uv * (st[2][1] - st[1][1]) + st[0][1];
+  sp.Ng = vconst<T>(s.face_normal);
+}
 
 /// The base surface at (u, v); N is normalize(dPdu x dPdv), except on the
 /// quadrics where RenderMan's outward normal is taken from the geometry.
@@ -98,6 +150,9 @@ SurfacePoint<T> evaluate(const ShapeParams& s, const T& u, const T& v, SurfaceNe
       if (needs.dPdv) sp.dPdv = Vec3<T>(T(0.0), T(0.0), T(s.zmax - s.zmin));
       break;
     }
+    case ShapeParams::Type::kTriangle:
+      evaluate_triangle(s, u, v, needs, sp);
+      break;
   }
   return sp;
 }
@@ -139,6 +194,34 @@ inline bool base_foot(const ShapeParams& s, const Vec3<double>& p, std::array<do
       double phi = std::asin(std::clamp(p.z / len, -1.0, 1.0));
       uvl = {angle_u(p.x, p.y), (phi - pmin) / (pmax - pmin), len - r};
       return true;
+    }
+    case ShapeParams::Type::kTriangle: {
+      // Newton on the barycentric coordinates (b1, b2) of B and C, where the
+      // fold's (u, v) degenerates at A: A + b1 (B - A) + b2 (C - A) +
+      // lambda N(b) = p, N's own derivatives left out; then u = b1 + b2 and
+      // v = b2 / u. The guess is (u, v).
+      const Vec3<double>&a = s.corners[0], &b = s.corners[1], &c = s.corners[3];
+      const auto& n = s.normals;
+      const Vec3<double> e1 = b - a, e2 = c - a;
+      double b1 = guess[0] * (1 - guess[1]), b2 = guess[0] * guess[1], lambda = 0.0;
+      for (int it = 0; it < 30; ++it) {
+        Vec3<double> nn = normalize(n[0] + (n[1] - n[0]) * b1 + (n[2] - n[0]) * b2);
+        Vec3<double> f = a + e1 * b1 + e2 * b2 + nn * lambda - p;
+        double det = dot(e1, cross(e2, nn));
+        if (!std::isfinite(det) || det == 0.0) return false;
+        double d1 = dot(f, cross(e2, nn)) / det, d2 = dot(e1, cross(f, nn)) / det,
+               dl = dot(e1, cross(e2, f)) / det;
+        b1 -= d1;
+        b2 -= d2;
+        lambda -= dl;
+        if (!std::isfinite(b1) || !std::isfinite(b2) || !std::isfinite(lambda)) return false;
+        if (std::fabs(d1) + std::fabs(d2) < 1e-13) {
+          double u = b1 + b2;
+          uvl = {u, u != 0.0 ? b2 / u : 0.5, lambda};
+          return true;
+        }
+      }
+      return false;
     }
     case ShapeParams::Type::kPatch: {
       double u = guess[0], v = guess[1], lambda = 0.0;
@@ -222,7 +305,7 @@ struct GlobalInputs {
 
 /// Binds a displacement shader's globals for one surface point (or cell):
 /// P, N, Ng = N, dPdu, dPdv, u, v, s = u, t = v, du, dv, E (the eye) and
-/// I = P - E.
+/// I = P - E; a mesh triangle's u, v, s, t and Ng are its own (SurfacePoint).
 template <class T>
 void bind_globals(tape::Evaluator<T>& ev, const GlobalInputs& in, const SurfacePoint<T>& sp,
                   const T& u, const T& v, double du, double dv, const Vec3<double>& eye) {
@@ -240,10 +323,18 @@ void bind_globals(tape::Evaluator<T>& ev, const GlobalInputs& in, const SurfaceP
     if (in.triple[GlobalInputs::kI][c] != tape::kNoReg)
       set(in.triple[GlobalInputs::kI][c], sp.P[c] - T(eye[c]));
   }
-  set(in.scalar[GlobalInputs::kU], u);
-  set(in.scalar[GlobalInputs::kV], v);
-  set(in.scalar[GlobalInputs::kS], u);
-  set(in.scalar[GlobalInputs::kT], v);
+  if (sp.mesh) {
+    for (int c = 0; c < 3; ++c) set(in.triple[GlobalInputs::kNg][c], sp.Ng[c]);
+    set(in.scalar[GlobalInputs::kU], sp.bu);
+    set(in.scalar[GlobalInputs::kV], sp.bv);
+    set(in.scalar[GlobalInputs::kS], sp.s);
+    set(in.scalar[GlobalInputs::kT], sp.t);
+  } else {
+    set(in.scalar[GlobalInputs::kU], u);
+    set(in.scalar[GlobalInputs::kV], v);
+    set(in.scalar[GlobalInputs::kS], u);
+    set(in.scalar[GlobalInputs::kT], v);
+  }
   set(in.scalar[GlobalInputs::kDu], T(du));
   set(in.scalar[GlobalInputs::kDv], T(dv));
 }

@@ -9,8 +9,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include "shaders/tape/eval.h"
+#include "worker/mesh.h"
 #include "worker/vector_math.h"
 
 namespace relief::render {
@@ -75,6 +78,88 @@ void grid_triangles(int n, std::vector<unsigned>& indices) {
 }
 
 }  // namespace
+
+namespace {
+/// The most vertices a mesh's tessellation may have (12 bytes each, and
+/// Embree's 32-bit indices).
+constexpr double kMaxMeshVertices = double(1u << 30);
+/// Mesh triangles per sampling task.
+constexpr std::size_t kTrianglesPerTask = 16;
+/// The vertex of lattice point (i, j) (i + j <= n) in its triangle's block.
+std::size_t lattice_index(int n, int i, int j) {
+  return static_cast<std::size_t>(j) * (n + 1) - static_cast<std::size_t>(j) * (j - 1) / 2 + i;
+}
+}  // namespace
+
+TessellatedSurface tessellate_mesh(const TriangleMesh& mesh,
+                                   const shading::CompiledShader& displacement,
+                                   const Transform& to_world, int n, int threads) {
+  TessellatedSurface out;
+  const geo::GlobalInputs inputs(displacement.hit);
+  const auto& P = *displacement.hit.find_output("P");
+  const auto& N = *displacement.hit.find_output("N");
+  const std::size_t per = static_cast<std::size_t>(n + 1) * (n + 2) / 2;
+  const std::size_t nt = mesh.triangles();
+  if (static_cast<double>(per) * nt > kMaxMeshVertices)
+    throw std::runtime_error(
+        "tessellation: " + std::to_string(n) + " x " + std::to_string(n) +
+        " triangles for each of " + std::to_string(nt) + " mesh triangles is over the limit of " +
+        std::to_string(static_cast<std::uint64_t>(kMaxMeshVertices)) + " vertices");
+  out.mesh.xyz.resize(3 * per * nt);
+  out.normals.resize(3 * per * nt);
+  out.uvs.resize(2 * per * nt);
+  auto run = [&](tape::Evaluator<Dual>& ev, const geo::ShapeParams& shape, double u, double v,
+                 bool normal) {
+    Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
+    auto sp = geo::evaluate(shape, du, dv);
+    geo::bind_globals(ev, inputs, sp, du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
+    ev.run();
+    const auto& r = normal ? N : P;
+    return Vec3<double>{ev.reg(r[0]).v, ev.reg(r[1]).v, ev.reg(r[2]).v};
+  };
+  auto tris = [&](const tbb::blocked_range<std::size_t>& range) {
+    tape::Evaluator<Dual> ev(displacement.hit);
+    for (std::size_t t = range.begin(); t != range.end(); ++t) {
+      const geo::ShapeParams shape = triangle_shape(mesh, t);
+      for (int j = 0; j <= n; ++j)
+        for (int i = 0; i + j <= n; ++i) {
+          const std::size_t vi = t * per + lattice_index(n, i, j);
+          double b1 = double(i) / n, b2 = double(j) / n, u = b1 + b2;
+          double v = u > 0 ? b2 / u : 0.0;
+          Vec3<double> p = run(ev, shape, u, v, false);
+          // At the corner A the fold's dP/dv vanishes: the normal a hair inside.
+          Vec3<double> nn = u < geo::kFoldCornerU ? run(ev, shape, geo::kFoldCornerU, v, true)
+                                                  : run(ev, shape, u, v, true);
+          p = to_world.point(p);
+          nn = unit_or_zero(to_world.normal(nn));
+          for (int c = 0; c < 3; ++c) {
+            out.mesh.xyz[3 * vi + c] = static_cast<float>(p[c]);
+            out.normals[3 * vi + c] = static_cast<float>(nn[c]);
+          }
+          out.uvs[2 * vi] = static_cast<float>(b1);
+          out.uvs[2 * vi + 1] = static_cast<float>(b2);
+        }
+    }
+  };
+  tbb::task_arena arena(std::max(1, threads));
+  arena.execute(
+      [&] { tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, kTrianglesPerTask), tris); });
+  out.mesh.indices.reserve(3 * static_cast<std::size_t>(n) * n * nt);
+  for (std::size_t t = 0; t < nt; ++t) {
+    const auto base = static_cast<unsigned>(t * per);
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i + j < n; ++i) {
+        unsigned a = base + lattice_index(n, i, j), b = base + lattice_index(n, i + 1, j),
+                 c = base + lattice_index(n, i, j + 1);
+        out.mesh.indices.insert(out.mesh.indices.end(), {a, b, c});
+        if (i + j + 1 < n) {
+          unsigned e = base + lattice_index(n, i + 1, j + 1);
+          out.mesh.indices.insert(out.mesh.indices.end(), {b, e, c});
+        }
+      }
+  }
+  return out;
+}
 
 TessellatedSurface tessellate(const geo::ShapeParams& shape,
                               const shading::CompiledShader& displacement,

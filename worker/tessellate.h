@@ -37,4 +37,14 @@ TessellatedSurface tessellate(const geo::ShapeParams& shape,
                               const shading::CompiledShader& displacement,
                               const Transform& to_world, int n, int threads = 1);
 
+struct TriangleMesh;
+
+/// The same for a mesh: each triangle cut into n x n triangles (n segments a
+/// side, its barycentric lattice), sampled by the hit tape; the vertices'
+/// "uvs" are the barycentric coordinates (of B and C) in their mesh
+/// triangle, and triangle k of the result lies on mesh triangle k / (n n).
+TessellatedSurface tessellate_mesh(const TriangleMesh& mesh,
+                                   const shading::CompiledShader& displacement,
+                                   const Transform& to_world, int n, int threads = 1);
+
 }  // namespace relief::render
