@@ -408,6 +408,17 @@ struct Renderer::Impl {
   /// The tessellation baseline's meshes (nullptr: the object's box).
   std::vector<const Mesh*> tessellate_objects();
   void load_object_mesh(std::size_t i, ObjectData& d);
+  /// The mesh objects' models and their triangles' boxes (either geometry
+  /// keeps them), and a tessellation's shading arrays.
+  std::uint64_t mesh_bytes() const {
+    std::uint64_t b = 0;
+    for (const ObjectData& d : objs) {
+      if (d.mesh) b += d.mesh->bytes() + d.prim_boxes.size() * sizeof(d.prim_boxes[0]);
+      if (d.tessellation)
+        b += (d.tessellation->normals.size() + d.tessellation->uvs.size()) * sizeof(float);
+    }
+    return b;
+  }
   std::array<double, 6> mesh_boxes(ThreadState& ts, std::size_t i, bool& nan);
 
   // A render call, in order.
@@ -931,7 +942,7 @@ Image Renderer::render(const std::optional<Region>& crop, RenderStats& stats,
   auto start = std::chrono::steady_clock::now();
   Impl& im = *impl_;
   im.report_setup_once(stats);
-  stats.geometry_bytes = im.bvh->bvh_bytes();
+  stats.geometry_bytes = im.bvh->bvh_bytes() + im.mesh_bytes();
   Region region = im.checked_region(crop);
   Image img;
   img.width = region[2] - region[0];
@@ -954,7 +965,7 @@ Renderer::Renderer(const scene::Scene& s, const RenderOptions& opt)
 Renderer::~Renderer() = default;
 
 std::uint64_t Renderer::geometry_bytes() const {
-  std::uint64_t b = impl_->bvh->bvh_bytes();
+  std::uint64_t b = impl_->bvh->bvh_bytes() + impl_->mesh_bytes();
   if (!impl_->use_tessellation)
     for (auto& ts : impl_->tls)
       if (ts->cache) b += ts->cache->peak_bytes();
