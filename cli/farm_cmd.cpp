@@ -19,6 +19,7 @@
 #include "http/client.h"
 #include "proto/job.h"
 #include "proto/scene_shaders.h"
+#include "worker/mesh.h"
 
 namespace relief::cli {
 namespace {
@@ -320,6 +321,59 @@ bool upload_textures(const http::Client& c, const SubmitOptions& o, json& doc, s
   return true;
 }
 
+// Uploads every mesh file an object names (PUT /v1/blobs/{sha256}, once per
+// content) after reading it as the workers will (a malformed, empty or
+// oversized model is refused here, at submission), and gives its shape the
+// blob's "blob" and "bytes". False (reported) when a file cannot be read, is
+// not a model relief can render, or an upload fails.
+bool upload_meshes(const http::Client& c, const SubmitOptions& o, json& doc, std::ostream& err) {
+  if (!doc.contains("objects") || !doc["objects"].is_array()) return true;
+  std::error_code ec;
+  auto dir = std::filesystem::absolute(o.scene, ec).parent_path();
+  std::set<std::string> sent;
+  json& objects = doc["objects"];
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    if (!objects[i].is_object() || !objects[i].contains("shape")) continue;
+    json& shape = objects[i]["shape"];
+    if (!shape.is_object() || shape.value("type", json()) != "mesh") continue;
+    if (!shape.contains("file") || !shape["file"].is_string()) continue;  // the coordinator says
+    const std::string where = "objects[" + std::to_string(i) + "].shape.file";
+    const std::string name = shape["file"].get<std::string>();
+    std::filesystem::path p(name);
+    if (p.is_relative()) p = dir / p;
+    render::MeshOptions mo;
+    if (shape.contains("crease_angle") && shape["crease_angle"].is_number())
+      mo.crease_angle_deg = shape["crease_angle"].get<double>();
+    std::string bytes;
+    try {
+      std::ifstream in(p, std::ios::binary);
+      std::ostringstream ss;
+      ss << in.rdbuf();
+      if (!in) throw std::runtime_error(name + ": cannot read '" + p.string() + "'");
+      bytes = ss.str();
+      render::load_mesh(bytes, name, mo);
+    } catch (const std::exception& e) {
+      err << o.scene << ": " << where << ": " << e.what() << "\n";
+      return false;
+    }
+    const std::string sha = job::sha256_hex(bytes);
+    if (sent.insert(sha).second) {
+      http::Request r = c.request("PUT", "/v1/blobs/" + sha);
+      r.body = bytes;
+      r.content_type = "application/octet-stream";
+      r.timeout_ms = kSubmitTimeoutMs * 10;
+      http::Response res = http::perform(r);
+      if (!res.ok()) {
+        fail(err, res, "uploading mesh " + name);
+        return false;
+      }
+    }
+    shape["blob"] = sha;
+    shape["bytes"] = bytes.size();
+  }
+  return true;
+}
+
 // Submits the job; its id, or nullopt (reported).
 std::optional<std::string> post_job(const http::Client& c, const std::string& body,
                                     const std::string& scene_path, std::ostream& err) {
@@ -402,6 +456,7 @@ int submit_command(const FarmOptions& f0, const SubmitOptions& o, std::ostream& 
   if (!body) return 1;
   auto c = client(f);
   json doc = json::parse(*body);
+  if (!upload_meshes(c, o, doc, err)) return 1;
   if (!upload_textures(c, o, doc, err)) return 1;
   body = doc.dump();
   std::optional<std::string> id = post_job(c, *body, o.scene, err);

@@ -4,6 +4,7 @@
 
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <fcntl.h>
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -214,6 +215,13 @@ std::string read_all(int fd, std::uint64_t limit, bool& over) {
   return out;
 }
 
+void limit_resource(int resource, rlim_t value) {
+  struct rlimit r;
+  r.rlim_cur = value;
+  r.rlim_max = value;
+  ::setrlimit(resource, &r);
+}
+
 RawMesh import_in_child(const std::string& bytes, const std::string& name, const std::string& ext,
                         const MeshLimits& lim) {
   int fds[2];
@@ -227,18 +235,13 @@ RawMesh import_in_child(const std::string& bytes, const std::string& name, const
   }
   if (pid == 0) {
     ::close(fds[0]);
-    struct rlimit as {
-      lim.importer_memory_bytes, lim.importer_memory_bytes
-    };
-    ::setrlimit(RLIMIT_AS, &as);
-    struct rlimit cpu {
-      static_cast<rlim_t>(lim.importer_cpu_seconds), static_cast<rlim_t>(lim.importer_cpu_seconds)
-    };
-    ::setrlimit(RLIMIT_CPU, &cpu);
-    struct rlimit core {
-      0, 0
-    };
-    ::setrlimit(RLIMIT_CORE, &core);
+    limit_resource(RLIMIT_AS, lim.importer_memory_bytes);
+    limit_resource(RLIMIT_CPU, static_cast<rlim_t>(lim.importer_cpu_seconds));
+    limit_resource(RLIMIT_CORE, 0);
+    // The importer's own complaints (an assertion's message) would go to
+    // the worker's log as noise: the answer says what failed.
+    int devnull = ::open("/dev/null", O_WRONLY);
+    if (devnull >= 0) ::dup2(devnull, 2);
     Writer w{fds[1]};
     try {
       child_import(bytes, ext, lim, w);
@@ -453,17 +456,46 @@ std::shared_ptr<const TriangleMesh> load_mesh(const std::string& bytes, const st
         if (len > 0 && std::isfinite(len)) {
           n = n / len;
         } else {
-          // Faces around the vertex cancel (or have no area): its own face's.
+          // Faces around the vertex cancel (or have no area): its own face's
+          // (zero for a face of no area: filled below).
           n = m.face_N[f];
           ++unresolved;
         }
       }
       m.corner_N[3 * f + k] = n;
     }
+  // A corner still without a normal (on faces of no area alone) takes its
+  // triangle's other corners' mean; a triangle with none at all has no
+  // direction to displace along and is left out.
+  std::uint64_t no_normal = 0;
+  std::size_t kept = 0;
+  for (std::size_t f = 0; f < nt; ++f) {
+    Vec3<double> c[3] = {m.corner_N[3 * f], m.corner_N[3 * f + 1], m.corner_N[3 * f + 2]};
+    bool fill = false;
+    for (int k = 0; k < 3; ++k) fill |= !(length(c[k]) > 0);
+    if (fill) {
+      Vec3<double> sum = c[0] + c[1] + c[2];
+      double len = length(sum);
+      if (!(len > 0) || !std::isfinite(len)) {
+        ++no_normal;
+        continue;
+      }
+      for (int k = 0; k < 3; ++k)
+        if (!(length(c[k]) > 0)) c[k] = sum / len;
+    }
+    m.tris[kept] = m.tris[f];
+    m.face_N[kept] = m.face_N[f];
+    for (int k = 0; k < 3; ++k) m.corner_N[3 * kept + k] = c[k];
+    ++kept;
+  }
+  m.tris.resize(kept);
+  m.face_N.resize(kept);
+  m.corner_N.resize(3 * kept);
+  if (m.tris.empty()) fail(name, "no triangle of the model has a normal (every face has no area)");
   m.has_st = !raw.st.empty();
   if (m.has_st) {
-    m.corner_st.resize(3 * nt);
-    for (std::size_t f = 0; f < nt; ++f)
+    m.corner_st.resize(3 * kept);
+    for (std::size_t f = 0; f < kept; ++f)
       for (int k = 0; k < 3; ++k) {
         auto st = raw.st[m.tris[f][k]];
         if (!std::isfinite(st[0]) || !std::isfinite(st[1])) st = {0, 0};
@@ -478,6 +510,7 @@ std::shared_ptr<const TriangleMesh> load_mesh(const std::string& bytes, const st
   note(zero_area, "triangles have no area (kept: their displaced surface may not be empty)");
   note(nonmanifold, "edges are shared by more than two triangles (non-manifold)");
   note(unresolved, "corners have no normal from the faces around them (their face's is used)");
+  note(no_normal, "triangles of no area with no normal at any corner were left out");
   if (m.file_normals && computed > 0)
     note(computed, "corners had no usable normal in the file and were given a computed one");
   return mesh;

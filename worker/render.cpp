@@ -594,10 +594,12 @@ void Renderer::Impl::load_object_mesh(std::size_t i, ObjectData& d) {
     warnings.push_back("objects[" + std::to_string(i) + "]: " + n);
   d.surface.shape = triangle_shape(*d.mesh, 0);
   if (!d.mesh->has_st) {
-    const geo::GlobalInputs in(d.displacement.bound);
-    bool reads = in.scalar[geo::GlobalInputs::kS] != tape::kNoReg ||
-                 in.scalar[geo::GlobalInputs::kT] != tape::kNoReg || d.slots.s != tape::kNoReg ||
-                 d.slots.t != tape::kNoReg;
+    auto reads_st = [](const tape::Tape& tp) {
+      const geo::GlobalInputs in(tp);
+      return in.scalar[geo::GlobalInputs::kS] != tape::kNoReg ||
+             in.scalar[geo::GlobalInputs::kT] != tape::kNoReg;
+    };
+    bool reads = reads_st(d.displacement.bound) || reads_st(d.shader->shade);
     if (reads)
       warnings.push_back("objects[" + std::to_string(i) + "]: " + sh.file +
                          " has no texture coordinates: s and t are 0 on it, and its shaders read "

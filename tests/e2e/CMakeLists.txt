@@ -56,6 +56,15 @@ if(RELIEF_BUILD_TESTS)
                      --work ${CMAKE_CURRENT_BINARY_DIR}/work-texture-${_case} --case ${_case})
     set_tests_properties(e2e_texture_${_case} PROPERTIES LABELS "e2e" TIMEOUT 300)
   endforeach()
+  # Displaced meshes (mesh_e2e.py): Wuson.ply through the farm, bit-identical
+  # to relief render, and bad models refused or failed without a crash.
+  foreach(_case IN ITEMS wuson bad_models)
+    add_test(NAME e2e_mesh_${_case}
+             COMMAND ${RELIEF_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/mesh_e2e.py
+                     --bin ${CMAKE_BINARY_DIR}/bin --source ${PROJECT_SOURCE_DIR}
+                     --work ${CMAKE_CURRENT_BINARY_DIR}/work-mesh-${_case} --case ${_case})
+    set_tests_properties(e2e_mesh_${_case} PROPERTIES LABELS "e2e" TIMEOUT 300)
+  endforeach()
   # Bad input (issue 14): refused with its JSON path, never a crash or a hang.
   foreach(_case IN ITEMS params kinds json ranges runaway timelimit render)
     add_test(NAME e2e_input_${_case}

@@ -461,6 +461,7 @@ struct Worker::Impl {
       if (opt.cache_bytes != -2) s->render.cache_bytes = opt.cache_bytes;
       s->texture_resolver = render::blob_texture_resolver(
           *s, [this](const std::string& sha) { return blob_path(sha); });
+      s->blob_path = [this](const std::string& sha) { return blob_path(sha); };
       try {
         auto t0 = Clock::now();
         job->renderer = std::make_unique<render::Renderer>(*s, ro);
