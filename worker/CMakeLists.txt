@@ -18,6 +18,8 @@ if(RELIEF_BUILD_TESTS)
     camera_test.cpp
     LIBS relief::render relief::proto OpenImageIO::OpenImageIO LABELS render)
   target_compile_definitions(render_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  relief_add_test(mesh_test SOURCES mesh_test.cpp
+    LIBS relief::render relief::proto LABELS render)
   relief_add_test(texture_file_test SOURCES texture_test.cpp
     LIBS relief::render relief::proto OpenImageIO::OpenImageIO LABELS render)
 endif()
