@@ -38,7 +38,7 @@ void expect_error(const std::function<void(nlohmann::json&)>& edit, const std::s
 }
 
 TEST(Scene, ExampleScenesLoad) {
-  for (const char* name : {"wave", "nail", "ufo", "multi", "spikes"}) {
+  for (const char* name : {"wave", "nail", "ufo", "multi", "spikes", "mesh"}) {
     std::vector<Error> errs;
     auto s = load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/" + name + ".json", errs);
     ASSERT_TRUE(s) << name << ": " << (errs.empty() ? "" : errs[0].to_string());
@@ -277,7 +277,7 @@ TEST(Scene, ErrorsComeInTheirDocumentedOrder) {
       "objects[4].surface.shader: is required",
       "objects[5].shape: must be an object",
       "objects[5].shape.type: is required",
-      "objects[6].shape.type: must be one of cylinder, disk, patch, sphere, not 'torus'",
+      "objects[6].shape.type: must be one of cylinder, disk, mesh, patch, sphere, not 'torus'",
       "objects[7].shape: is required",
       "objects[8]: must be an object",
       "objects[8].shape: is required",
@@ -609,6 +609,43 @@ TEST(Scene, TexturesParseAndTheirErrorsNameTheirPath) {
         k["textures"]["a.tif"] = {{"bogus", 1}};
       },
       "textures.a.tif.bogus: unknown field");
+}
+
+TEST(Scene, MeshShapesParseAndTheirErrorsNameTheirPath) {
+  nlohmann::json j = nlohmann::json::parse(kMinimal);
+  const std::string sha(64, 'c');
+  j["objects"][0]["shape"] = {{"type", "mesh"},
+                              {"file", "models/rock.obj"},
+                              {"crease_angle", 60},
+                              {"blob", sha},
+                              {"bytes", 99}};
+  std::vector<Error> errs;
+  auto s = parse_scene(j.dump(), "/some/dir", errs);
+  ASSERT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
+  const Shape& sh = s->objects[0].shape;
+  EXPECT_EQ(sh.type, "mesh");
+  EXPECT_EQ(sh.file, "models/rock.obj");
+  EXPECT_EQ(sh.crease_angle, 60);
+  EXPECT_EQ(sh.blob, sha);
+  EXPECT_EQ(sh.bytes, 99u);
+  auto mesh = [](nlohmann::json shape) {
+    return [shape](nlohmann::json& k) { k["objects"][0]["shape"] = shape; };
+  };
+  expect_error(mesh({{"type", "mesh"}}), "objects[0].shape.file: is required");
+  expect_error(mesh({{"type", "mesh"}, {"file", ""}}), "objects[0].shape.file: must not be empty");
+  expect_error(mesh({{"type", "mesh"}, {"file", 3}}), "objects[0].shape.file: must be a string");
+  expect_error(mesh({{"type", "mesh"}, {"file", std::string(2000, 'x') + ".obj"}}),
+               "objects[0].shape.file: is longer than 1024");
+  expect_error(mesh({{"type", "mesh"}, {"file", "a.obj"}, {"crease_angle", 200}}),
+               "objects[0].shape.crease_angle: must be <= 180");
+  expect_error(mesh({{"type", "mesh"}, {"file", "a.obj"}, {"blob", "XYZ"}, {"bytes", 1}}),
+               "objects[0].shape.blob: must be a SHA-256");
+  expect_error(mesh({{"type", "mesh"}, {"file", "a.obj"}, {"bytes", -1}, {"blob", sha}}),
+               "objects[0].shape.bytes: must be an integer >= 0");
+  expect_error(mesh({{"type", "mesh"}, {"file", "a.obj"}, {"blob", sha}}),
+               "\"blob\" and \"bytes\" go together");
+  expect_error(mesh({{"type", "mesh"}, {"file", "a.obj"}, {"radius", 2}}),
+               "objects[0].shape.radius: unknown field");
 }
 
 }  // namespace
