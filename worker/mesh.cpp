@@ -15,6 +15,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -531,6 +532,51 @@ std::shared_ptr<const TriangleMesh> load_mesh_file(const std::string& path, cons
   in.read(bytes.data(), size);
   if (!in) fail(name, "cannot read '" + path + "'");
   return load_mesh(bytes, name, opt);
+}
+
+std::shared_ptr<const TriangleMesh> MeshCache::get(const std::string& path, const std::string& name,
+                                                   const MeshOptions& opt) {
+  std::error_code ec;
+  auto size = std::filesystem::file_size(path, ec);
+  auto mtime = std::filesystem::last_write_time(path, ec);
+  if (ec) fail(name, "cannot read '" + path + "'");
+  std::ostringstream key;
+  key.precision(17);
+  key << path << "|" << size << "|" << mtime.time_since_epoch().count() << "|"
+      << opt.crease_angle_deg << "|" << name;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = by_key_.find(key.str());
+    if (it != by_key_.end()) {
+      lru_.splice(lru_.begin(), lru_, it->second);
+      return it->second->mesh;
+    }
+  }
+  // Read outside the lock: two threads may both read a new file once.
+  auto mesh = load_mesh_file(path, name, opt);
+  std::lock_guard<std::mutex> lock(mu_);
+  ++loads_;
+  auto it = by_key_.find(key.str());
+  if (it != by_key_.end()) return it->second->mesh;
+  lru_.push_front(Entry{key.str(), mesh});
+  by_key_[key.str()] = lru_.begin();
+  bytes_ += mesh->bytes();
+  while (bytes_ > budget_ && lru_.size() > 1) {
+    bytes_ -= lru_.back().mesh->bytes();
+    by_key_.erase(lru_.back().key);
+    lru_.pop_back();
+  }
+  return mesh;
+}
+
+std::uint64_t MeshCache::loads() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return loads_;
+}
+
+MeshCache& MeshCache::process() {
+  static MeshCache cache;
+  return cache;
 }
 
 geo::ShapeParams triangle_shape(const TriangleMesh& m, std::size_t t) {

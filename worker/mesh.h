@@ -11,8 +11,11 @@
 
 #include <array>
 #include <cstdint>
+#include <list>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "worker/shape.h"
@@ -66,6 +69,29 @@ std::shared_ptr<const TriangleMesh> load_mesh(const std::string& bytes, const st
 /// The same from a file.
 std::shared_ptr<const TriangleMesh> load_mesh_file(const std::string& path, const std::string& name,
                                                    const MeshOptions& opt = {});
+
+/// Loaded models by file (path, size, modification time, crease angle and
+/// name), least recently used first out past a byte budget: a worker reads
+/// a model once for all the jobs and frames that name it. Thread safe.
+class MeshCache {
+ public:
+  explicit MeshCache(std::uint64_t budget_bytes = std::uint64_t{2} << 30) : budget_(budget_bytes) {}
+  std::shared_ptr<const TriangleMesh> get(const std::string& path, const std::string& name,
+                                          const MeshOptions& opt = {});
+  /// The worker's and the CLI's cache.
+  static MeshCache& process();
+  std::uint64_t loads() const;
+
+ private:
+  struct Entry {
+    std::string key;
+    std::shared_ptr<const TriangleMesh> mesh;
+  };
+  mutable std::mutex mu_;
+  std::list<Entry> lru_;  ///< most recent first
+  std::unordered_map<std::string, std::list<Entry>::iterator> by_key_;
+  std::uint64_t budget_, bytes_ = 0, loads_ = 0;
+};
 
 /// Triangle t's base surface: a geo::ShapeParams of type kTriangle (the
 /// square (u, v) folded onto the triangle, docs/render.md).

@@ -306,7 +306,9 @@ TEST(Mesh, AMeshSceneRendersBitIdenticalForAnyThreadCount) {
   RenderOptions one, two;
   one.threads = 1;
   two.threads = 2;
+  const std::uint64_t loads = MeshCache::process().loads();
   Image a = render(*s, one, st), b = render(*s, two, st);
+  EXPECT_EQ(MeshCache::process().loads(), loads + 1);  // read once for both renders
   int covered = 0;
   for (int y = 0; y < 32; ++y)
     for (int x = 0; x < 40; ++x) covered += a.at(x, y)[3] > 0;

@@ -584,7 +584,7 @@ void Renderer::Impl::load_object_mesh(std::size_t i, ObjectData& d) {
     } else {
       path = (std::filesystem::path(s.base_dir) / sh.file).string();
     }
-    d.mesh = load_mesh_file(path, sh.file, mo);
+    d.mesh = MeshCache::process().get(path, sh.file, mo);
   } catch (const Cancelled&) {
     throw;
   } catch (const std::exception& e) {
