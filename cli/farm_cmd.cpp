@@ -258,6 +258,21 @@ std::optional<std::string> job_body(const SubmitOptions& o, std::ostream& err) {
   return doc.dump();
 }
 
+// PUT /v1/blobs/{sha256} of `bytes`, unless this submission sent it already
+// (`sent`); false (reported as uploading `what`) when the upload fails.
+bool upload_blob(const http::Client& c, const std::string& sha, const std::string& bytes,
+                 const std::string& what, std::set<std::string>& sent, std::ostream& err) {
+  if (!sent.insert(sha).second) return true;
+  http::Request r = c.request("PUT", "/v1/blobs/" + sha);
+  r.body = bytes;
+  r.content_type = "application/octet-stream";
+  r.timeout_ms = kSubmitTimeoutMs * 10;
+  http::Response res = http::perform(r);
+  if (res.ok()) return true;
+  fail(err, res, "uploading " + what);
+  return false;
+}
+
 // The texture files the scene's shaders name: each shader compiled as the
 // coordinator will compile it, with a resolver that only records the names.
 std::set<std::string> referenced_textures(const std::string& job_json) {
@@ -297,17 +312,7 @@ bool upload_textures(const http::Client& c, const SubmitOptions& o, json& doc, s
     }
     const std::string bytes = ss.str();
     const std::string sha = job::sha256_hex(bytes);
-    if (sent.insert(sha).second) {
-      http::Request r = c.request("PUT", "/v1/blobs/" + sha);
-      r.body = bytes;
-      r.content_type = "application/octet-stream";
-      r.timeout_ms = kSubmitTimeoutMs * 10;
-      http::Response res = http::perform(r);
-      if (!res.ok()) {
-        fail(err, res, "uploading texture " + name);
-        return false;
-      }
-    }
+    if (!upload_blob(c, sha, bytes, "texture " + name, sent, err)) return false;
     json entry = old.contains(name) && old[name].is_object() ? old[name] : json::object();
     entry["blob"] = sha;
     entry["bytes"] = bytes.size();
@@ -357,17 +362,7 @@ bool upload_meshes(const http::Client& c, const SubmitOptions& o, json& doc, std
       return false;
     }
     const std::string sha = job::sha256_hex(bytes);
-    if (sent.insert(sha).second) {
-      http::Request r = c.request("PUT", "/v1/blobs/" + sha);
-      r.body = bytes;
-      r.content_type = "application/octet-stream";
-      r.timeout_ms = kSubmitTimeoutMs * 10;
-      http::Response res = http::perform(r);
-      if (!res.ok()) {
-        fail(err, res, "uploading mesh " + name);
-        return false;
-      }
-    }
+    if (!upload_blob(c, sha, bytes, "mesh " + name, sent, err)) return false;
     shape["blob"] = sha;
     shape["bytes"] = bytes.size();
   }

@@ -357,6 +357,27 @@ void read_shaders(Reader& top, const std::string& base_dir, Scene& s, const Limi
   }
 }
 
+// ---- assets ----
+
+/// A farm job's reference to a blob: "blob" (SHA-256, lower-case hex; a bad
+/// one is reported and cleared) and "bytes", which go together.
+void read_blob_ref(Reader& r, std::string& blob, std::uint64_t& bytes) {
+  r.string("blob", blob);
+  if (!blob.empty() &&
+      (blob.size() != 64 || blob.find_first_not_of("0123456789abcdef") != std::string::npos)) {
+    r.error("blob", "must be a SHA-256 in lower-case hex (64 characters)");
+    blob.clear();
+  }
+  if (const json* b = r.get("bytes")) {
+    if (!b->is_number_unsigned()) {
+      r.error("bytes", "must be an integer >= 0");
+    } else {
+      bytes = b->get<std::uint64_t>();
+    }
+  }
+  if (r.has("bytes") != r.has("blob")) r.error("", "\"blob\" and \"bytes\" go together");
+}
+
 // ---- textures ----
 
 void read_textures(Reader& top, Scene& s) {
@@ -376,20 +397,7 @@ void read_textures(Reader& top, Scene& s) {
     Reader r(*it, path, top.errors());
     TextureRef t;
     r.string("wrap", t.wrap, {"periodic", "black", "clamp"});
-    r.string("blob", t.blob);
-    if (!t.blob.empty() && (t.blob.size() != 64 ||
-                            t.blob.find_first_not_of("0123456789abcdef") != std::string::npos)) {
-      r.error("blob", "must be a SHA-256 in lower-case hex (64 characters)");
-      t.blob.clear();
-    }
-    if (const json* b = r.get("bytes")) {
-      if (!b->is_number_unsigned()) {
-        r.error("bytes", "must be an integer >= 0");
-      } else {
-        t.bytes = b->get<std::uint64_t>();
-      }
-    }
-    if (r.has("bytes") != r.has("blob")) r.error("", "\"blob\" and \"bytes\" go together");
+    read_blob_ref(r, t.blob, t.bytes);
     s.textures[it.key()] = t;
   }
 }
@@ -455,19 +463,7 @@ void read_mesh(Reader& r, Shape& shape) {
     r.error("file", "is longer than " + std::to_string(kMaxMeshFileName) + " characters");
   if (shape.file.find('\0') != std::string::npos) r.error("file", "must not hold a NUL");
   r.number("crease_angle", shape.crease_angle, 0, 180);
-  r.string("blob", shape.blob);
-  if (!shape.blob.empty() &&
-      (shape.blob.size() != 64 ||
-       shape.blob.find_first_not_of("0123456789abcdef") != std::string::npos))
-    r.error("blob", "must be a SHA-256 in lower-case hex (64 characters)");
-  if (const json* b = r.get("bytes")) {
-    if (!b->is_number_unsigned()) {
-      r.error("bytes", "must be an integer >= 0");
-    } else {
-      shape.bytes = b->get<std::uint64_t>();
-    }
-  }
-  if (r.has("bytes") != r.has("blob")) r.error("", "\"blob\" and \"bytes\" go together");
+  read_blob_ref(r, shape.blob, shape.bytes);
 }
 
 void read_shape(const json& j, const std::string& path, Shape& shape, std::vector<Error>& errors) {

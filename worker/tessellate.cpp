@@ -26,6 +26,35 @@ constexpr double kCreaseCosine = 0.5;
 /// construction, small enough to balance the threads.
 constexpr int kRowsPerTask = 8;
 
+/// The hit tape's P and N (object space) at (u, v) of `shape`, with the
+/// filter widths du = dv = 1 / n.
+struct Sample {
+  Vec3<double> P, N;
+};
+Sample sample(tape::Evaluator<Dual>& ev, const geo::GlobalInputs& inputs,
+              const geo::ShapeParams& shape, const std::vector<tape::Reg>& P,
+              const std::vector<tape::Reg>& N, double u, double v, int n) {
+  Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
+  auto sp = geo::evaluate(shape, du, dv);
+  geo::bind_globals(ev, inputs, sp, du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
+  ev.run();
+  return {{ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v},
+          {ev.reg(N[0]).v, ev.reg(N[1]).v, ev.reg(N[2]).v}};
+}
+
+/// Vertex i: P and the unit N in world space, (a, b) as its "uvs".
+void store_vertex(TessellatedSurface& out, std::size_t i, const Transform& to_world,
+                  const Vec3<double>& p_object, const Vec3<double>& n_object, double a, double b) {
+  Vec3<double> p = to_world.point(p_object);
+  Vec3<double> nn = unit_or_zero(to_world.normal(n_object));
+  for (int c = 0; c < 3; ++c) {
+    out.mesh.xyz[3 * i + c] = static_cast<float>(p[c]);
+    out.normals[3 * i + c] = static_cast<float>(nn[c]);
+  }
+  out.uvs[2 * i] = static_cast<float>(a);
+  out.uvs[2 * i + 1] = static_cast<float>(b);
+}
+
 /// Vertices (j, k) of the grid, k fastest: (u, v) = (k / n, j / n). Rows
 /// are sampled in parallel on up to `threads` threads, each with its own
 /// evaluator; every vertex is computed alone into its own slots, so the
@@ -48,19 +77,8 @@ void sample_vertices(const geo::ShapeParams& shape, const shading::CompiledShade
       for (int k = 0; k <= n; ++k) {
         const std::size_t i = static_cast<std::size_t>(j) * (n + 1) + k;
         double u = double(k) / n, v = double(j) / n;
-        Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
-        auto sp = geo::evaluate(shape, du, dv);
-        geo::bind_globals(ev, inputs, sp, du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
-        ev.run();
-        Vec3<double> p = to_world.point({ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v});
-        Vec3<double> nn =
-            unit_or_zero(to_world.normal({ev.reg(N[0]).v, ev.reg(N[1]).v, ev.reg(N[2]).v}));
-        for (int c = 0; c < 3; ++c) {
-          out.mesh.xyz[3 * i + c] = static_cast<float>(p[c]);
-          out.normals[3 * i + c] = static_cast<float>(nn[c]);
-        }
-        out.uvs[2 * i] = static_cast<float>(u);
-        out.uvs[2 * i + 1] = static_cast<float>(v);
+        Sample p = sample(ev, inputs, shape, P, N, u, v, n);
+        store_vertex(out, i, to_world, p.P, p.N, u, v);
       }
   };
   tbb::task_arena arena(std::max(1, threads));
@@ -108,15 +126,6 @@ TessellatedSurface tessellate_mesh(const TriangleMesh& mesh,
   out.mesh.xyz.resize(3 * per * nt);
   out.normals.resize(3 * per * nt);
   out.uvs.resize(2 * per * nt);
-  auto run = [&](tape::Evaluator<Dual>& ev, const geo::ShapeParams& shape, double u, double v,
-                 bool normal) {
-    Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
-    auto sp = geo::evaluate(shape, du, dv);
-    geo::bind_globals(ev, inputs, sp, du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
-    ev.run();
-    const auto& r = normal ? N : P;
-    return Vec3<double>{ev.reg(r[0]).v, ev.reg(r[1]).v, ev.reg(r[2]).v};
-  };
   auto tris = [&](const tbb::blocked_range<std::size_t>& range) {
     tape::Evaluator<Dual> ev(displacement.hit);
     for (std::size_t t = range.begin(); t != range.end(); ++t) {
@@ -126,18 +135,11 @@ TessellatedSurface tessellate_mesh(const TriangleMesh& mesh,
           const std::size_t vi = t * per + lattice_index(n, i, j);
           double b1 = double(i) / n, b2 = double(j) / n, u = b1 + b2;
           double v = u > 0 ? b2 / u : 0.0;
-          Vec3<double> p = run(ev, shape, u, v, false);
+          Sample p = sample(ev, inputs, shape, P, N, u, v, n);
           // At the corner A the fold's dP/dv vanishes: the normal a hair inside.
-          Vec3<double> nn = u < geo::kFoldCornerU ? run(ev, shape, geo::kFoldCornerU, v, true)
-                                                  : run(ev, shape, u, v, true);
-          p = to_world.point(p);
-          nn = unit_or_zero(to_world.normal(nn));
-          for (int c = 0; c < 3; ++c) {
-            out.mesh.xyz[3 * vi + c] = static_cast<float>(p[c]);
-            out.normals[3 * vi + c] = static_cast<float>(nn[c]);
-          }
-          out.uvs[2 * vi] = static_cast<float>(b1);
-          out.uvs[2 * vi + 1] = static_cast<float>(b2);
+          if (u < geo::kFoldCornerU)
+            p.N = sample(ev, inputs, shape, P, N, geo::kFoldCornerU, v, n).N;
+          store_vertex(out, vi, to_world, p.P, p.N, b1, b2);
         }
     }
   };
