@@ -6,7 +6,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
+#include <unordered_map>
 #include <vector>
 
 #include "shaders/range/range.h"
@@ -159,6 +161,31 @@ struct Pending {
 };
 }  // namespace
 
+namespace {
+/// A cell of a primitive, exactly.
+struct SpreadKey {
+  double u0, u1, v0, v1;
+  unsigned prim;
+  bool operator==(const SpreadKey& o) const {
+    return u0 == o.u0 && u1 == o.u1 && v0 == o.v0 && v1 == o.v1 && prim == o.prim;
+  }
+};
+struct SpreadKeyHash {
+  std::size_t operator()(const SpreadKey& k) const {
+    std::uint64_t h = k.prim * 0x9E3779B97F4A7C15ull;
+    for (double d : {k.u0, k.u1, k.v0, k.v1}) {
+      std::uint64_t b;
+      std::memcpy(&b, &d, sizeof b);
+      h = (h ^ b) * 0xff51afd7ed558ccdull;
+      h ^= h >> 33;
+    }
+    return static_cast<std::size_t>(h);
+  }
+};
+/// The most spreads an intersector keeps (about 3 MiB).
+constexpr std::size_t kMaxSpreads = std::size_t{1} << 16;
+}  // namespace
+
 struct Intersector::Impl {
   tape::Evaluator<ReducedAffine> ra;
   tape::Evaluator<Affine> af;
@@ -185,6 +212,8 @@ struct Intersector::Impl {
   unsigned prim = 0;
   bool selected = false;
   std::vector<std::uint32_t> roots;
+  /// jump_seen's sample spreads by cell (sample_spread), emptied when full.
+  std::unordered_map<SpreadKey, double, SpreadKeyHash> spreads;
   Impl(const shading::CompiledShader& sh, const geo::ShapeParams& base)
       : ra(sh.bound),
         af(sh.bound),
@@ -510,19 +539,35 @@ bool Intersector::nan_at(double u0, double u1, double v0, double v1) {
   return std::isnan(p->x) || std::isnan(p->y) || std::isnan(p->z);
 }
 
+double Intersector::sample_spread(double u0, double u1, double v0, double v1) {
+  // The spread is the cell's alone (its grid of surface points), while many
+  // rays ask about the same flagged cells: it is kept per cell, and since it
+  // is a pure function of the cell, keeping it changes no decision.
+  Impl& im = *impl_;
+  const SpreadKey key{u0, u1, v0, v1, im.prim};
+  if (auto it = im.spreads.find(key); it != im.spreads.end()) return it->second;
+  GridPoints p;
+  double spread = -1.0;  // over budget or not finite somewhere: cannot tell
+  if (sample_grid(*this, u0, u1, v0, v1, p)) {
+    Vec3<double> lo(fp::kInf), hi(-fp::kInf);
+    for (const Vec3<double>& q : p)
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min(lo[k], q[k]);
+        hi[k] = std::max(hi[k], q[k]);
+      }
+    spread = 0.0;
+    for (int k = 0; k < 3; ++k) spread = std::max(spread, hi[k] - lo[k]);
+  }
+  if (im.spreads.size() >= kMaxSpreads) im.spreads.clear();
+  im.spreads.emplace(key, spread);
+  return spread;
+}
+
 bool Intersector::jump_seen(double u0, double u1, double v0, double v1, double box_size,
                             double tolerance) {
-  GridPoints p;
-  // Over budget or not finite somewhere: cannot tell, keep the wall.
-  if (!sample_grid(*this, u0, u1, v0, v1, p)) return true;
-  Vec3<double> lo(fp::kInf), hi(-fp::kInf);
-  for (const Vec3<double>& q : p)
-    for (int k = 0; k < 3; ++k) {
-      lo[k] = std::min(lo[k], q[k]);
-      hi[k] = std::max(hi[k], q[k]);
-    }
-  double spread = 0.0;
-  for (int k = 0; k < 3; ++k) spread = std::max(spread, hi[k] - lo[k]);
+  const double spread = sample_spread(u0, u1, v0, v1);
+  // Cannot tell: keep the wall.
+  if (spread < 0) return true;
   return box_size <= kJumpBoxPerSpread * spread + kJumpBoxPerTolerance * tolerance;
 }
 

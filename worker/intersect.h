@@ -162,6 +162,10 @@ class Intersector {
   /// Whether points of the surface sampled in the cell spread over enough
   /// of its box (of size `box_size`) to show a true jump.
   bool jump_seen(double u0, double u1, double v0, double v1, double box_size, double tolerance);
+  /// The largest extent of the surface's points sampled on the cell's grid
+  /// (what jump_seen compares); -1 when a sample runs over budget or is not
+  /// finite. Kept per cell.
+  double sample_spread(double u0, double u1, double v0, double v1);
   /// The normal (object space, either orientation) of the wall a jump makes
   /// across the cell, from surface samples on its two sides; none when the
   /// samples show no clear jump.
