@@ -130,7 +130,8 @@ std::string dump(const Expr& e, bool with_types) {
     case ExprKind::kString:
       return "\"" + e.text + "\"";
     case ExprKind::kVariable:
-      return head(e.text, e.type, with_types);
+      return head(e.text, e.type, with_types) +
+             (with_types && e.array_size >= 0 ? "[" + std::to_string(e.array_size) + "]" : "");
     case ExprKind::kUnary:
       return list(head(e.unary_op == UnaryOp::kNeg ? "neg" : "!", e.type, with_types), e.operands,
                   with_types);
@@ -161,6 +162,10 @@ std::string dump(const Expr& e, bool with_types) {
       return list(
           "cast " + std::string(type_name(e.target)) + (e.has_space ? " \"" + e.space + "\"" : ""),
           e.operands, with_types);
+    case ExprKind::kIndex:
+      return list(head("[]", e.type, with_types), e.operands, with_types);
+    case ExprKind::kArrayInit:
+      return list(head("{}", e.type, with_types), e.operands, with_types);
   }
   return "?";
 }
@@ -178,6 +183,9 @@ std::string dump(const Stmt& s, bool with_types) {
       out += type_name(s.decl_type);
       for (const Declarator& d : s.declarators) {
         out += " " + d.name;
+        if (d.is_array) {
+          out += "[" + (d.array_size ? dump(*d.array_size, with_types) : std::string()) + "]";
+        }
         if (d.init) out += "=" + dump(*d.init, with_types);
       }
       return out + ")";

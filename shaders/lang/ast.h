@@ -38,6 +38,17 @@
 //   kTuple      parser only: (a, b, c); the checker turns it into kConstruct.
 //   kCast       parser only: `type ["space"] expr`; the checker turns it into
 //               kConstruct, kConvert, or the operand itself.
+//   kIndex      operands[0] = kVariable naming an array, [1] = the index
+//               (float); type = the element type. An element read, or (as
+//               the target of kAssign / kIncDec / an output argument) written.
+//   kArrayInit  `{a, b, c}`: operands = the elements, each converted to the
+//               element type; array_size = their count. Only as the
+//               initializer of an array declaration or parameter default.
+//
+// An expression that names a whole array (a kVariable of an array symbol, a
+// kArrayInit) has array_size >= 0 and type = the element type; the checker
+// allows it only where an array is meant: indexed, as an array argument, as
+// the value of an array assignment or initialization.
 //
 // Stmt fields by kind (all kinds: kind, loc):
 //   kBlock        stmts
@@ -88,9 +99,12 @@ struct Symbol {
   Detail detail = Detail::kDefault;
   bool is_output = false;  ///< declared `output`
   bool writable = true;
-  GlobalId global = GlobalId::kCount;      ///< for kGlobal
-  double constant = 0.0;                   ///< for kConstant
-  int index = -1;                          ///< parameter position for kParam / kFuncParam
+  GlobalId global = GlobalId::kCount;  ///< for kGlobal
+  double constant = 0.0;               ///< for kConstant
+  int index = -1;                      ///< parameter position for kParam / kFuncParam
+  /// -1: not an array; n > 0: an array of n elements of `type`; 0: a function
+  /// parameter declared `type name[]`, which takes an array of any length.
+  int array_size = -1;
   const FunctionDecl* function = nullptr;  ///< owner, for kFuncParam and function locals
   SourceLoc loc;                           ///< declaration (invalid for globals)
   std::uint32_t id = 0;                    ///< unique within a Program
@@ -136,6 +150,8 @@ enum class ExprKind : std::uint8_t {
   kConvert,
   kTuple,
   kCast,
+  kIndex,
+  kArrayInit,
 };
 
 struct Expr;
@@ -163,6 +179,9 @@ struct Expr {
   Type target = Type::kError;  ///< kConstruct / kConvert / kCast
   std::string space;           ///< kConstruct / kCast: coordinate or color space, "" = none
   bool has_space = false;      ///< kCast: a space string was written
+  /// A whole array (see the top of this file): its length (0: a function's
+  /// `name[]` parameter, whose length each inlined call knows); -1 otherwise.
+  int array_size = -1;
 };
 
 enum class StmtKind : std::uint8_t {
@@ -189,7 +208,9 @@ using StmtPtr = std::unique_ptr<Stmt>;
 struct Declarator {
   std::string name;
   SourceLoc loc;
-  ExprPtr init;  ///< may be null
+  ExprPtr init;           ///< may be null
+  bool is_array = false;  ///< `name[size]` or `name[]`
+  ExprPtr array_size;     ///< the size expression (a constant); null for `name[]`
   Symbol* symbol = nullptr;
 };
 
@@ -227,6 +248,11 @@ struct ParamDecl {
   Type type = Type::kError;
   Detail detail = Detail::kDefault;
   bool is_output = false;
+  bool is_array = false;  ///< `name[size]` or `name[]`
+  ExprPtr array_size;     ///< the size expression (a constant); null for `name[]`
+  /// Resolved by the checker: -1 not an array, n > 0, or 0 for a function's
+  /// `name[]` (any length).
+  int array_length = -1;
   ExprPtr default_value;  ///< required for shader parameters, absent for functions
   Symbol* symbol = nullptr;
 };

@@ -4,6 +4,7 @@
 //   "output T"                 an output parameter, "[T]" an optional trailing one,
 //   "T..."                     a variadic tail: one or more T
 //   "space" / "basis"          a string naming a coordinate space / spline basis
+//   "T[]"                      a whole array of T, any length
 // Generic markers expand to one overload per type (the same type everywhere
 // the marker occurs in the signature):
 //   @ float point vector normal color     # point vector normal
@@ -56,7 +57,10 @@ const Entry kEntries[] = {
     {BuiltinId::kFilterstep, "filterstep", P, {"float(float,float,[float])"}},
     {BuiltinId::kClamp, "clamp", P, {"@(@,@,@)"}},
     {BuiltinId::kMix, "mix", P, {"@(@,@,float)"}},
-    {BuiltinId::kSpline, "spline", P, {"@(float,@,@,@,@...)", "@(basis,float,@,@,@,@...)"}},
+    {BuiltinId::kSpline,
+     "spline",
+     P,
+     {"@(float,@,@,@,@...)", "@(basis,float,@,@,@,@...)", "@(float,@[])", "@(basis,float,@[])"}},
     {BuiltinId::kXcomp, "xcomp", P, {"float(#)"}},
     {BuiltinId::kYcomp, "ycomp", P, {"float(#)"}},
     {BuiltinId::kZcomp, "zcomp", P, {"float(#)"}},
@@ -126,6 +130,7 @@ const Entry kEntries[] = {
      {"color(string,color)", "color(string,string,color)"}},
     // Not pure: two calls give different values (at the same point, too).
     {BuiltinId::kRandom, "random", kDiscontinuous | kNoise, {"float()", "%()"}},
+    {BuiltinId::kArraylength, "arraylength", P, {"float(@[])", "float(string[])"}},
 };
 
 [[noreturn]] void bad(std::string_view sig) {
@@ -200,7 +205,10 @@ BuiltinOverload parse_signature(std::string_view sig) {
       item.remove_prefix(7);
       p.cls = ParamClass::kOutput;
     }
+    bool array = item.size() > 2 && item.substr(item.size() - 2) == "[]";
+    if (array) item.remove_suffix(2);
     p.type = parse_type(item, sig, p.cls);
+    if (array) p.cls = ParamClass::kArray;
     o.params.push_back(p);
   }
   o.min_args = optional_from == std::string_view::npos ? o.params.size() : optional_from;
@@ -266,6 +274,8 @@ std::string BuiltinOverload::signature(std::string_view name) const {
       s += "string basis";
     } else if (p.cls == ParamClass::kOptions) {
       s += "\"option\", value";
+    } else if (p.cls == ParamClass::kArray) {
+      s += std::string(type_name(p.type)) + "[]";
     } else {
       s += type_name(p.type);
     }

@@ -87,6 +87,7 @@ enum class BuiltinId : std::uint16_t {
   // added later: appended, so that the ids above keep their numbers
   kCtransform,
   kRandom,
+  kArraylength,
   kCount,
 };
 
@@ -99,6 +100,9 @@ enum class ParamClass : std::uint8_t {
   /// texture()'s optional tail: "name", value pairs; the names are string
   /// literals from texture_options(), each value of the type its name takes.
   kOptions,
+  /// A whole array of the parameter's type, of any length ("T[]"): the
+  /// argument must name an array of exactly that element type.
+  kArray,
 };
 
 struct BuiltinParam {

@@ -2,7 +2,11 @@
 // second step over the call graph finds recursion.
 #include "shaders/lang/checker.h"
 
+#include "shaders/lang/const_eval.h"
+
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <map>
 #include <set>
 #include <string>
@@ -15,9 +19,21 @@ constexpr Type kNoHint = Type::kVoid;
 constexpr std::size_t kMaxOverloads = 64;
 /// Candidates listed in a "no matching overload" message before "and N more".
 constexpr std::size_t kCandidatesShown = 6;
+/// The longest array (each element is one register, three for a triple).
+constexpr int kMaxArrayLength = 4096;
 
 std::string quoted(std::string_view s) { return "'" + std::string(s) + "'"; }
 std::string tname(Type t) { return quoted(type_name(t)); }
+/// 'float[4]', 'point[]' (any length), or 'float' for a non-array.
+std::string array_tname(Type t, int length) {
+  if (length < 0) return tname(t);
+  return quoted(std::string(type_name(t)) + "[" + (length > 0 ? std::to_string(length) : "") + "]");
+}
+std::string number_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
 
 std::string where(const SourceManager& sources, SourceLoc loc) {
   return sources.name(loc.file) + ":" + std::to_string(loc.line) + ":" + std::to_string(loc.column);
@@ -51,6 +67,11 @@ struct Candidate {
     const BuiltinOverload& o = builtin->overloads[overload];
     return o.params[std::min(i, o.params.size() - 1)].cls;
   }
+  /// -1: the parameter is not an array; 0: an array of any length; n: of n.
+  int param_array(std::size_t i) const {
+    if (function) return function->params[i].array_length;
+    return param_class(i) == ParamClass::kArray ? 0 : -1;
+  }
   Type result() const {
     return function ? function->return_type : builtin->overloads[overload].result;
   }
@@ -61,6 +82,7 @@ struct Candidate {
       if (i) s += ", ";
       if (function->params[i].is_output) s += "output ";
       s += type_name(function->params[i].type);
+      if (function->params[i].is_array) s += "[]";
     }
     return s + ")";
   }
@@ -240,7 +262,11 @@ class Checker {
 
   // --- expressions --------------------------------------------------------------
 
+  // Checks `e`. A whole array is an error unless the caller set
+  // allow_array_ for this one expression (array_operand()).
   void expr(ExprPtr& e, Type hint, const Expr* parent = nullptr) {
+    bool allow_array = allow_array_;
+    allow_array_ = false;
     switch (e->kind) {
       case ExprKind::kNumber:
         e->type = Type::kFloat;
@@ -249,7 +275,15 @@ class Checker {
         e->type = Type::kString;
         return;
       case ExprKind::kVariable:
-        variable(*e, parent);
+        variable(*e, parent, allow_array);
+        return;
+      case ExprKind::kIndex:
+        index(*e);
+        return;
+      case ExprKind::kArrayInit:
+        error(e->loc, "an array initializer '{...}' is only allowed in an array declaration");
+        for (ExprPtr& o : e->operands) expr(o, kNoHint);
+        e->type = Type::kError;
         return;
       case ExprKind::kUnary:
         unary(*e, hint);
@@ -265,6 +299,10 @@ class Checker {
         return;
       case ExprKind::kAssign:
         assign(*e);
+        if (e->array_size >= 0 && !allow_array) {
+          error(e->loc, "an array assignment has no value: write it as a statement");
+          e->type = Type::kError;
+        }
         return;
       case ExprKind::kCall:
         call(*e, hint);
@@ -281,7 +319,13 @@ class Checker {
     }
   }
 
-  void variable(Expr& e, const Expr* parent) {
+  // Checks an expression that may name a whole array.
+  void array_operand(ExprPtr& e, Type hint) {
+    allow_array_ = true;
+    expr(e, hint);
+  }
+
+  void variable(Expr& e, const Expr* parent, bool allow_array) {
     Symbol* s = lookup(e.text);
     if (!s) {
       bool dot = parent && parent->kind == ExprKind::kBinary && parent->binary_op == BinaryOp::kDot;
@@ -295,7 +339,53 @@ class Checker {
     }
     e.symbol = s;
     e.type = s->type;
+    e.array_size = s->array_size;
     record_read(s);
+    if (s->array_size >= 0 && !allow_array) {
+      error(e.loc, quoted(s->name) + " is an array (" + array_tname(s->type, s->array_size) +
+                       "): use one element, " + s->name + "[i]");
+      e.type = Type::kError;
+    }
+  }
+
+  // a[i]: a read of one element.
+  void index(Expr& e) {
+    e.type = Type::kError;
+    if (e.operands[0]->kind != ExprKind::kVariable) {
+      error(e.loc, "only an array variable can be indexed");
+      for (ExprPtr& o : e.operands) expr(o, kNoHint);
+      return;
+    }
+    array_operand(e.operands[0], kNoHint);
+    Symbol* s = e.operands[0]->symbol;
+    if (!s || e.operands[0]->type == Type::kError) return;
+    check_index(e, *s);
+  }
+
+  // The index of a[i] (a float; a constant one within the bounds). Sets the
+  // element type on success.
+  bool check_index(Expr& e, const Symbol& s) {
+    if (s.array_size < 0) {
+      error(e.loc, quoted(s.name) + " is not an array (it is " + tname(s.type) + ")");
+      expr(e.operands[1], Type::kFloat);
+      return false;
+    }
+    ExprPtr& ix = e.operands[1];
+    expr(ix, Type::kFloat);
+    if (ix->type == Type::kError || !coerce(ix, Type::kFloat, "an array index")) return false;
+    if (s.array_size > 0) {
+      if (std::optional<ConstValue> c = fold_constant(*ix)) {
+        double i = std::floor(c->v[0]);
+        if (i < 0 || i >= s.array_size) {
+          error(start_loc(*ix), "array index " + number_text(c->v[0]) + " is out of bounds for " +
+                                    quoted(s.name) + " (" + std::to_string(s.array_size) +
+                                    " elements, 0 to " + std::to_string(s.array_size - 1) + ")");
+          return false;
+        }
+      }
+    }
+    e.type = s.type;
+    return true;
   }
 
   void unary(Expr& e, Type hint) {
@@ -323,7 +413,18 @@ class Checker {
 
   // Resolves the target of an assignment, ++ or an output argument: a
   // variable that may be written. Returns its symbol or nullptr (reported).
-  Symbol* lvalue(Expr& target, std::string_view what, bool also_read) {
+  // `checked`: the target was already checked as an expression (an output
+  // argument), so an element's index is not checked again.
+  Symbol* lvalue(Expr& target, std::string_view what, bool also_read, bool checked = false) {
+    if (target.kind == ExprKind::kIndex && target.operands[0]->kind == ExprKind::kVariable) {
+      Symbol* s = lvalue(*target.operands[0], what, true, checked);
+      if (!s) {
+        if (!checked) expr(target.operands[1], Type::kFloat);
+        return nullptr;
+      }
+      if (checked) return target.type == Type::kError ? nullptr : s;
+      return check_index(target, *s) ? s : nullptr;
+    }
     if (target.kind != ExprKind::kVariable) {
       error(start_loc(target), std::string(what) + " needs a variable on the left");
       expr_no_hint(target);
@@ -336,6 +437,7 @@ class Checker {
     }
     target.symbol = s;
     target.type = s->type;
+    target.array_size = s->array_size;
     if (also_read) record_read(s);
     if (!s->writable) {
       switch (s->kind) {
@@ -367,6 +469,12 @@ class Checker {
     Expr& target = *e.operands[0];
     Symbol* s = lvalue(target, std::string("'") + std::string(op_spelling(e.unary_op)) + "'", true);
     if (!s) return;
+    if (target.kind == ExprKind::kVariable && s->array_size >= 0) {
+      error(e.loc, "'" + std::string(op_spelling(e.unary_op)) + "' needs a float variable, " +
+                       quoted(s->name) + " is an array (" + array_tname(s->type, s->array_size) +
+                       ")");
+      return;
+    }
     if (s->type != Type::kFloat) {
       error(e.loc, "'" + std::string(op_spelling(e.unary_op)) + "' needs a float variable, " +
                        quoted(s->name) + " is " + tname(s->type));
@@ -507,6 +615,9 @@ class Checker {
     bool compound = e.assign_op != AssignOp::kAssign;
     Symbol* s = lvalue(*e.operands[0], "assignment", compound);
     ExprPtr& value = e.operands[1];
+    if (s && e.operands[0]->kind == ExprKind::kVariable && s->array_size >= 0) {
+      return assign_array(e, *s);
+    }
     expr(value, s ? s->type : kNoHint);
     if (!s || value->type == Type::kError) return;
     Type t = s->type;
@@ -526,12 +637,103 @@ class Checker {
     e.type = t;
   }
 
+  // a = b for two arrays of one element type and length (a copy).
+  void assign_array(Expr& e, const Symbol& s) {
+    ExprPtr& value = e.operands[1];
+    array_operand(value, s.type);
+    if (value->type == Type::kError) return;
+    if (e.assign_op != AssignOp::kAssign) {
+      error(e.loc, "'" + std::string(op_spelling(e.assign_op)) + "' cannot apply to the array " +
+                       quoted(s.name) + ": assign its elements");
+      return;
+    }
+    if (!same_array(*value, s.type, s.array_size)) {
+      error(start_loc(*value), "cannot assign " + array_tname(value->type, value->array_size) +
+                                   " to the array " + quoted(s.name) + " (" +
+                                   array_tname(s.type, s.array_size) + ")");
+      return;
+    }
+    e.type = s.type;
+    e.array_size = s.array_size;
+  }
+
+  // Whether `v` is an array of type `t` whose length can be `length` (a 0
+  // on either side, a function's `name[]`, is checked when it is inlined).
+  static bool same_array(const Expr& v, Type t, int length) {
+    return v.array_size >= 0 && v.type == t &&
+           (v.array_size == length || v.array_size == 0 || length == 0);
+  }
+
+  // The length of an array declared `name[size]` or `name[]`: the size must
+  // be a constant integer; without one the initializer's count, or 0 (any
+  // length) where `unsized_ok` (function parameters). 0 after an error too.
+  int array_length(ExprPtr& size, const Expr* init, const std::string& name, SourceLoc loc,
+                   bool unsized_ok) {
+    if (!size) {
+      if (init && init->kind == ExprKind::kArrayInit) {
+        if (!init->operands.empty()) return static_cast<int>(init->operands.size());
+        error(init->loc, "the array " + quoted(name) + " cannot be empty");
+        return 0;
+      }
+      if (!unsized_ok) {
+        error(loc, "the array " + quoted(name) + " needs a length: " + name + "[n], or " + name +
+                       "[] = {...}");
+      }
+      return 0;
+    }
+    expr(size, Type::kFloat);
+    if (size->type == Type::kError) return 0;
+    std::optional<ConstValue> c =
+        is_scalar(size->type) ? fold_constant(*size) : std::optional<ConstValue>();
+    if (!c || c->v[0] != std::floor(c->v[0]) || c->v[0] < 1 || c->v[0] > kMaxArrayLength) {
+      error(start_loc(*size), "the length of the array " + quoted(name) +
+                                  " must be a constant whole number from 1 to " +
+                                  std::to_string(kMaxArrayLength));
+      return 0;
+    }
+    return static_cast<int>(c->v[0]);
+  }
+
+  // The initializer of an array of `length` elements of `t`: `{...}` or
+  // another array.
+  void array_initializer(ExprPtr& init, Type t, int length, const std::string& name) {
+    if (init->kind == ExprKind::kArrayInit) {
+      for (ExprPtr& el : init->operands) {
+        expr(el, t);
+        coerce(el, t, "an element of the initializer of " + quoted(name));
+      }
+      init->type = t;
+      init->array_size = static_cast<int>(init->operands.size());
+      if (length > 0 && init->array_size != length) {
+        error(init->loc, "the initializer of " + quoted(name) + " has " +
+                             std::to_string(init->array_size) + " elements; the array has " +
+                             std::to_string(length));
+      }
+      return;
+    }
+    array_operand(init, t);
+    if (init->type == Type::kError) return;
+    if (!same_array(*init, t, length)) {
+      error(start_loc(*init), "cannot initialize the array " + quoted(name) + " (" +
+                                  array_tname(t, length) + ") with " +
+                                  array_tname(init->type, init->array_size) +
+                                  ": use {...} or an array of that type");
+    }
+  }
+
+  // The array lengths of a function's parameters, before calls are checked.
+  void resolve_param_arrays(FunctionDecl& fn) {
+    for (ParamDecl& p : fn.params) {
+      if (p.is_array) p.array_length = array_length(p.array_size, nullptr, p.name, p.loc, true);
+    }
+  }
+
   // --- calls --------------------------------------------------------------------
 
   // Resolves a call to its cheapest candidate, then checks each argument by
   // the class of the parameter it binds to.
   void call(Expr& e, Type hint) {
-    for (ExprPtr& arg : e.operands) expr(arg, kNoHint);
+    for (ExprPtr& arg : e.operands) array_operand(arg, kNoHint);
     e.type = Type::kError;
     std::vector<Candidate> candidates = candidates_for(e.text);
     if (candidates.empty()) return unknown_function(e);
@@ -584,6 +786,12 @@ class Checker {
     int cost = 0;
     for (std::size_t i = 0; i < e.operands.size() && cost >= 0; ++i) {
       Type from = e.operands[i]->type, to = c.param_type(i);
+      int want = c.param_array(i), have = e.operands[i]->array_size;
+      if (want >= 0 || have >= 0) {
+        // Arrays pass by reference: the element type must match exactly.
+        if (want < 0 || !same_array(*e.operands[i], to, want)) cost = -1;
+        continue;
+      }
       if (c.param_class(i) == ParamClass::kOptions) {
         cost = options_cost(c, e, i) ? cost : -1;
         continue;
@@ -630,7 +838,9 @@ class Checker {
                              bool any_count) {
     std::string args;
     for (std::size_t i = 0; i < e.operands.size(); ++i) {
-      args += (i ? ", " : "") + std::string(type_name(e.operands[i]->type));
+      const Expr& a = *e.operands[i];
+      args += (i ? ", " : "") + std::string(type_name(a.type));
+      if (a.array_size >= 0) args += "[" + (a.array_size ? std::to_string(a.array_size) : "") + "]";
     }
     std::string msg = any_count
                           ? "no matching overload for call to " + quoted(e.text + "(" + args + ")")
@@ -667,13 +877,16 @@ class Checker {
     ExprPtr& arg = e.operands[i];
     switch (c.param_class(i)) {
       case ParamClass::kOutput:
-        if (arg->kind != ExprKind::kVariable) {
+        if (arg->kind != ExprKind::kVariable &&
+            !(arg->kind == ExprKind::kIndex && arg->operands[0]->kind == ExprKind::kVariable)) {
           error(start_loc(*arg), "argument " + std::to_string(i + 1) + " of " + quoted(e.text) +
                                      " is an output and needs a variable");
         } else {
-          lvalue(*arg, "an output argument", true);
+          lvalue(*arg, "an output argument", true, true);
         }
         break;
+      case ParamClass::kArray:
+        break;  // matched exactly by call_cost
       case ParamClass::kSpace:
         if (arg->kind == ExprKind::kString) check_space(arg->text, Type::kPoint, arg->loc);
         coerce(arg, Type::kString, "argument");
@@ -864,6 +1077,7 @@ class Checker {
   // functions of the same name. Its body sees its own scopes, the globals,
   // and, through `extern`, the variables visible where it is defined.
   void nested_function(FunctionDecl& fn) {
+    resolve_param_arrays(fn);
     for (const FunctionDecl* other : local_functions_) {
       if (other->name == fn.name && param_types(*other) == param_types(fn)) {
         error(fn.loc, "redefinition of function " + quoted(fn.name + "(" + param_types(fn) + ")") +
@@ -896,6 +1110,7 @@ class Checker {
 
   // An expression whose value is dropped should do something.
   void expression_statement(Stmt& s) {
+    if (s.expr->kind == ExprKind::kAssign) allow_array_ = true;  // a = b of two arrays
     expr(s.expr, kNoHint);
     ExprKind k = s.expr->kind;
     if (k != ExprKind::kAssign && k != ExprKind::kIncDec && k != ExprKind::kCall &&
@@ -943,7 +1158,12 @@ class Checker {
           if (auto found = it->find(d.name); found != it->end()) outer = found->second;
         }
         if (outer && outer->kind != SymbolKind::kGlobal) {
-          if (outer->type != s.decl_type) {
+          if ((outer->array_size >= 0) != d.is_array) {
+            error(d.loc, "extern " + quoted(d.name) + " is declared " +
+                             (d.is_array ? "an array" : "not an array") +
+                             " but the enclosing variable is " +
+                             array_tname(outer->type, outer->array_size));
+          } else if (outer->type != s.decl_type) {
             error(d.loc, "extern " + quoted(d.name) + " is declared " + tname(s.decl_type) +
                              " but the enclosing variable is " + tname(outer->type));
           }
@@ -954,9 +1174,10 @@ class Checker {
         }
         Symbol* g = nullptr;
         if (auto it = globals_.find(d.name); it != globals_.end()) g = it->second;
-        if (!g || g->kind != SymbolKind::kGlobal) {
+        if (!g || g->kind != SymbolKind::kGlobal || d.is_array) {
           error(d.loc, "extern " + quoted(d.name) + " does not name a global of " +
-                           std::string(shader_kind_name(kind_)) + " shaders");
+                           std::string(shader_kind_name(kind_)) + " shaders" +
+                           (g && d.is_array ? " (globals are not arrays)" : ""));
         } else if (g->type != s.decl_type && !(is_spatial(g->type) && is_spatial(s.decl_type))) {
           error(d.loc, "extern " + quoted(d.name) + " is declared " + tname(s.decl_type) +
                            " but the global is " + tname(g->type));
@@ -965,12 +1186,21 @@ class Checker {
         d.symbol = g;
         continue;
       }
-      if (d.init) {
+      int length = -1;
+      if (d.is_array) length = array_length(d.array_size, d.init.get(), d.name, d.loc, false);
+      if (d.init && d.is_array) {
+        array_initializer(d.init, s.decl_type, length, d.name);
+      } else if (d.init && d.init->kind == ExprKind::kArrayInit) {
+        error(d.init->loc, "an array initializer '{...}' needs an array: " + quoted(d.name) +
+                               " is not one (declare it " + d.name + "[n])");
+        for (ExprPtr& o : d.init->operands) expr(o, kNoHint);
+      } else if (d.init) {
         expr(d.init, s.decl_type);
         coerce(d.init, s.decl_type, "initialization of " + quoted(d.name));
       }
       d.symbol = declare(d.name, d.loc, SymbolKind::kLocal, s.decl_type);
       d.symbol->detail = s.detail;
+      d.symbol->array_size = length;
     }
   }
 
@@ -1090,6 +1320,7 @@ class Checker {
     std::string s;
     for (std::size_t i = 0; i < f.params.size(); ++i) {
       s += (i ? ", " : "") + std::string(type_name(f.params[i].type));
+      if (f.params[i].is_array) s += "[]";
     }
     return s;
   }
@@ -1099,6 +1330,7 @@ class Checker {
     for (auto& fn : program_.functions) {
       function_names_.insert(fn->name);
       if (fn->nested) continue;  // registered where it is defined
+      resolve_param_arrays(*fn);
       std::string key = fn->name + "(" + param_types(*fn) + ")";
       auto [it, inserted] = signatures.emplace(key, fn.get());
       if (!inserted) {
@@ -1132,6 +1364,7 @@ class Checker {
       p.symbol->is_output = p.is_output;
       p.symbol->writable = p.is_output;
       p.symbol->index = static_cast<int>(i);
+      p.symbol->array_size = p.array_length;
     }
     // Parameters and the outermost block share one scope, as in C.
     for (StmtPtr& st : fn.body->stmts) stmt(*st);
@@ -1151,17 +1384,30 @@ class Checker {
     scopes_.emplace_back();
     for (std::size_t i = 0; i < sh.params.size(); ++i) {
       ParamDecl& p = sh.params[i];
+      if (p.is_array) {
+        p.array_length = array_length(p.array_size, p.default_value.get(), p.name, p.loc, false);
+      }
       if (!p.default_value) {
         error(p.loc, "shader parameter " + quoted(p.name) + " needs a default value");
       } else {
         // Defaults see the globals, not the other parameters.
         std::vector<Scope> saved;
         saved.swap(scopes_);
-        expr(p.default_value, p.type);
-        coerce(p.default_value, p.type, "the default value of " + quoted(p.name));
+        if (p.is_array) {
+          array_initializer(p.default_value, p.type, p.array_length, p.name);
+        } else if (p.default_value->kind == ExprKind::kArrayInit) {
+          error(p.default_value->loc,
+                "an array initializer '{...}' needs an array: " + quoted(p.name) +
+                    " is not one (declare it " + p.name + "[n])");
+          p.default_value->type = Type::kError;
+        } else {
+          expr(p.default_value, p.type);
+          coerce(p.default_value, p.type, "the default value of " + quoted(p.name));
+        }
         scopes_.swap(saved);
       }
       p.symbol = declare(p.name, p.loc, SymbolKind::kParam, p.type);
+      p.symbol->array_size = p.array_length;
       p.symbol->detail = p.detail;
       p.symbol->is_output = p.is_output;
       p.symbol->index = static_cast<int>(i);
@@ -1296,6 +1542,7 @@ class Checker {
   GlobalSet* writes_ = nullptr;
   std::vector<FunctionDecl::CallSite>* calls_ = nullptr;
   int loop_depth_ = 0;
+  bool allow_array_ = false;  ///< the next expr() may name a whole array
   int illuminance_depth_ = 0;
 };
 

@@ -31,7 +31,20 @@ ShaderInfo summarize(const Program& program) {
     pi.is_output = p.is_output;
     pi.decl = &p;
     pi.symbol = p.symbol;
-    if (p.default_value) pi.default_value = fold_constant(*p.default_value);
+    pi.array_size = p.array_length;
+    if (p.default_value && p.array_length >= 0) {
+      if (p.default_value->kind == ExprKind::kArrayInit) {
+        std::vector<ConstValue> elements;
+        for (const ExprPtr& el : p.default_value->operands) {
+          std::optional<ConstValue> c = fold_constant(*el);
+          if (!c) break;
+          elements.push_back(*c);
+        }
+        if (elements.size() == p.default_value->operands.size()) pi.default_elements = elements;
+      }
+    } else if (p.default_value) {
+      pi.default_value = fold_constant(*p.default_value);
+    }
     info.params.push_back(std::move(pi));
   }
   // Globals touched directly, plus through every function reachable from the

@@ -32,6 +32,10 @@ struct ParamInfo {
   /// reads a global, uses noise, a named space, ...): the lowering then
   /// evaluates `decl->default_value`.
   std::optional<ConstValue> default_value;
+  /// For an array parameter (`float w[4] = {...}`): its length (-1 for a
+  /// non-array), and the default's elements folded, when every one folds.
+  int array_size = -1;
+  std::optional<std::vector<ConstValue>> default_elements;
   const ParamDecl* decl = nullptr;
   const Symbol* symbol = nullptr;
 };

@@ -386,15 +386,52 @@ class Parser {
 
   ExprPtr postfix() {
     ExprPtr e = primary();
-    while (at(Tok::kPlusPlus) || at(Tok::kMinusMinus)) {
-      const Token& t = advance();
-      ExprPtr inc = make(ExprKind::kIncDec, t.loc);
-      inc->unary_op = t.kind == Tok::kPlusPlus ? UnaryOp::kPostInc : UnaryOp::kPostDec;
-      inc->operands.push_back(std::move(e));
-      e = finish(std::move(inc));
+    while (true) {
+      if (at(Tok::kLBracket)) {
+        // a[i]: an element of an array (the checker wants a variable on the left)
+        const Token& t = advance();
+        ExprPtr ix = make(ExprKind::kIndex, t.loc);
+        ix->operands.push_back(std::move(e));
+        ix->operands.push_back(expression());
+        expect(Tok::kRBracket);
+        e = finish(std::move(ix));
+        continue;
+      }
+      if (at(Tok::kPlusPlus) || at(Tok::kMinusMinus)) {
+        const Token& t = advance();
+        ExprPtr inc = make(ExprKind::kIncDec, t.loc);
+        inc->unary_op = t.kind == Tok::kPlusPlus ? UnaryOp::kPostInc : UnaryOp::kPostDec;
+        inc->operands.push_back(std::move(e));
+        e = finish(std::move(inc));
+        continue;
+      }
+      return e;
     }
-    if (at(Tok::kLBracket)) fail(cur().loc, "arrays are not supported");
-    return e;
+  }
+
+  // `{a, b, c}`: an array initializer (a trailing ',' is fine, as in C).
+  ExprPtr array_init() {
+    const Token& open = advance();
+    ExprPtr e = make(ExprKind::kArrayInit, open.loc);
+    if (!at(Tok::kRBrace)) {
+      do {
+        if (at(Tok::kRBrace)) break;
+        e->operands.push_back(expression());
+      } while (accept(Tok::kComma));
+    }
+    expect(Tok::kRBrace);
+    return finish(std::move(e));
+  }
+
+  // An initializer or default: an expression, or `{...}` for an array.
+  ExprPtr initializer() { return at(Tok::kLBrace) ? array_init() : expression(); }
+
+  // `[size]` or `[]` after a declared name; sets is_array and size.
+  void array_suffix(bool& is_array, ExprPtr& size) {
+    if (!accept(Tok::kLBracket)) return;
+    is_array = true;
+    if (!at(Tok::kRBracket)) size = expression();
+    expect(Tok::kRBracket);
   }
 
   ExprPtr primary() {
@@ -666,8 +703,8 @@ class Parser {
       Declarator d;
       d.name = std::string(name.text);
       d.loc = name.loc;
-      if (at(Tok::kLBracket)) fail(cur().loc, "arrays are not supported");
-      if (accept(Tok::kAssign)) d.init = expression();
+      array_suffix(d.is_array, d.array_size);
+      if (accept(Tok::kAssign)) d.init = initializer();
       s->declarators.push_back(std::move(d));
     } while (accept(Tok::kComma));
     expect_semicolon("declaration");
@@ -710,8 +747,8 @@ class Parser {
         p.type = *type;
         p.detail = detail;
         p.is_output = is_output;
-        if (at(Tok::kLBracket)) fail(cur().loc, "arrays are not supported");
-        if (accept(Tok::kAssign)) p.default_value = expression();
+        array_suffix(p.is_array, p.array_size);
+        if (accept(Tok::kAssign)) p.default_value = initializer();
         params.push_back(std::move(p));
         if (at(Tok::kComma) && !is_qualifier(peek().kind) && !is_type_keyword(peek().kind) &&
             peek().kind != Tok::kVoid) {

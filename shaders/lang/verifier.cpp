@@ -95,10 +95,32 @@ class Verifier {
         return construct(e);
       case ExprKind::kConvert:
         return convert(e);
+      case ExprKind::kIndex:
+        return index(e);
+      case ExprKind::kArrayInit:
+        for (const ExprPtr& o : e.operands) same(o->type, e.type, "array initializer element");
+        if (e.array_size != static_cast<int>(e.operands.size())) fail("array initializer length");
+        return;
       case ExprKind::kTuple:
       case ExprKind::kCast:
         return fail("parser-only node left in " + dump(e));
     }
+  }
+
+  void index(const Expr& e) {
+    if (!arity(e, 2)) return;
+    const Expr& base = *e.operands[0];
+    if (base.kind != ExprKind::kVariable || !base.symbol || base.symbol->array_size < 0) {
+      return fail("index of a non-array");
+    }
+    same(e.operands[1]->type, Type::kFloat, "array index");
+    same(e.type, base.type, "array element");
+  }
+
+  /// A writable place: a variable or an element of an array variable.
+  static bool is_place(const Expr& e) {
+    return e.kind == ExprKind::kVariable ||
+           (e.kind == ExprKind::kIndex && e.operands[0]->kind == ExprKind::kVariable);
   }
 
   void unary(const Expr& e) {
@@ -115,7 +137,7 @@ class Verifier {
   void incdec(const Expr& e) {
     if (!arity(e, 1)) return;
     const Expr& a = *e.operands[0];
-    if (a.kind != ExprKind::kVariable) fail("++ of a non-variable");
+    if (!is_place(a)) fail("++ of a non-variable");
     same(a.type, Type::kFloat, "++ operand");
   }
 
@@ -182,7 +204,11 @@ class Verifier {
   void assign(const Expr& e) {
     if (!arity(e, 2)) return;
     const Expr& target = *e.operands[0];
-    if (target.kind != ExprKind::kVariable) fail("assignment to a non-variable");
+    if (!is_place(target)) fail("assignment to a non-variable");
+    if (target.array_size != e.operands[1]->array_size && e.operands[1]->array_size != 0 &&
+        target.array_size != 0) {
+      fail("array assignment of another length");
+    }
     same(e.operands[1]->type, target.type, "assigned value");
     same(e.type, target.type, "assignment result");
     if (target.symbol && !target.symbol->writable) fail("assignment to read-only " + target.text);
@@ -212,7 +238,10 @@ class Verifier {
     if (e.function->params.size() != e.operands.size()) return fail("user call arity");
     for (std::size_t i = 0; i < e.operands.size(); ++i) {
       same(e.operands[i]->type, e.function->params[i].type, "user call argument");
-      if (e.function->params[i].is_output && e.operands[i]->kind != ExprKind::kVariable) {
+      if ((e.function->params[i].array_length >= 0) != (e.operands[i]->array_size >= 0)) {
+        fail("array argument mismatch");
+      }
+      if (e.function->params[i].is_output && !is_place(*e.operands[i])) {
         fail("output argument is not a variable");
       }
     }
@@ -231,7 +260,10 @@ class Verifier {
       const BuiltinParam& p = o.params[std::min(i, o.params.size() - 1)];
       if (p.cls == ParamClass::kOptions) continue;  // the checker typed each pair
       same(e.operands[i]->type, p.type, "built-in argument");
-      if (p.cls == ParamClass::kOutput && e.operands[i]->kind != ExprKind::kVariable) {
+      if ((p.cls == ParamClass::kArray) != (e.operands[i]->array_size >= 0)) {
+        fail("array argument mismatch");
+      }
+      if (p.cls == ParamClass::kOutput && !is_place(*e.operands[i])) {
         fail("output argument is not a variable");
       }
     }
@@ -285,6 +317,9 @@ class Verifier {
       if (d.init) {
         expr(*d.init);
         same(d.init->type, s.decl_type, "initializer");
+        if (d.symbol && (d.symbol->array_size >= 0) != (d.init->array_size >= 0)) {
+          fail("array initializer mismatch");
+        }
       }
     }
   }
