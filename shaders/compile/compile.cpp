@@ -4,6 +4,10 @@
 // the Lowerer they share is in lowerer.h.
 #include "shaders/compile/compile.h"
 
+#include <cmath>
+#include <cstdio>
+#include <optional>
+
 #include "shaders/compile/lowerer.h"
 
 namespace relief::shading {
@@ -52,6 +56,34 @@ void Lowerer::bind_program_globals() {
 Value Lowerer::parameter_value(const lang::ParamInfo& p) {
   auto it = opt_.params.find(p.name);
   Value v;
+  if (p.array_size >= 0) {
+    // An array: the scene's numbers (every element's, one after another),
+    // else the folded default elements, else the default lowered.
+    const std::size_t w = width_of(p.type), n = static_cast<std::size_t>(p.array_size);
+    const std::string type =
+        std::string(lang::type_name(p.type)) + "[" + std::to_string(p.array_size) + "]";
+    if (it != opt_.params.end()) {
+      if (w == 0) {
+        throw LowerError{p.decl->loc, "parameter '" + p.name + "' is a " + type +
+                                          ": a string array cannot be set, only its default used"};
+      }
+      if (it->second.v.size() != n * w) {
+        throw LowerError{p.decl->loc, "parameter '" + p.name + "' is a " + type + ": give " +
+                                          std::to_string(n * w) + " numbers" +
+                                          (w == 3 ? " (" + std::to_string(n) + " triples)" : "") +
+                                          ", not " + std::to_string(it->second.v.size())};
+      }
+      for (double x : it->second.v) v.r.push_back(k(x));
+    } else if (p.default_elements) {
+      for (const lang::ConstValue& c : *p.default_elements) {
+        if (w == 0) v.texts.push_back(c.text);
+        for (std::size_t i = 0; i < w; ++i) v.r.push_back(k(c.v[i]));
+      }
+    } else {
+      v = array_value(*p.decl->default_value, p.type);
+    }
+    return v;
+  }
   if (it != opt_.params.end()) {
     v.text = it->second.text;
     for (double x : it->second.v) v.r.push_back(k(x));
@@ -178,7 +210,19 @@ void Lowerer::stmt(const Stmt& s) {
 void Lowerer::declaration(const Stmt& s) {
   for (const auto& d : s.declarators) {
     if (s.is_extern) continue;
-    if (d.init) {
+    if (d.symbol->array_size >= 0) {
+      Value v;
+      if (d.init) {
+        v = array_value(*d.init, s.decl_type);
+      } else {
+        // Elements start at 0 (strings empty), as the scalars do.
+        for (int i = 0; i < d.symbol->array_size; ++i) {
+          if (s.decl_type == Type::kString) v.texts.emplace_back();
+          for (std::size_t c = 0; c < width_of(s.decl_type); ++c) v.r.push_back(k(0.0));
+        }
+      }
+      write(d.symbol, std::move(v));
+    } else if (d.init) {
       write(d.symbol, expr(*d.init));
     } else {
       write(d.symbol, zero_of(s.decl_type));
@@ -237,9 +281,132 @@ void Lowerer::return_stmt(const Stmt& s) {
 
 // ---- expressions ----
 
+// ---- arrays ----
+
+Lowerer::ElementRef Lowerer::element_ref(const Expr& e) {
+  const Expr& base = *e.operands[0];
+  const Expr& ix = *e.operands[1];
+  ElementRef ref;
+  ref.array = base.symbol;
+  ref.count = elements_of(read(base.symbol, base.loc), base.type);
+  Reg i = expr(ix)[0];
+  loc_ = e.loc;
+  if (b_.is_constant(i)) {
+    double x = b_.constant_value(i), f = std::floor(x);
+    if (!(f >= 0 && f < static_cast<double>(ref.count))) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%g", x);
+      throw LowerError{ix.loc, "array index " + std::string(buf) + " is out of bounds for '" +
+                                   base.symbol->name + "' (" + std::to_string(ref.count) +
+                                   " elements, 0 to " + std::to_string(ref.count - 1) + ")"};
+    }
+    ref.at = static_cast<std::size_t>(f);
+    return ref;
+  }
+  if (width_of(base.type) == 0) {
+    throw LowerError{ix.loc, "an element of the string array '" + base.symbol->name +
+                                 "' needs an index known at compile time"};
+  }
+  ref.constant = false;
+  tape::IndexCheck check;
+  check.length = static_cast<std::uint32_t>(ref.count);
+  check.where = "'" + base.symbol->name + "' at " + where(ix.loc);
+  ref.index = op(Op::kCheckIndex, i, tape::kNoReg, tape::kNoReg, b_.index_check(check));
+  return ref;
+}
+
+Reg Lowerer::pick(const Value& base, Reg index, std::size_t w, std::size_t c, std::size_t lo,
+                  std::size_t hi) {
+  if (hi - lo == 1) return base.r[lo * w + c];
+  std::size_t mid = lo + (hi - lo) / 2;
+  Reg left = pick(base, index, w, c, lo, mid);
+  Reg right = pick(base, index, w, c, mid, hi);
+  if (left == right) return left;
+  // index < mid exactly when floor(index) < mid. Under ranges a decided
+  // test drops the half no candidate lies in; an undecided one takes the
+  // hull of both, so the result is the hull of the candidates, clamped to
+  // the array (an index below 0 or past the end stops a point evaluation at
+  // its kCheckIndex).
+  return op(Op::kSelect, op(Op::kLt, index, k(static_cast<double>(mid))), left, right);
+}
+
+Value Lowerer::element(const ElementRef& ref) {
+  Value base = read(ref.array, loc_);
+  const std::size_t w = width_of(ref.array->type);
+  Value v;
+  if (ref.constant) {
+    if (w == 0) return Value{{}, base.texts[ref.at], {}};
+    v.r.assign(base.r.begin() + static_cast<std::ptrdiff_t>(ref.at * w),
+               base.r.begin() + static_cast<std::ptrdiff_t>((ref.at + 1) * w));
+    return v;
+  }
+  for (std::size_t c = 0; c < w; ++c) v.r.push_back(pick(base, ref.index, w, c, 0, ref.count));
+  return v;
+}
+
+void Lowerer::set_element(const ElementRef& ref, const Value& v) {
+  Value base = read(ref.array, loc_);
+  const std::size_t w = width_of(ref.array->type);
+  if (ref.constant) {
+    if (w == 0) {
+      base.texts[ref.at] = v.text;
+    } else {
+      for (std::size_t c = 0; c < w; ++c) base.r[ref.at * w + c] = v[c];
+    }
+    write(ref.array, std::move(base));
+    return;
+  }
+  // Every element the index may name becomes the new value where the index
+  // names it: exact in a point domain, the hull of old and new under ranges.
+  // The first and last elements take the indices below and past the array,
+  // as reads do (those stop a point evaluation).
+  for (std::size_t i = 0; i < ref.count; ++i) {
+    Reg in = k(1.0);
+    if (i > 0) in = op(Op::kLe, k(static_cast<double>(i)), ref.index);
+    if (i + 1 < ref.count) {
+      Reg below = op(Op::kLt, ref.index, k(static_cast<double>(i + 1)));
+      in = i > 0 ? op(Op::kAnd, in, below) : below;
+    }
+    for (std::size_t c = 0; c < w; ++c) {
+      Reg& r = base.r[i * w + c];
+      r = b_.is_constant(in) ? v[c] : op(Op::kSelect, in, v[c], r);
+    }
+  }
+  write(ref.array, std::move(base));
+}
+
+Value Lowerer::array_value(const Expr& e, Type element_type) {
+  if (e.kind != ExprKind::kArrayInit) return expr(e);
+  Value v;
+  for (const auto& el : e.operands) {
+    Value x = expr(*el);
+    if (element_type == Type::kString) {
+      v.texts.push_back(x.text);
+      continue;
+    }
+    for (std::size_t c = 0; c < width_of(element_type); ++c) v.r.push_back(x[c]);
+  }
+  return v;
+}
+
+// ---- expressions ----
+
 void Lowerer::assign(const Expr& target, Value v) {
+  if (target.kind == ExprKind::kIndex) {
+    set_element(element_ref(target), v);
+    return;
+  }
   if (target.kind != ExprKind::kVariable || !target.symbol) {
     throw LowerError{target.loc, "assignment to something that is not a variable"};
+  }
+  if (target.symbol->array_size >= 0) {
+    std::size_t have = elements_of(v, target.type);
+    std::size_t want = elements_of(read(target.symbol, target.loc), target.type);
+    if (have != want) {
+      throw LowerError{target.loc, "cannot assign an array of " + std::to_string(have) +
+                                       " elements to '" + target.symbol->name + "' (" +
+                                       std::to_string(want) + " elements)"};
+    }
   }
   write(target.symbol, std::move(v));
 }
@@ -250,7 +417,7 @@ Value Lowerer::expr(const Expr& e) {
     case ExprKind::kNumber:
       return scalar(k(e.number));
     case ExprKind::kString:
-      return Value{{}, e.text};
+      return Value{{}, e.text, {}};
     case ExprKind::kVariable:
       return variable(e);
     case ExprKind::kUnary:
@@ -269,6 +436,10 @@ Value Lowerer::expr(const Expr& e) {
       return construct(e);
     case ExprKind::kConvert:
       return convert(e);
+    case ExprKind::kIndex:
+      return element(element_ref(e));
+    case ExprKind::kArrayInit:
+      return array_value(e, e.type);
     default:
       break;
   }
@@ -289,6 +460,16 @@ Value Lowerer::unary(const Expr& e) {
 
 Value Lowerer::incdec(const Expr& e) {
   const Expr& t = *e.operands[0];
+  if (t.kind == ExprKind::kIndex) {
+    // The index is evaluated once (a[i++]++ moves i by one).
+    ElementRef ref = element_ref(t);
+    Value old = element(ref);
+    bool inc = e.unary_op == lang::UnaryOp::kPreInc || e.unary_op == lang::UnaryOp::kPostInc;
+    Value nv = scalar(op(inc ? Op::kAdd : Op::kSub, old[0], k(1.0)));
+    set_element(ref, nv);
+    bool pre = e.unary_op == lang::UnaryOp::kPreInc || e.unary_op == lang::UnaryOp::kPreDec;
+    return pre ? nv : old;
+  }
   Value old = expr(t);
   bool inc = e.unary_op == lang::UnaryOp::kPreInc || e.unary_op == lang::UnaryOp::kPostInc;
   Value nv = scalar(op(inc ? Op::kAdd : Op::kSub, old[0], k(1.0)));
@@ -375,6 +556,16 @@ Op compound_opcode(lang::AssignOp assign_op) {
 
 Value Lowerer::assignment(const Expr& e) {
   const Expr& t = *e.operands[0];
+  if (t.kind == ExprKind::kIndex) {
+    // a[i] = x and a[i] op= x: the index is evaluated once.
+    ElementRef ref = element_ref(t);
+    Value v = expr(*e.operands[1]);
+    if (e.assign_op != lang::AssignOp::kAssign) {
+      v = map2(compound_opcode(e.assign_op), element(ref), v);
+    }
+    set_element(ref, v);
+    return v;
+  }
   Value v = expr(*e.operands[1]);
   if (e.assign_op != lang::AssignOp::kAssign) {
     Value old = expr(t);
@@ -411,9 +602,28 @@ Value Lowerer::convert(const Expr& e) {
 Value Lowerer::call_user(const Expr& e) {
   const lang::FunctionDecl& f = *e.function;
   std::vector<Value> args;
-  for (const auto& a : e.operands) args.push_back(expr(*a));
-  for (std::size_t i = 0; i < f.params.size() && i < args.size(); ++i)
-    write(f.params[i].symbol, args[i]);
+  // An output argument a[i] is read and written back at one index.
+  std::vector<std::optional<ElementRef>> refs(e.operands.size());
+  for (std::size_t i = 0; i < e.operands.size(); ++i) {
+    const Expr& a = *e.operands[i];
+    if (i < f.params.size() && f.params[i].is_output && a.kind == ExprKind::kIndex) {
+      refs[i] = element_ref(a);
+      args.push_back(element(*refs[i]));
+    } else {
+      args.push_back(expr(a));
+    }
+  }
+  for (std::size_t i = 0; i < f.params.size() && i < args.size(); ++i) {
+    const lang::ParamDecl& p = f.params[i];
+    if (p.array_length > 0 && elements_of(args[i], p.type) != std::size_t(p.array_length)) {
+      throw LowerError{e.operands[i]->loc, "argument " + std::to_string(i + 1) + " of '" + f.name +
+                                               "' has " +
+                                               std::to_string(elements_of(args[i], p.type)) +
+                                               " elements; the parameter '" + p.name + "' has " +
+                                               std::to_string(p.array_length)};
+    }
+    write(p.symbol, args[i]);
+  }
   Symbol* returned = flag("return");
   Symbol* result = f.return_type == Type::kVoid ? nullptr : flag("result");
   write(returned, scalar(k(0.0)));
@@ -428,7 +638,9 @@ Value Lowerer::call_user(const Expr& e) {
   exits_ = outer_exits;
   fns_.pop_back();
   for (std::size_t i = 0; i < f.params.size() && i < e.operands.size(); ++i) {
-    if (f.params[i].is_output && e.operands[i]->kind == ExprKind::kVariable) {
+    if (f.params[i].is_output && refs[i]) {
+      set_element(*refs[i], read(f.params[i].symbol, e.loc));
+    } else if (f.params[i].is_output && e.operands[i]->kind == ExprKind::kVariable) {
       assign(*e.operands[i], read(f.params[i].symbol, e.loc));
     }
   }

@@ -76,6 +76,7 @@ Lowerer::BuiltinLowering Lowerer::special_lowering(BuiltinId id) {
       Special{BuiltinId::kMax, &Lowerer::min_max},
       Special{BuiltinId::kFilterstep, &Lowerer::filterstep},
       Special{BuiltinId::kSpline, &Lowerer::spline},
+      Special{BuiltinId::kArraylength, &Lowerer::arraylength},
       Special{BuiltinId::kXcomp, &Lowerer::component},
       Special{BuiltinId::kYcomp, &Lowerer::component},
       Special{BuiltinId::kZcomp, &Lowerer::component},
@@ -215,7 +216,23 @@ Value Lowerer::cubic_segment(const std::vector<Value>& kn, std::size_t first,
 
 /// spline([basis,] t, knots...): every segment is evaluated, and selects
 /// keep the one t falls in (segment i from t * segments >= i on).
-Value Lowerer::spline(const Expr& e, const std::vector<Value>& a) {
+Value Lowerer::spline(const Expr& e, const std::vector<Value>& args) {
+  // spline(x, knots[]) and spline(basis, x, knots[]): the array's elements
+  // are the knots.
+  std::vector<Value> expanded;
+  const bool array = !e.operands.empty() && e.operands.back()->array_size >= 0;
+  if (array) {
+    expanded.assign(args.begin(), args.end() - 1);
+    const Type t = e.operands.back()->type;
+    const std::size_t w = width_of(t);
+    for (std::size_t i = 0; i < elements_of(args.back(), t); ++i) {
+      Value knot;
+      knot.r.assign(args.back().r.begin() + static_cast<std::ptrdiff_t>(i * w),
+                    args.back().r.begin() + static_cast<std::ptrdiff_t>((i + 1) * w));
+      expanded.push_back(std::move(knot));
+    }
+  }
+  const std::vector<Value>& a = array ? expanded : args;
   std::size_t first = a[0].r.empty() ? 1 : 0;  // a string basis comes first
   std::string basis = first ? a[0].text : "catmull-rom";
   Reg t = op(Op::kClamp, a[first][0], k(0.0), k(1.0));
@@ -256,6 +273,12 @@ Value Lowerer::spline(const Expr& e, const std::vector<Value>& a) {
     r = sel;
   }
   return r;
+}
+
+/// arraylength(a): a constant, also for a function's `name[]` parameter
+/// (each inlined call knows its argument's length).
+Value Lowerer::arraylength(const Expr& e, const std::vector<Value>& a) {
+  return scalar(k(static_cast<double>(elements_of(a[0], e.operands[0]->type))));
 }
 
 // ---- components ----

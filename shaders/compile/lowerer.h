@@ -38,10 +38,13 @@ using tape::Op;
 using tape::Reg;
 
 /// A lowered value: one register (float, bool) or three (triples); strings
-/// carry their text.
+/// carry their text. A whole array is its elements' registers one after
+/// another (element i of a triple array at r[3i .. 3i+2]); a string array
+/// is `texts`.
 struct Value {
   std::vector<Reg> r;
   std::string text;
+  std::vector<std::string> texts;
   Reg operator[](std::size_t i) const { return r.size() == 1 ? r[0] : r[i]; }
 };
 
@@ -93,8 +96,8 @@ class Lowerer {
     }
     return b_.emit(o, a, x, y, imm);
   }
-  Value scalar(Reg r) { return Value{{r}, {}}; }
-  Value triple(Reg x, Reg y, Reg z) { return Value{{x, y, z}, {}}; }
+  Value scalar(Reg r) { return Value{{r}, {}, {}}; }
+  Value triple(Reg x, Reg y, Reg z) { return Value{{x, y, z}, {}, {}}; }
   /// Zero of a float (1 register) or a triple (3).
   Value zero_of(Type t) {
     Value zero;
@@ -252,6 +255,39 @@ class Lowerer {
     for (auto it = env_.begin(); it != env_.end();) {
       it = before.count(it->first) ? std::next(it) : env_.erase(it);
     }
+  }
+
+  // ---- arrays (compile.cpp) ----
+  /// Registers per element: 3 for a triple, 1 for a float, 0 for a string.
+  static std::size_t width_of(Type t) {
+    return lang::is_triple(t) ? 3 : (t == Type::kString ? 0 : 1);
+  }
+  static std::size_t elements_of(const Value& v, Type t) {
+    std::size_t w = width_of(t);
+    return w ? v.r.size() / w : v.texts.size();
+  }
+  /// An element a[i]: its array, and the index (a compile-time position, or
+  /// a checked index register).
+  struct ElementRef {
+    const Symbol* array = nullptr;
+    bool constant = true;
+    std::size_t at = 0;  ///< the element, when constant
+    Reg index = 0;       ///< the checked index, when not
+    std::size_t count = 0;
+  };
+  ElementRef element_ref(const Expr& e);
+  Value element(const ElementRef& ref);
+  void set_element(const ElementRef& ref, const Value& v);
+  /// The element of `base` (of `w` registers each) picked by `index`,
+  /// component c, among [lo, hi): a tree of selects.
+  Reg pick(const Value& base, Reg index, std::size_t w, std::size_t c, std::size_t lo,
+           std::size_t hi);
+  /// A whole array: `{...}` or an array variable.
+  Value array_value(const Expr& e, Type element_type);
+  Value arraylength(const Expr& e, const std::vector<Value>& a);
+  std::string where(lang::SourceLoc loc) const {
+    return prog_.sources.name(loc.file) + ":" + std::to_string(loc.line) + ":" +
+           std::to_string(loc.column);
   }
 
   // ---- the shader (compile.cpp) ----

@@ -1,6 +1,8 @@
 // The generic tape evaluator and its explicit instantiations.
 #include "shaders/tape/eval.h"
 
+#include <cstdio>
+
 #include "shaders/range/range.h"
 #include "shaders/range/texture_eval.h"
 #include "shaders/tape/compute.h"
@@ -58,6 +60,47 @@ template <class T>
 }
 
 template <class T>
+bool Evaluator<T>::check_index(const Instr& in) {
+  regs_[in.dst] = regs_[in.a];
+  if constexpr (is_range_domain_v<T>) {
+    return true;  // a range's candidates are clamped to the array
+  } else {
+    double i;
+    if constexpr (std::is_floating_point_v<T>) {
+      i = static_cast<double>(regs_[in.a]);
+    } else {
+      i = regs_[in.a].v;
+    }
+    std::uint32_t n = in.imm < tape_.index_checks.size() ? tape_.index_checks[in.imm].length : 0;
+    if (i >= 0 && i < static_cast<double>(n)) return true;
+    status_ = EvalStatus::kIndexOutOfBounds;
+    bad_site_ = in.imm;
+    bad_index_ = i;
+    return false;
+  }
+}
+
+template <class T>
+std::string Evaluator<T>::stop_message() const {
+  switch (status_) {
+    case EvalStatus::kOk:
+      return "";
+    case EvalStatus::kOverBudget:
+      return opt_.shader_name + ": instruction budget of " +
+             std::to_string(opt_.instruction_budget) + " exceeded (a runaway loop?)";
+    case EvalStatus::kIndexOutOfBounds: {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%g", bad_index_);
+      const IndexCheck* c =
+          bad_site_ < tape_.index_checks.size() ? &tape_.index_checks[bad_site_] : nullptr;
+      return opt_.shader_name + ": array index " + buf + " is out of bounds" +
+             (c ? " for " + c->where + " (" + std::to_string(c->length) + " elements)" : "");
+    }
+  }
+  return "";
+}
+
+template <class T>
 EvalStatus Evaluator<T>::try_run() {
   if constexpr (is_range_domain_v<T>) {
     fp::RangeEvalScope scope;  // bounds need gradual underflow
@@ -69,8 +112,11 @@ EvalStatus Evaluator<T>::try_run() {
 
 template <class T>
 void Evaluator<T>::run() {
-  if (try_run() != EvalStatus::kOk) [[unlikely]]
+  EvalStatus s = try_run();
+  if (s == EvalStatus::kOverBudget) [[unlikely]]
     throw_over_budget();
+  if (s != EvalStatus::kOk) [[unlikely]]
+    throw EvalError(stop_message());
 }
 
 template <class T>
@@ -81,7 +127,10 @@ EvalStatus Evaluator<T>::run_all() {
   }
   ops_ = 0;
   acc_top_ = 0;
-  return run_region(0, tape_.code.size()) ? EvalStatus::kOk : EvalStatus::kOverBudget;
+  status_ = EvalStatus::kOk;
+  if (!run_region(0, tape_.code.size()) && status_ == EvalStatus::kOk)
+    status_ = EvalStatus::kOverBudget;
+  return status_;
 }
 
 template <class T>
@@ -110,6 +159,12 @@ bool Evaluator<T>::run_region(std::size_t pc, std::size_t end) {
         ++pc;
         continue;
       }
+      case Op::kCheckIndex:
+        ++ops_;
+        if (!check_index(in)) [[unlikely]]
+          return false;
+        ++pc;
+        continue;
       default:
         break;
     }

@@ -31,9 +31,12 @@ class EvalError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// How a run ended: kOverBudget when it stopped past the instruction budget
-/// (its outputs then mean nothing).
-enum class EvalStatus { kOk, kOverBudget };
+/// How a run ended: kOverBudget when it stopped past the instruction budget,
+/// kIndexOutOfBounds when a point evaluation (float, double, Dual) met an
+/// array index outside its array (a kCheckIndex); the outputs then mean
+/// nothing. Range evaluations never stop at an index: their candidates are
+/// clamped to the array (see docs/shading-language.md, "Arrays").
+enum class EvalStatus { kOk, kOverBudget, kIndexOutOfBounds };
 
 template <class T>
 class Evaluator {
@@ -50,8 +53,10 @@ class Evaluator {
   /// instruction budget it stops and returns kOverBudget.
   [[nodiscard]] EvalStatus try_run();
   /// The same, throwing an EvalError that names the shader and the budget
-  /// past it.
+  /// past it, or the array index out of bounds and where it is.
   void run();
+  /// Why the last run stopped, in words ("" after kOk).
+  std::string stop_message() const;
   const Tape& tape() const { return tape_; }
   /// Instructions executed by the last run().
   std::uint64_t ops() const { return ops_; }
@@ -73,6 +78,8 @@ class Evaluator {
     return ops_ <= opt_.instruction_budget;
   }
   [[noreturn]] void throw_over_budget() const;
+  /// False (the run stops) when a point-domain index is out of its array.
+  bool check_index(const Instr& in);
 
   const Tape& tape_;
   EvalOptions opt_;
@@ -81,6 +88,9 @@ class Evaluator {
   std::vector<T> tmp_;
   std::size_t acc_top_ = 0;
   std::uint64_t ops_ = 0;
+  EvalStatus status_ = EvalStatus::kOk;
+  std::uint32_t bad_site_ = 0;  ///< the kCheckIndex that stopped the run
+  double bad_index_ = 0;
 };
 
 }  // namespace relief::tape

@@ -93,6 +93,7 @@ struct Builder::Impl {
   std::vector<std::string> inputs;
   std::vector<double> immediates;
   std::vector<texture::Slot> textures;
+  std::vector<IndexCheck> index_checks;
   std::vector<Node> root;
   std::vector<std::vector<Node>*> region{&root};
   std::vector<Node*> open;  // open if/loop nodes
@@ -155,6 +156,11 @@ std::uint32_t Builder::texture(texture::Slot slot) {
   return static_cast<std::uint32_t>(impl_->textures.size() - 1);
 }
 
+std::uint32_t Builder::index_check(IndexCheck check) {
+  impl_->index_checks.push_back(std::move(check));
+  return static_cast<std::uint32_t>(impl_->index_checks.size() - 1);
+}
+
 bool Builder::is_constant(Reg r) const { return impl_->constant_of(r) != nullptr; }
 double Builder::constant_value(Reg r) const {
   const Constant* c = impl_->constant_of(r);
@@ -167,8 +173,8 @@ Reg Builder::emit(Op op, Reg a, Reg b, Reg c, std::uint32_t imm) {
   const Constant* ca = n > 0 ? m.constant_of(a) : nullptr;
   const Constant* cb = n > 1 ? m.constant_of(b) : nullptr;
   const Constant* cc = n > 2 ? m.constant_of(c) : nullptr;
-  bool foldable = op != Op::kDu && op != Op::kDv && op != Op::kTexture && (n < 1 || ca) &&
-                  (n < 2 || cb) && (n < 3 || cc);
+  bool foldable = op != Op::kDu && op != Op::kDv && op != Op::kTexture && op != Op::kCheckIndex &&
+                  (n < 1 || ca) && (n < 2 || cb) && (n < 3 || cc);
   if (foldable) {
     const double* per = m.immediates.empty() ? nullptr : m.immediates.data() + imm;
     Constant zero;
@@ -554,6 +560,7 @@ Tape Builder::finish(const std::vector<std::string>& live_outputs) {
   flatten(root, code, 0, 0, depth, carries);
   Tape t = renumber(code, m.kind, m.index, m.constants, m.inputs, m.immediates, outs);
   t.textures = m.textures;
+  t.index_checks = m.index_checks;
   t.max_loop_depth = depth;
   t.max_carries = carries;
   return t;

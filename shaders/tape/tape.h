@@ -45,11 +45,19 @@ struct Constant {
   Interval iv;
 };
 
+/// What a kCheckIndex guards: an array of `length` elements, and where it is
+/// indexed ("'w' at wave.sl:12:9"), for the error of an index out of bounds.
+struct IndexCheck {
+  std::uint32_t length = 0;
+  std::string where;
+};
+
 struct Tape {
   std::vector<Constant> constants;
   std::vector<std::string> input_names;  ///< e.g. "P.x", "u"
   std::vector<double> immediates;        ///< pnoise periods
   std::vector<texture::Slot> textures;   ///< kTexture lookups (imm indexes)
+  std::vector<IndexCheck> index_checks;  ///< kCheckIndex sites (imm indexes)
   std::vector<Instr> code;
   std::uint32_t num_regs = 0;
   /// Named outputs, e.g. "P" -> 3 registers.
@@ -84,6 +92,8 @@ class Builder {
   std::uint32_t immediate(double v);
   /// A texture lookup's slot (the imm of its kTexture).
   std::uint32_t texture(texture::Slot slot);
+  /// An array index check's slot (the imm of its kCheckIndex).
+  std::uint32_t index_check(IndexCheck check);
   bool is_constant(Reg r) const;
   double constant_value(Reg r) const;
 
