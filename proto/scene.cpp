@@ -486,17 +486,38 @@ void read_transform(const json& j, const std::string& path, Transform& t,
 }
 
 /// A parameter value at `path`: a number, a string or 3 numbers.
+/// The most entries of a shader parameter's array value (the compiler's
+/// longest array, 4096 elements).
+constexpr std::size_t kMaxParamNumbers = 4096;
+
 bool read_param(Reader& r, const json& j, const std::string& path, Param& out) {
   if (j.is_number()) {
     out.v = {j.get<double>()};
   } else if (j.is_string()) {
     out.text = j.get<std::string>();
-  } else if (j.is_array() && j.size() == 3) {
-    Vec3 x;
-    if (!r.vec3_of(j, path, x, kMaxValue)) return false;
-    out.v = {x[0], x[1], x[2]};
+  } else if (j.is_array() && !j.empty() && j.size() <= kMaxParamNumbers) {
+    // A triple, the numbers of a float array parameter, or the triples of a
+    // point/vector/normal/color array ([[x, y, z], ...]), one after another.
+    const bool triples = j[0].is_array();
+    for (std::size_t i = 0; i < j.size(); ++i) {
+      const std::string at_i = path + "[" + std::to_string(i) + "]";
+      if (triples) {
+        Vec3 x;
+        if (!r.vec3_of(j[i], at_i, x, kMaxValue)) return false;
+        out.v.insert(out.v.end(), {x[0], x[1], x[2]});
+      } else if (!j[i].is_number() || !std::isfinite(j[i].get<double>())) {
+        r.error_at(at_i, "must be a finite number");
+        return false;
+      } else if (!Reader::within(j[i].get<double>(), kMaxValue)) {
+        r.error_at(at_i, Reader::out_of_range(kMaxValue));
+        return false;
+      } else {
+        out.v.push_back(j[i].get<double>());
+      }
+    }
   } else {
-    r.error_at(path, "must be a number, a string or an array of 3 numbers");
+    r.error_at(path,
+               "must be a number, a string, or an array of numbers or of arrays of 3 numbers");
     return false;
   }
   if (!out.v.empty() && !std::isfinite(out.v[0])) {

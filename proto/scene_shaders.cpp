@@ -78,6 +78,18 @@ std::string param_mismatch(lang::Type t, const Param& v) {
   return "is a " + std::string(lang::type_name(t)) + ": give " + want + ", not " + value_kind(v);
 }
 
+/// The same for an array parameter: every element's numbers, one after
+/// another (a JSON array of numbers, or of 3-number arrays for triples).
+std::string array_param_mismatch(const lang::ParamInfo& p, const Param& v) {
+  const std::string type =
+      std::string(lang::type_name(p.type)) + "[" + std::to_string(p.array_size) + "]";
+  if (p.type == lang::Type::kString) return "is a " + type + ": string arrays cannot be set";
+  const std::size_t w = lang::is_triple(p.type) ? 3 : 1, n = std::size_t(p.array_size);
+  if (v.v.size() == n * w) return "";
+  return "is a " + type + ": give " + std::to_string(n) +
+         (w == 3 ? " arrays of 3 numbers" : " numbers") + ", not " + value_kind(v);
+}
+
 /// The slot's kind, and every parameter of `ref` against the shader's
 /// declarations: a ShaderCompileError naming the bad value otherwise.
 void check_kind_and_params(const lang::CheckedProgram& prog, const ShaderRef& ref,
@@ -101,7 +113,8 @@ void check_kind_and_params(const lang::CheckedProgram& prog, const ShaderRef& re
                   "' (its parameters: " + (known.empty() ? "none" : known) + ")");
       throw ShaderCompileError(d, ".params." + name);
     }
-    const std::string why = param_mismatch(p->type, value);
+    const std::string why =
+        p->array_size >= 0 ? array_param_mismatch(*p, value) : param_mismatch(p->type, value);
     if (!why.empty()) {
       d.error(prog.sources, p->decl->loc, "parameter '" + name + "' " + why);
       throw ShaderCompileError(d, ".params." + name);
@@ -121,7 +134,10 @@ constexpr double kProbeWidth = 1.0 / 16;
 /// Whether `sh` runs within the budget at every probe point (in double,
 /// every output). Inputs a shader reads are set to a plausible surface
 /// point: P on the unit square, N up, the eye above, one white light.
-bool probe_ok(const shading::CompiledShader& sh, int lights, std::array<double, 2>* where) {
+/// An array index out of bounds at a probe point is not a runaway loop:
+/// `index_error` gets the evaluator's message for it.
+bool probe_ok(const shading::CompiledShader& sh, int lights, std::array<double, 2>* where,
+              std::string* index_error = nullptr) {
   tape::EvalOptions eo;
   eo.shader_name = sh.name;
   tape::Evaluator<double> ev(sh.full, eo);
@@ -146,8 +162,12 @@ bool probe_ok(const shading::CompiledShader& sh, int lights, std::array<double, 
       set3("L" + std::to_string(i), 0, 0, 1);
       set3("Cl" + std::to_string(i), 1, 1, 1);
     }
-    if (ev.try_run() != tape::EvalStatus::kOk) {
+    const tape::EvalStatus status = ev.try_run();
+    if (status != tape::EvalStatus::kOk) {
       if (where) *where = {u, v};
+      if (index_error && status == tape::EvalStatus::kIndexOutOfBounds) {
+        *index_error = ev.stop_message();
+      }
       return false;
     }
   }
@@ -266,7 +286,13 @@ shading::CompiledShader compile_ref(const Scene& s, const ShaderRef& ref, const 
   for (const auto& [name, text] : includes) key += "|" + name + "|" + text;
   if (probed && !probed->insert(key).second) return *sh;
   std::array<double, 2> where{};
-  if (!probe_ok(*sh, lights, &where)) {
+  std::string index_error;
+  if (!probe_ok(*sh, lights, &where, &index_error)) {
+    if (!index_error.empty()) {
+      lang::Diagnostics pd;
+      pd.error(prog->sources, prog->shader().loc, index_error + " at " + fmt_point(where));
+      throw ShaderCompileError(pd);
+    }
     const lang::Stmt* loop = runaway_loop(*prog, file, source, includes, co);
     lang::Diagnostics pd;
     pd.error(prog->sources, loop ? loop->loc : prog->shader().loc,

@@ -43,6 +43,7 @@ Scene scene_with(const std::string& disp, const std::string& disp_params, const 
       "d": {"source": "displacement d(float Km = 0.1; color tint = 1; string mode = \"a\") { P += Km * N; }"},
       "s": {"source": "surface s(float Kd = 1) { Ci = Kd * Cs; Oi = Os; }"},
       "w": {"source": "displacement w(float Km = 0.1) {\n  float x = 0;\n  while (1 > 0) {\n    x += 1;\n  }\n  P += Km * x * N;\n}"},
+      "a": {"source": "displacement a(float w[3] = {1, 2, 3}; point p[2] = {(0, 0, 0), (1, 1, 1)}; float j = 0) { P += w[j * u] * p[1] * N; }"},
       "n": {"source": "displacement n(float Km = 0.01) {\n  float x = 0; float i = 0;\n  for (i = 0; i < 100000; i += 1) { x += 1e-6; }\n  P += Km * x * N;\n}"}
     },
     "lights": [{"type": "distant", "from": [1, -1, 2], "to": [0, 0, 0]}],
@@ -85,6 +86,26 @@ TEST(SceneShaders, ParametersMustMatchTheirDeclaredTypes) {
       shader_errors(scene_with("d", R"("Km": 0.2, "tint": 0.5, "mode": "b")", "s", R"("Kd": 0.5)"))
           .empty());
   EXPECT_TRUE(shader_errors(scene_with("d", R"("tint": [1, 0, 0])", "", "")).empty());
+}
+
+TEST(SceneShaders, ArrayParametersTakeJsonArrays) {
+  EXPECT_TRUE(
+      shader_errors(scene_with("a", R"("w": [4, 5, 6], "p": [[1, 0, 0], [0, 1, 0]])", "", ""))
+          .empty());
+  EXPECT_EQ(shader_errors(scene_with("a", R"("w": [4, 5])", "", "")),
+            (std::vector<std::string>{"objects[0].displacement.params.w: parameter 'w' is a "
+                                      "float[3]: give 3 numbers, not 2 numbers"}));
+  EXPECT_EQ(shader_errors(scene_with("a", R"("p": [1, 2, 3])", "", "")),
+            (std::vector<std::string>{"objects[0].displacement.params.p: parameter 'p' is a "
+                                      "point[2]: give 2 arrays of 3 numbers, not 3 numbers"}));
+  EXPECT_EQ(shader_errors(scene_with("a", R"("w": 1)", "", "")),
+            (std::vector<std::string>{"objects[0].displacement.params.w: parameter 'w' is a "
+                                      "float[3]: give 3 numbers, not a number"}));
+  // An index out of bounds where the probe evaluates is refused, and said so.
+  auto errs = check_shaders(scene_with("a", R"("j": 10)", "", ""));
+  ASSERT_EQ(errs.size(), 1u);
+  EXPECT_NE(errs[0].message.find("array index 5 is out of bounds for 'w'"), std::string::npos)
+      << errs[0].message;
 }
 
 TEST(SceneShaders, ShaderKindsMustMatchTheirSlots) {

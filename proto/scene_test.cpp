@@ -110,9 +110,9 @@ TEST(Scene, ValidationErrorsNameTheirPath) {
       "objects[0].shape.zmax: must be > zmin");
   expect_error(
       [](J& j) {
-        j["objects"][0]["surface"]["params"] = {{"Kd", {1, 2}}};
+        j["objects"][0]["surface"]["params"] = {{"Kd", J::array()}};
       },
-      "objects[0].surface.params.Kd: must be a number, a string or an array of 3");
+      "objects[0].surface.params.Kd: must be a number, a string, or an array of numbers");
   expect_error([](J& j) { j.erase("objects"); }, "objects: is required");
   expect_error([](J& j) { j["outputs"] = {"rgba", "alpha"}; }, "outputs[1]: must be one of");
 }
@@ -191,7 +191,7 @@ const char* kBroken = R"({
      "transform": {"scale": [0, 1, 0], "rotate": [1, 2, "x", 4], "translate": [1], "skew": 1}},
     {"shape": {"type": "sphere", "radius": 0, "thetamax": 400, "zmin": 2, "zmax": 1, "height": 1}},
     {"shape": {"type": "disk", "height": "h", "zmin": 0},
-     "surface": {"shader": "zz", "params": {"a": [1, 2], "b": true, "c": [1, "x", 3], "d": "s",
+     "surface": {"shader": "zz", "params": {"a": [], "b": true, "c": [1, "x", 3], "d": "s",
                                             "e": 1}, "junk": 1},
      "displacement": {"params": 3}},
     {"shape": {"type": "cylinder", "radius": 2, "zmin": -3}, "transform": {"rotate": [1, 2, 3]},
@@ -267,8 +267,10 @@ TEST(Scene, ErrorsComeInTheirDocumentedOrder) {
       "objects[3].shape.zmin: unknown field",
       "objects[3].displacement.shader: is required",
       "objects[3].displacement.params: must be an object",
-      "objects[3].surface.params.a: must be a number, a string or an array of 3 numbers",
-      "objects[3].surface.params.b: must be a number, a string or an array of 3 numbers",
+      "objects[3].surface.params.a: must be a number, a string, or an array of numbers or of "
+      "arrays of 3 numbers",
+      "objects[3].surface.params.b: must be a number, a string, or an array of numbers or of "
+      "arrays of 3 numbers",
       "objects[3].surface.params.c[1]: must be a finite number",
       "objects[3].surface.junk: unknown field",
       "objects[3].surface.shader: unknown shader 'zz' (not in \"shaders\")",
