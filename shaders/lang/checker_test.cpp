@@ -713,5 +713,86 @@ TEST(CheckerError, OneMistakeOneMessage) {
             one("1:44: use of undeclared variable 'x'"));
 }
 
+// --- arrays ---------------------------------------------------------------------
+
+TEST(CheckerArrays, InitializersAreConvertedToTheElementType) {
+  EXPECT_EQ(typed("displacement d() { point p[2] = {1, (0, 0, 1)}; }"),
+            "(decl point p[2]=({}:point (convert:point 1) (point:point 0 0 1)))");
+  EXPECT_EQ(typed("displacement d() { float a[2] = {u > 0, 2}; }"),
+            "(decl float a[2]=({}:float (convert:float (>:bool u:float 0)) 2))");
+}
+
+TEST(CheckerArrays, AcceptsArrayPrograms) {
+  auto run = compile(R"(
+float total(float w[]) {
+  float s = 0, i;
+  for (i = 0; i < arraylength(w); i += 1) s += w[i];
+  return s;
+}
+void fill(output float a[]; float v) { float i; for (i = 0; i < arraylength(a); i += 1) a[i] = v; }
+void bump(output float x) { x += 1; }
+displacement d(float w[4] = {0.1, 0.2, 0.3, 0.4}; varying point q[2] = {(0, 0, 1), 0};
+               uniform string names[] = {"a", "b"}) {
+  float a[3] = {1, 2, 3}, b[3];
+  fill(b, 2);
+  b = a;
+  a[u * 3] += w[1];
+  a[0]++;
+  bump(a[v * 2]);
+  setcomp(q[1], 0, a[2]);
+  float h = spline(u, w) + spline("linear", v, a) + total(w) + total(a);
+  point c = spline(u, q[0], q[1], q[0], q[1]) + spline("bezier", v, q[0], q[1], q[0], q[1]);
+  P += h * normalize(N) + c * arraylength(names);
+}
+)");
+  EXPECT_TRUE(run->ok()) << run->text();
+  EXPECT_EQ(run->diags.warning_count(), 0u) << run->text();
+}
+
+TEST(CheckerArrays, ErrorsAtTheirPositions) {
+  EXPECT_EQ(errors("displacement d() { float a[3]; P += a[3]; }"),
+            one("1:39: array index 3 is out of bounds for 'a' (3 elements, 0 to 2)"));
+  EXPECT_EQ(errors("displacement d() { float a[3]; float x = a[-1]; }"),
+            one("1:44: array index -1 is out of bounds for 'a' (3 elements, 0 to 2)"));
+  EXPECT_EQ(errors("displacement d() { float a[3]; float x = a[1 + 2]; }"),
+            one("1:44: array index 3 is out of bounds for 'a' (3 elements, 0 to 2)"));
+  EXPECT_EQ(errors("displacement d() { float a[3]; float x = a; }"),
+            one("1:42: 'a' is an array ('float[3]'): use one element, a[i]"));
+  EXPECT_EQ(errors("displacement d() { float x = 1; float y = x[0]; }"),
+            one("1:44: 'x' is not an array (it is 'float')"));
+  EXPECT_EQ(errors("displacement d() { float a[2] = {1, 2, 3}; }"),
+            one("1:33: the initializer of 'a' has 3 elements; the array has 2"));
+  EXPECT_EQ(errors("displacement d() { float n = 2; float a[n]; }"),
+            one("1:41: the length of the array 'a' must be a constant whole number from 1 to 4096"));
+  EXPECT_EQ(errors("displacement d() { float a[]; }"),
+            one("1:26: the array 'a' needs a length: a[n], or a[] = {...}"));
+  EXPECT_EQ(errors("displacement d() { float x = {1, 2}; }"),
+            one("1:30: an array initializer '{...}' needs an array: 'x' is not one (declare it "
+                "x[n])"));
+  EXPECT_EQ(errors("displacement d() { float a[2]; point b[2]; a = b; }"),
+            one("1:48: cannot assign 'point[2]' to the array 'a' ('float[2]')"));
+  EXPECT_EQ(errors("displacement d() { float a[2]; a += 1; }"),
+            one("1:34: '+=' cannot apply to the array 'a': assign its elements"));
+  EXPECT_EQ(errors("displacement d() { float a[2]; a++; }"),
+            one("1:33: '++' needs a float variable, 'a' is an array ('float[2]')"));
+  EXPECT_EQ(errors("displacement d() { float a[2]; float b = a[0] + (a = a); }"),
+            one("1:52: an array assignment has no value: write it as a statement"));
+  EXPECT_EQ(errors("displacement d() { float a[2]; float b = a[\"x\"]; }"),
+            one("1:44: cannot convert 'string' to 'float' in an array index"));
+  EXPECT_EQ(errors("displacement d() { float a[2]; P += {1, 2}; }"),
+            one("1:37: expected expression, found '{'"));  // {...} only initializes
+  EXPECT_EQ(errors("float f(float x[3]) { return x[0]; }\n"
+                   "displacement d() { float a[2]; float y = f(a); }"),
+            one("2:42: no matching overload for call to 'f(float[2])'; candidates: float "
+                "f(float[])"));
+  EXPECT_EQ(errors("void f(float x[]) { x[0] = 1; }\ndisplacement d() { float a[2]; f(a); }"),
+            one("1:21: cannot assign to parameter 'x' of function 'f': declare it 'output'"));
+  EXPECT_EQ(errors("displacement d(float w[2] = {1, 2, 3}) { }"),
+            one("1:29: the initializer of 'w' has 3 elements; the array has 2"));
+  EXPECT_EQ(errors("displacement d(float w[2] = 1) { }"),
+            one("1:29: cannot initialize the array 'w' ('float[2]') with 'float': use {...} or an "
+                "array of that type"));
+}
+
 }  // namespace
 }  // namespace relief::lang

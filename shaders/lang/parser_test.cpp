@@ -105,6 +105,32 @@ TEST(Parser, ParametersWithEitherSeparator) {
   EXPECT_EQ(params[3].type, Type::kString);
 }
 
+TEST(Parser, ArrayElementsAndInitializers) {
+  EXPECT_EQ(expr_tree("x = a[i + 1]"), "(= x ([] a (+ i 1)))");
+  EXPECT_EQ(expr_tree("a[i] += 2"), "(+= ([] a i) 2)");
+  EXPECT_EQ(expr_tree("a[i]++"), "(post++ ([] a i))");
+  EXPECT_EQ(expr_tree("-a[0] * b[1]"), "(* (neg ([] a 0)) ([] b 1))");
+  auto p = parse_only(
+      "displacement d(float w[4] = {1, 2, 3, 4,}; varying point q[] = {(0, 0, 1)}) {\n"
+      "  float a[3], b = 1, c[2] = {b, 2};\n"
+      "}");
+  ASSERT_FALSE(p->diags.has_errors()) << p->diags.to_string();
+  const auto& params = p->program->shader->params;
+  ASSERT_EQ(params.size(), 2u);
+  EXPECT_TRUE(params[0].is_array);
+  EXPECT_EQ(dump(*params[0].array_size, false), "4");
+  EXPECT_EQ(dump(*params[0].default_value, false), "({} 1 2 3 4)");
+  EXPECT_TRUE(params[1].is_array);
+  EXPECT_EQ(params[1].array_size, nullptr);
+  EXPECT_EQ(params[1].detail, Detail::kVarying);
+  EXPECT_EQ(dump(*p->program->shader->body->stmts[0], false),
+            "(decl float a[3] b=1 c[2]=({} b 2))");
+  EXPECT_EQ(syntax_errors("displacement d() { float a[3; }"),
+            std::vector<std::string>{"1:29: expected ']', found ';'"});
+  EXPECT_EQ(syntax_errors("displacement d() { float a[2] = {1, 2; }"),
+            std::vector<std::string>{"1:38: expected '}', found ';'"});
+}
+
 TEST(Parser, ParameterQualifiers) {
   auto p = parse_only(
       "surface s(output varying float a = 0; uniform color c = 1; varying output point q = 0) {}");
@@ -232,10 +258,6 @@ TEST(Parser, UnsupportedConstructs) {
             std::vector<std::string>{"1:20: the 'matrix' type is not supported"});
   EXPECT_EQ(syntax_errors("displacement d() { do { } while (1); }"),
             std::vector<std::string>{"1:20: 'do' loops are not supported; use 'while'"});
-  EXPECT_EQ(syntax_errors("displacement d() { float a[3]; }"),
-            std::vector<std::string>{"1:27: arrays are not supported"});
-  EXPECT_EQ(syntax_errors("displacement d() { x = a[0]; }"),
-            std::vector<std::string>{"1:25: arrays are not supported"});
   EXPECT_EQ(syntax_errors("displacement d() { output float a; }"),
             std::vector<std::string>{"1:20: 'output' is only allowed on parameters"});
   EXPECT_EQ(syntax_errors("displacement d() { else x = 1; }"),
