@@ -66,6 +66,7 @@ if(RELIEF_BUILD_TESTS)
   relief_add_test(noise_core_test SOURCES range/noise_core_test.cpp LIBS relief::shaders
     LABELS range)
   relief_add_test(compile_test SOURCES compile/compile_test.cpp compile/tape_golden_test.cpp
+    compile/arrays_test.cpp
     LIBS relief::shaders relief::render LABELS compile)
   target_compile_definitions(compile_test PRIVATE RELIEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   relief_add_test(rsl_corpus_test SOURCES compile/corpus_test.cpp

@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "shaders/compile/lowerer.h"
+#include "shaders/lang/checker.h"
 
 namespace relief::shading {
 
@@ -296,21 +297,22 @@ Lowerer::ElementRef Lowerer::element_ref(const Expr& e) {
     if (!(f >= 0 && f < static_cast<double>(ref.count))) {
       char buf[32];
       std::snprintf(buf, sizeof buf, "%g", x);
-      throw LowerError{ix.loc, "array index " + std::string(buf) + " is out of bounds for '" +
-                                   base.symbol->name + "' (" + std::to_string(ref.count) +
-                                   " elements, 0 to " + std::to_string(ref.count - 1) + ")"};
+      throw LowerError{lang::start_loc(ix),
+                       "array index " + std::string(buf) + " is out of bounds for '" +
+                           base.symbol->name + "' (" + std::to_string(ref.count) +
+                           " elements, 0 to " + std::to_string(ref.count - 1) + ")"};
     }
     ref.at = static_cast<std::size_t>(f);
     return ref;
   }
   if (width_of(base.type) == 0) {
-    throw LowerError{ix.loc, "an element of the string array '" + base.symbol->name +
-                                 "' needs an index known at compile time"};
+    throw LowerError{lang::start_loc(ix), "an element of the string array '" + base.symbol->name +
+                                              "' needs an index known at compile time"};
   }
   ref.constant = false;
   tape::IndexCheck check;
   check.length = static_cast<std::uint32_t>(ref.count);
-  check.where = "'" + base.symbol->name + "' at " + where(ix.loc);
+  check.where = "'" + base.symbol->name + "' at " + where(lang::start_loc(ix));
   ref.index = op(Op::kCheckIndex, i, tape::kNoReg, tape::kNoReg, b_.index_check(check));
   return ref;
 }

@@ -1,0 +1,339 @@
+// Arrays in compiled shaders: element values in double (locals, parameters,
+// functions by reference, varying indices read and written), spline over an
+// array, parameters from defaults or the caller, indices out of bounds (a
+// compile error when constant, a stop of the point evaluation otherwise),
+// Dual derivatives through a selected element, and soundness of varying
+// indices in every range domain against dense sampling (RELIEF_LONG_TESTS=1
+// runs 100x more cells), with bounds that are the hull of the candidates.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <random>
+#include <string>
+
+#include "shaders/compile/compile.h"
+#include "shaders/lang/stock_library.h"
+#include "shaders/range/range.h"
+#include "shaders/tape/eval.h"
+#include "worker/shape.h"
+
+namespace relief::shading {
+namespace {
+
+int long_factor() {
+  const char* e = std::getenv("RELIEF_LONG_TESTS");
+  return e && std::string(e) == "1" ? 100 : 1;
+}
+
+std::optional<CompiledShader> try_compile(const std::string& src, const CompileOptions& co,
+                                          std::string& errors) {
+  lang::Diagnostics d;
+  auto s = compile_shader("arr.sl", src, lang::stock_library(), d, co);
+  errors = d.to_string();
+  return s;
+}
+
+CompiledShader compile_or_die(const std::string& src, const CompileOptions& co = {}) {
+  std::string errors;
+  auto s = try_compile(src, co, errors);
+  EXPECT_TRUE(s.has_value()) << errors;
+  return s ? *s : CompiledShader{};
+}
+
+/// P of `t` over the cell [u0, u1] x [v0, v1] of the unit patch.
+template <class T>
+std::array<T, 3> displaced(tape::Evaluator<T>& ev, const tape::Tape& t, double u0, double u1,
+                           double v0, double v1) {
+  geo::ShapeParams sh;
+  T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
+  auto sp = geo::evaluate(sh, u, v);
+  geo::bind_globals(ev, sp, u, v, u1 - u0, v1 - v0, {0, 0, 0});
+  ev.run();
+  const auto& P = *t.find_output("P");
+  return {ev.reg(P[0]), ev.reg(P[1]), ev.reg(P[2])};
+}
+
+std::array<double, 3> at(const CompiledShader& sh, double u, double v) {
+  tape::Evaluator<double> ev(sh.full);
+  return displaced<double>(ev, sh.full, u, u, v, v);
+}
+
+TEST(Arrays, ElementsHoldTheirValues) {
+  CompiledShader sh = compile_or_die(R"(
+float total(float w[]) { float s = 0, i; for (i = 0; i < arraylength(w); i += 1) s += w[i]; return s; }
+void fill(output float a[]; float v) { float i; for (i = 0; i < arraylength(a); i += 1) a[i] = v * (i + 1); }
+void bump(output float x) { x += 10; }
+displacement d(float w[4] = {1, 2, 3, 4}) {
+  float a[3] = {1, 2, 3}, b[3];
+  fill(b, 2);
+  float j = floor(u * 3);
+  a[j] += w[3];
+  a[0]++;
+  bump(b[floor(v * 3)]);
+  float c[3];
+  c = a;
+  c[1] = -1;
+  P += point(total(a), total(b), a[j] * 100 + b[2] + 1000 * c[1] + 10000 * c[2]);
+}
+)");
+  for (double u : {0.0, 0.2, 0.34, 0.5, 0.7, 0.99})
+    for (double v : {0.05, 0.4, 0.8}) {
+      double a[3] = {1, 2, 3}, b[3] = {2, 4, 6};
+      int j = static_cast<int>(std::floor(u * 3));
+      a[j] += 4;
+      a[0] += 1;
+      b[static_cast<int>(std::floor(v * 3))] += 10;
+      auto p = at(sh, u, v);
+      EXPECT_DOUBLE_EQ(p[0], u + a[0] + a[1] + a[2]) << u << " " << v;
+      EXPECT_DOUBLE_EQ(p[1], v + b[0] + b[1] + b[2]) << u << " " << v;
+      EXPECT_DOUBLE_EQ(p[2], a[j] * 100 + b[2] - 1000 + 10000 * a[2]) << u << " " << v;
+    }
+}
+
+TEST(Arrays, PointArraysAndStringArrays) {
+  CompiledShader sh = compile_or_die(R"(
+displacement d(string names[2] = {"x", "y"}) {
+  point q[3] = {(1, 0, 0), 2, (0, 0, 3)};
+  setcomp(q[1], 0, 7);
+  float k = names[1] == "y" ? 1 : 0;
+  P += q[u * 3] * k;
+}
+)");
+  EXPECT_EQ(at(sh, 0.1, 0.5), (std::array<double, 3>{1.1, 0.5, 0}));
+  EXPECT_EQ(at(sh, 0.5, 0.5), (std::array<double, 3>{7.5, 2.5, 2}));
+  EXPECT_EQ(at(sh, 0.9, 0.5), (std::array<double, 3>{0.9, 0.5, 3}));
+  std::string errors;
+  EXPECT_FALSE(
+      try_compile("displacement d() { string s[2] = {\"a\", \"b\"};\n"
+                  "  P += s[u] == \"a\" ? 1 : 0; }",
+                  {}, errors));
+  EXPECT_NE(errors.find("arr.sl:2:10: error: an element of the string array 's' needs an index "
+                        "known at compile time"),
+            std::string::npos)
+      << errors;
+}
+
+TEST(Arrays, SplineOfAnArrayIsTheSplineOfItsElements) {
+  CompiledShader a = compile_or_die(R"(
+displacement d(float w[5] = {0, 1, 0.2, 0.8, 0.1}) {
+  point k[4] = {(0, 0, 0), (1, 0, 1), (0, 1, 0), (1, 1, 1)};
+  P += point(spline(u, w), spline("linear", v, w), 0) + spline("bezier", u * v, k);
+})");
+  CompiledShader b = compile_or_die(R"(
+displacement d() {
+  P += point(spline(u, 0, 1, 0.2, 0.8, 0.1), spline("linear", v, 0, 1, 0.2, 0.8, 0.1), 0) +
+       spline("bezier", u * v, point(0, 0, 0), point(1, 0, 1), point(0, 1, 0), point(1, 1, 1));
+})");
+  for (double u : {0.0, 0.13, 0.5, 0.77, 1.0})
+    for (double v : {0.0, 0.3, 0.9}) EXPECT_EQ(at(a, u, v), at(b, u, v)) << u << " " << v;
+}
+
+TEST(Arrays, ParametersComeFromDefaultsOrTheCaller) {
+  const std::string src =
+      "displacement d(float w[3] = {1, 2, 3}; vector q[2] = {(0, 0, 1), 0}) {\n"
+      "  P += point(w[0] + w[1] + w[2], 0, 0) + q[v * 2];\n"
+      "}";
+  EXPECT_EQ(at(compile_or_die(src), 0, 0.2), (std::array<double, 3>{6, 0.2, 1}));
+  CompileOptions co;
+  co.params["w"] = ParamValue{{10, 20, 30}, {}};
+  co.params["q"] = ParamValue{{0, 0, 5, 0, 7, 0}, {}};
+  EXPECT_EQ(at(compile_or_die(src, co), 0, 0.2), (std::array<double, 3>{60, 0.2, 5}));
+  EXPECT_EQ(at(compile_or_die(src, co), 0, 0.7), (std::array<double, 3>{60, 7.7, 0}));
+  co.params["w"] = ParamValue{{10, 20}, {}};
+  std::string errors;
+  EXPECT_FALSE(try_compile(src, co, errors));
+  EXPECT_NE(errors.find("arr.sl:1:22: error: parameter 'w' is a float[3]: give 3 numbers, not 2"),
+            std::string::npos)
+      << errors;
+  co.params["w"] = ParamValue{{1, 2, 3}, {}};
+  co.params["q"] = ParamValue{{1, 2, 3}, {}};
+  EXPECT_FALSE(try_compile(src, co, errors));
+  EXPECT_NE(errors.find("parameter 'q' is a vector[2]: give 6 numbers (2 triples), not 3"),
+            std::string::npos)
+      << errors;
+}
+
+TEST(Arrays, AConstantIndexOutOfBoundsIsACompileErrorAtTheIndex) {
+  // The index is a parameter: constant once the instance's value is folded.
+  const std::string src =
+      "displacement d(float k = 1) {\n"
+      "  float a[3] = {1, 2, 3};\n"
+      "  P += a[k + 1] * N;\n"
+      "}";
+  CompileOptions co;
+  EXPECT_EQ(at(compile_or_die(src, co), 0, 0)[2], 3);
+  co.params["k"] = ParamValue{{2}, {}};
+  std::string errors;
+  EXPECT_FALSE(try_compile(src, co, errors));
+  EXPECT_EQ(errors,
+            "arr.sl:3:10: error: array index 3 is out of bounds for 'a' (3 elements, 0 to 2)\n"
+            "  P += a[k + 1] * N;\n"
+            "         ^\n");
+}
+
+template <class T>
+tape::EvalStatus status_at(const CompiledShader& sh, double u) {
+  tape::EvalOptions eo;
+  eo.shader_name = "d";
+  tape::Evaluator<T> ev(sh.bound, eo);
+  T uu = parameter<T>(u, u, 0), vv = parameter<T>(0.5, 0.5, 1);
+  auto sp = geo::evaluate(geo::ShapeParams{}, uu, vv);
+  geo::bind_globals(ev, sp, uu, vv, 0.0, 0.0, {0, 0, 0});
+  return ev.try_run();
+}
+
+TEST(Arrays, AnIndexOutOfBoundsAtRunTimeStopsAPointEvaluation) {
+  CompiledShader sh = compile_or_die(
+      "displacement d() {\n"
+      "  float a[3] = {1, 2, 3};\n"
+      "  P += a[u * 5 - 1] * N;\n"
+      "}");
+  EXPECT_EQ(status_at<double>(sh, 0.5), tape::EvalStatus::kOk);
+  EXPECT_EQ(status_at<double>(sh, 0.9), tape::EvalStatus::kIndexOutOfBounds);
+  EXPECT_EQ(status_at<double>(sh, 0.1), tape::EvalStatus::kIndexOutOfBounds);  // -0.5
+  EXPECT_EQ(status_at<float>(sh, 0.9), tape::EvalStatus::kIndexOutOfBounds);
+  EXPECT_EQ(status_at<Dual>(sh, 0.9), tape::EvalStatus::kIndexOutOfBounds);
+  // A range may reach past the array where no true value does: its
+  // candidates are clamped, the run goes on.
+  EXPECT_EQ(status_at<Interval>(sh, 0.9), tape::EvalStatus::kOk);
+  EXPECT_EQ(status_at<ReducedAffine>(sh, 0.9), tape::EvalStatus::kOk);
+  tape::EvalOptions eo;
+  eo.shader_name = "d";
+  tape::Evaluator<double> ev(sh.bound, eo);
+  EXPECT_THROW(
+      {
+        try {
+          displaced<double>(ev, sh.bound, 0.9, 0.9, 0.5, 0.5);
+        } catch (const tape::EvalError& e) {
+          EXPECT_STREQ(e.what(),
+                       "d: array index 3.5 is out of bounds for 'a' at arr.sl:3:10 (3 elements)");
+          throw;
+        }
+      },
+      tape::EvalError);
+  // The next run starts afresh.
+  EXPECT_EQ(displaced<double>(ev, sh.bound, 0.5, 0.5, 0.5, 0.5)[2], 2);
+}
+
+TEST(Arrays, AVaryingIndexBoundsTheCandidatesOnly) {
+  CompiledShader sh = compile_or_die(R"(
+displacement d() {
+  float a[4] = {0, 10, 20, 30}, b[4] = {1, 2, 3, 4};
+  b[u * 4] = 100;
+  P = point(a[u * 4], b[0], b[3]) + vector(0, 0, 1000 * b[2]);
+})");
+  tape::Evaluator<Interval> ev(sh.bound);
+  // u in [0.3, 0.45]: the index lies in [1.2, 1.8], one element.
+  auto p = displaced<Interval>(ev, sh.bound, 0.3, 0.45, 0.5, 0.5);
+  EXPECT_EQ(p[0].lo, 10);
+  EXPECT_EQ(p[0].hi, 10);
+  EXPECT_EQ(p[1].lo, 1);  // b[0] and b[3] are not written
+  EXPECT_EQ(p[1].hi, 1);
+  EXPECT_EQ(p[2].lo, 4 + 3000);
+  EXPECT_EQ(p[2].hi, 4 + 3000);
+  // u in [0.3, 0.6]: the index lies in [1.2, 2.4]: elements 1 and 2, each
+  // written or not.
+  p = displaced<Interval>(ev, sh.bound, 0.3, 0.6, 0.5, 0.5);
+  EXPECT_EQ(p[0].lo, 10);
+  EXPECT_EQ(p[0].hi, 20);
+  EXPECT_EQ(p[1].lo, 1);
+  EXPECT_EQ(p[1].hi, 1);
+  EXPECT_NEAR(p[2].lo, 4 + 3000, 1e-9);  // rounded outward
+  EXPECT_NEAR(p[2].hi, 4 + 100000, 1e-9);
+  EXPECT_TRUE(p[0].flags & kDiscontinuous);
+}
+
+TEST(Arrays, DualFollowsTheSelectedElement) {
+  CompiledShader sh = compile_or_die(
+      "displacement d() { float a[3] = {1, 2, 3}; P += point(0, 0, a[u * 2.999] * u * u * v); }");
+  tape::Evaluator<Dual> ev(sh.bound);
+  for (double u : {0.1, 0.5, 0.9}) {
+    auto p = displaced<Dual>(ev, sh.bound, u, u, 0.5, 0.5);
+    double k = 1 + std::floor(u * 2.999);
+    EXPECT_DOUBLE_EQ(p[2].v, k * u * u * 0.5);
+    EXPECT_DOUBLE_EQ(p[2].du, 2 * k * u * 0.5);
+    EXPECT_DOUBLE_EQ(p[2].dv, k * u * u);
+  }
+}
+
+// Varying indices read and written, triples, loops, splines over arrays.
+const char* kArrayShaders[] = {
+    R"(displacement rd(float Km = 0.2) {
+         float a[5] = {0.3, -0.2, 0.5, 0.1, -0.4};
+         P += Km * (a[u * 4.999] + a[v * 4.999] * u) * N;
+       })",
+    R"(displacement wr(float Km = 0.2) {
+         float a[4] = {0, 0, 0, 0};
+         a[u * 3.999] = v;
+         a[v * 3.999] += u;
+         a[(u + v) * 1.999]++;
+         P += Km * (a[0] + 2 * a[1] - a[2] + 0.5 * a[3]) * N;
+       })",
+    R"(displacement tri() {
+         point q[3] = {(0, 0, 0.1), (0.1, 0, 0), (0, 0.2, -0.1)};
+         q[v * 2.999] *= u;
+         P += q[u * 2.999] * v;
+       })",
+    R"(displacement poly(float w[4] = {0.1, -0.3, 0.2, 0.05}) {
+         float s = 0, i;
+         for (i = 0; i < arraylength(w); i += 1) s += w[i] * pow(u, i);
+         P += s * N;
+       })",
+    R"(displacement knots() {
+         float k[6] = {0, 0.2, -0.1, 0.3, 0.1, 0};
+         k[v * 5.999] = 0.25 * u;
+         P += (spline(u, k) + spline("linear", v, k)) * N;
+       })",
+    R"(float pick(float a[]; float x) { return a[x * (arraylength(a) - 0.001)]; }
+       displacement fn() {
+         float a[3] = {0.1, 0.4, -0.2}, i, s = 0;
+         for (i = 0; i < 3; i += 1) s += pick(a, mod(u + i * v, 1));
+         P += 0.3 * s * N;
+       })",
+};
+
+template <class T>
+class ArraySoundness : public ::testing::Test {};
+using RangeDomains = ::testing::Types<Interval, ReducedAffine, Affine>;
+TYPED_TEST_SUITE(ArraySoundness, RangeDomains);
+
+TYPED_TEST(ArraySoundness, DenseSamplingLiesInsideTheBox) {
+  for (const char* src : kArrayShaders) {
+    CompiledShader sh = compile_or_die(src);
+    tape::Evaluator<TypeParam> ev(sh.bound);
+    tape::Evaluator<double> pt(sh.bound);
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> uni(0.0, 1.0);
+    long bad = 0, samples = 0;
+    std::string first;
+    const int cells = 40 * long_factor();
+    for (int i = 0; i < cells; ++i) {
+      double w = std::pow(10.0, -5.0 * uni(rng));
+      double u0 = uni(rng) * (1 - w), v0 = uni(rng) * (1 - w);
+      auto box = displaced<TypeParam>(ev, sh.bound, u0, u0 + w, v0, v0 + w);
+      for (int a = 0; a < 24; ++a)
+        for (int b = 0; b < 24; ++b) {
+          double u = u0 + w * a / 23, v = v0 + w * b / 23;
+          auto p = displaced<double>(pt, sh.bound, u, u, v, v);
+          for (int k = 0; k < 3; ++k) {
+            ++samples;
+            Interval r = range_of(box[k]);
+            if (!r.contains(p[k]) && !(std::isnan(p[k]) && r.maybe_nan())) {
+              if (!bad++) {
+                first = std::string(src).substr(0, 30) + " at u=" + std::to_string(u) +
+                        " v=" + std::to_string(v) + " P[" + std::to_string(k) +
+                        "]=" + std::to_string(p[k]) + " not in [" + std::to_string(r.lo) + ", " +
+                        std::to_string(r.hi) + "]";
+              }
+            }
+          }
+        }
+    }
+    EXPECT_EQ(bad, 0) << first;
+    EXPECT_EQ(samples, long(cells) * 24 * 24 * 3);
+  }
+}
+
+}  // namespace
+}  // namespace relief::shading
