@@ -762,8 +762,9 @@ TEST(CheckerArrays, ErrorsAtTheirPositions) {
             one("1:44: 'x' is not an array (it is 'float')"));
   EXPECT_EQ(errors("displacement d() { float a[2] = {1, 2, 3}; }"),
             one("1:33: the initializer of 'a' has 3 elements; the array has 2"));
-  EXPECT_EQ(errors("displacement d() { float n = 2; float a[n]; }"),
-            one("1:41: the length of the array 'a' must be a constant whole number from 1 to 4096"));
+  EXPECT_EQ(
+      errors("displacement d() { float n = 2; float a[n]; }"),
+      one("1:41: the length of the array 'a' must be a constant whole number from 1 to 4096"));
   EXPECT_EQ(errors("displacement d() { float a[]; }"),
             one("1:26: the array 'a' needs a length: a[n], or a[] = {...}"));
   EXPECT_EQ(errors("displacement d() { float x = {1, 2}; }"),

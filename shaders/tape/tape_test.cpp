@@ -236,6 +236,7 @@ void walk_every_opcode() {
     std::uint32_t imm = b.immediate(3.0);
     b.immediate(2.0);
     b.immediate(4.0);
+    if (op == Op::kCheckIndex) imm = b.index_check(IndexCheck{1, "'a' at t.sl:1:1"});
     Reg r = b.emit(op, x, y, z, imm);
     b.set_output("r", {r});
     Tape t = b.finish();
@@ -280,6 +281,53 @@ TEST(Tape, EveryOpcodeInEveryDomain) {
   walk_every_opcode<Interval>();
   walk_every_opcode<ReducedAffine>();
   walk_every_opcode<Affine>();
+}
+
+template <class T>
+EvalStatus check_index_at(const Tape& t, double x) {
+  Evaluator<T> e(t);
+  e.set_input("x", T(x));
+  return e.try_run();
+}
+
+TEST(Tape, CheckIndexStopsPointDomainsOutsideItsArray) {
+  Builder b;
+  Reg x = b.input("x");
+  Reg i =
+      b.emit(Op::kCheckIndex, x, kNoReg, kNoReg, b.index_check(IndexCheck{3, "'a' at t.sl:2:5"}));
+  b.set_output("r", {b.emit(Op::kMul, i, b.constant(2.0))});
+  Tape t = b.finish();
+  ASSERT_EQ(t.index_checks.size(), 1u);
+  for (double ok : {0.0, 1.5, 2.999}) {
+    EXPECT_EQ(check_index_at<double>(t, ok), EvalStatus::kOk) << ok;
+    EXPECT_EQ(check_index_at<float>(t, ok), EvalStatus::kOk) << ok;
+    EXPECT_EQ(check_index_at<Dual>(t, ok), EvalStatus::kOk) << ok;
+  }
+  for (double bad : {-0.01, 3.0, 7.0, std::nan("")}) {
+    EXPECT_EQ(check_index_at<double>(t, bad), EvalStatus::kIndexOutOfBounds) << bad;
+    EXPECT_EQ(check_index_at<float>(t, bad), EvalStatus::kIndexOutOfBounds) << bad;
+    EXPECT_EQ(check_index_at<Dual>(t, bad), EvalStatus::kIndexOutOfBounds) << bad;
+    // Ranges clamp their candidates instead (the lowering's select tree).
+    EXPECT_EQ(check_index_at<Interval>(t, bad), EvalStatus::kOk) << bad;
+    EXPECT_EQ(check_index_at<ReducedAffine>(t, bad), EvalStatus::kOk) << bad;
+    EXPECT_EQ(check_index_at<Affine>(t, bad), EvalStatus::kOk) << bad;
+  }
+  EvalOptions eo;
+  eo.shader_name = "s";
+  Evaluator<double> e(t, eo);
+  e.set_input("x", 4.5);
+  EXPECT_EQ(e.try_run(), EvalStatus::kIndexOutOfBounds);
+  EXPECT_EQ(e.stop_message(),
+            "s: array index 4.5 is out of bounds for 'a' at t.sl:2:5 (3 elements)");
+  e.set_input("x", 1.0);
+  e.run();
+  EXPECT_EQ(e.stop_message(), "");
+  EXPECT_EQ(e.reg((*t.find_output("r"))[0]), 2.0);
+  // A constant index is never folded away: the lowering resolves those.
+  Builder c;
+  Reg k =
+      c.emit(Op::kCheckIndex, c.constant(5.0), kNoReg, kNoReg, c.index_check(IndexCheck{3, ""}));
+  EXPECT_FALSE(c.is_constant(k));
 }
 
 TEST(Tape, DualDerivatives) {
