@@ -214,6 +214,15 @@ TEST(Arrays, AnIndexOutOfBoundsAtRunTimeStopsAPointEvaluation) {
       tape::EvalError);
   // The next run starts afresh.
   EXPECT_EQ(displaced<double>(ev, sh.bound, 0.5, 0.5, 0.5, 0.5)[2], 2);
+  // Where the element needs no comparison of the index (one element, or
+  // equal ones), the check still runs.
+  for (const char* src : {"displacement d() { float a[1] = {2}; a[u * 3] = 5; P += a[0] * N; }",
+                          "displacement d() { float a[2] = {4, 4}; P += a[u * 3] * N; }"}) {
+    CompiledShader one = compile_or_die(src);
+    EXPECT_EQ(status_at<double>(one, 0.2), tape::EvalStatus::kOk) << src;
+    EXPECT_EQ(status_at<double>(one, 0.9), tape::EvalStatus::kIndexOutOfBounds) << src;
+    EXPECT_EQ(status_at<Interval>(one, 0.9), tape::EvalStatus::kOk) << src;
+  }
 }
 
 TEST(Arrays, AVaryingIndexBoundsTheCandidatesOnly) {

@@ -300,7 +300,8 @@ Lowerer::ElementRef Lowerer::element_ref(const Expr& e) {
       throw LowerError{lang::start_loc(ix),
                        "array index " + std::string(buf) + " is out of bounds for '" +
                            base.symbol->name + "' (" + std::to_string(ref.count) +
-                           " elements, 0 to " + std::to_string(ref.count - 1) + ")"};
+                           (ref.count == 1 ? " element, 0 to " : " elements, 0 to ") +
+                           std::to_string(ref.count - 1) + ")"};
     }
     ref.at = static_cast<std::size_t>(f);
     return ref;
@@ -313,7 +314,9 @@ Lowerer::ElementRef Lowerer::element_ref(const Expr& e) {
   tape::IndexCheck check;
   check.length = static_cast<std::uint32_t>(ref.count);
   check.where = "'" + base.symbol->name + "' at " + where(lang::start_loc(ix));
-  ref.index = op(Op::kCheckIndex, i, tape::kNoReg, tape::kNoReg, b_.index_check(check));
+  ref.site = b_.index_check(check);
+  ref.raw = i;
+  ref.index = op(Op::kCheckIndex, i, i, tape::kNoReg, ref.site);
   return ref;
 }
 
@@ -323,7 +326,7 @@ Reg Lowerer::pick(const Value& base, Reg index, std::size_t w, std::size_t c, st
   std::size_t mid = lo + (hi - lo) / 2;
   Reg left = pick(base, index, w, c, lo, mid);
   Reg right = pick(base, index, w, c, mid, hi);
-  if (left == right) return left;
+  if (left == right) return left;  // element() keeps the check alive
   // index < mid exactly when floor(index) < mid. Under ranges a decided
   // test drops the half no candidate lies in; an undecided one takes the
   // hull of both, so the result is the hull of the candidates, clamped to
@@ -342,7 +345,16 @@ Value Lowerer::element(const ElementRef& ref) {
                base.r.begin() + static_cast<std::ptrdiff_t>((ref.at + 1) * w));
     return v;
   }
-  for (std::size_t c = 0; c < w; ++c) v.r.push_back(pick(base, ref.index, w, c, 0, ref.count));
+  for (std::size_t c = 0; c < w; ++c) {
+    Reg r = pick(base, ref.index, w, c, 0, ref.count);
+    // One element (or equal ones) needs no comparison of the index; the
+    // value then passes through the check, which still stops a point
+    // evaluation at an index out of bounds.
+    if (std::find(base.r.begin(), base.r.end(), r) != base.r.end()) {
+      r = op(Op::kCheckIndex, ref.raw, r, tape::kNoReg, ref.site);
+    }
+    v.r.push_back(r);
+  }
   return v;
 }
 
@@ -371,7 +383,9 @@ void Lowerer::set_element(const ElementRef& ref, const Value& v) {
     }
     for (std::size_t c = 0; c < w; ++c) {
       Reg& r = base.r[i * w + c];
-      r = b_.is_constant(in) ? v[c] : op(Op::kSelect, in, v[c], r);
+      // A one-element array needs no test: the value passes the check.
+      r = b_.is_constant(in) ? op(Op::kCheckIndex, ref.raw, v[c], tape::kNoReg, ref.site)
+                             : op(Op::kSelect, in, v[c], r);
     }
   }
   write(ref.array, std::move(base));

@@ -271,8 +271,10 @@ class Lowerer {
   struct ElementRef {
     const Symbol* array = nullptr;
     bool constant = true;
-    std::size_t at = 0;  ///< the element, when constant
-    Reg index = 0;       ///< the checked index, when not
+    std::size_t at = 0;      ///< the element, when constant
+    Reg index = 0;           ///< the checked index, when not
+    Reg raw = 0;             ///< the index as computed
+    std::uint32_t site = 0;  ///< its slot in Tape::index_checks
     std::size_t count = 0;
   };
   ElementRef element_ref(const Expr& e);

@@ -379,7 +379,8 @@ class Checker {
         if (i < 0 || i >= s.array_size) {
           error(start_loc(*ix), "array index " + number_text(c->v[0]) + " is out of bounds for " +
                                     quoted(s.name) + " (" + std::to_string(s.array_size) +
-                                    " elements, 0 to " + std::to_string(s.array_size - 1) + ")");
+                                    (s.array_size == 1 ? " element, 0 to " : " elements, 0 to ") +
+                                    std::to_string(s.array_size - 1) + ")");
           return false;
         }
       }

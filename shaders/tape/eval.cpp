@@ -61,7 +61,7 @@ template <class T>
 
 template <class T>
 bool Evaluator<T>::check_index(const Instr& in) {
-  regs_[in.dst] = regs_[in.a];
+  regs_[in.dst] = regs_[in.b];
   if constexpr (is_range_domain_v<T>) {
     return true;  // a range's candidates are clamped to the array
   } else {
@@ -94,7 +94,9 @@ std::string Evaluator<T>::stop_message() const {
       const IndexCheck* c =
           bad_site_ < tape_.index_checks.size() ? &tape_.index_checks[bad_site_] : nullptr;
       return opt_.shader_name + ": array index " + buf + " is out of bounds" +
-             (c ? " for " + c->where + " (" + std::to_string(c->length) + " elements)" : "");
+             (c ? " for " + c->where + " (" + std::to_string(c->length) +
+                      (c->length == 1 ? " element)" : " elements)")
+                : "");
     }
   }
   return "";

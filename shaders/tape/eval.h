@@ -78,7 +78,8 @@ class Evaluator {
     return ops_ <= opt_.instruction_budget;
   }
   [[noreturn]] void throw_over_budget() const;
-  /// False (the run stops) when a point-domain index is out of its array.
+  /// dst = b; false (the run stops) when a point-domain index a is out of
+  /// its array.
   bool check_index(const Instr& in);
 
   const Tape& tape_;

@@ -70,7 +70,7 @@ namespace relief::tape {
   X(kCarry, 1)      /* after kLoop: dst = loop variable, a = its initial value */        \
   X(kNext, 1)       /* after the body: dst = loop variable, a = its next value */        \
   X(kTexture, 2)    /* texture(): a = s, b = t, imm = index into Tape::textures */       \
-  X(kCheckIndex, 1) /* dst = a, an array index; imm = Tape::index_checks slot */
+  X(kCheckIndex, 2) /* dst = b once index a is checked; imm = Tape::index_checks slot */
 
 enum class Op : std::uint8_t {
 #define RELIEF_OP_ENUM(name, arity) name,

@@ -47,6 +47,10 @@ struct Constant {
 
 /// What a kCheckIndex guards: an array of `length` elements, and where it is
 /// indexed ("'w' at wave.sl:12:9"), for the error of an index out of bounds.
+/// `dst = kCheckIndex(index, value)` is `value` once `index` is checked: the
+/// lowering passes the index itself (the select tree compares the checked
+/// index) or, where no comparison is needed, the element, so the check lives
+/// as long as the element read or written does.
 struct IndexCheck {
   std::uint32_t length = 0;
   std::string where;

@@ -293,8 +293,7 @@ EvalStatus check_index_at(const Tape& t, double x) {
 TEST(Tape, CheckIndexStopsPointDomainsOutsideItsArray) {
   Builder b;
   Reg x = b.input("x");
-  Reg i =
-      b.emit(Op::kCheckIndex, x, kNoReg, kNoReg, b.index_check(IndexCheck{3, "'a' at t.sl:2:5"}));
+  Reg i = b.emit(Op::kCheckIndex, x, x, kNoReg, b.index_check(IndexCheck{3, "'a' at t.sl:2:5"}));
   b.set_output("r", {b.emit(Op::kMul, i, b.constant(2.0))});
   Tape t = b.finish();
   ASSERT_EQ(t.index_checks.size(), 1u);
@@ -325,8 +324,8 @@ TEST(Tape, CheckIndexStopsPointDomainsOutsideItsArray) {
   EXPECT_EQ(e.reg((*t.find_output("r"))[0]), 2.0);
   // A constant index is never folded away: the lowering resolves those.
   Builder c;
-  Reg k =
-      c.emit(Op::kCheckIndex, c.constant(5.0), kNoReg, kNoReg, c.index_check(IndexCheck{3, ""}));
+  Reg k = c.emit(Op::kCheckIndex, c.constant(5.0), c.constant(5.0), kNoReg,
+                 c.index_check(IndexCheck{3, ""}));
   EXPECT_FALSE(c.is_constant(k));
 }
 
