@@ -79,6 +79,34 @@ TEST(ShaderEval, PrintsDisplacedPAndNAsJson) {
   EXPECT_NE(j["P"][2].get<double>(), 0.0);
 }
 
+TEST(ShaderEval, ArrayParametersFromParamAndIndexErrors) {
+  ShaderToolOptions o;
+  o.file = write_tmp("arr.sl",
+                     "displacement arr(float w[3] = {1, 2, 3}) {\n"
+                     "  P += w[u * 3] * N;\n"
+                     "}\n");
+  o.u = "0.5";
+  o.v = "0.5";
+  o.json = true;
+  o.params = {"w=10,20,30"};
+  std::ostringstream out, err;
+  ASSERT_EQ(shader_eval(o, out, err), 0) << err.str();
+  EXPECT_DOUBLE_EQ(nlohmann::json::parse(out.str())["P"][2].get<double>(), 20);
+  o.params = {"w=10,20"};
+  std::ostringstream out2, err2;
+  EXPECT_EQ(shader_eval(o, out2, err2), 1);
+  EXPECT_NE(
+      err2.str().find("arr.sl:1:24: error: parameter 'w' is a float[3]: give 3 numbers, not 2"),
+      std::string::npos)
+      << err2.str();
+  o.params = {};
+  o.u = "1.2";  // u * 3 = 3.6: past the array
+  std::ostringstream out3, err3;
+  EXPECT_EQ(shader_eval(o, out3, err3), 1);
+  EXPECT_NE(err3.str().find("array index 3.6 is out of bounds for 'w' at "), std::string::npos)
+      << err3.str();
+}
+
 TEST(ShaderBounds, ContractJsonAndTheEvalPointsInside) {
   for (const char* dom : {"affine", "reduced-affine", "interval"}) {
     ShaderToolOptions o;
