@@ -92,6 +92,10 @@ class CanonicalHash {
     for (std::uint64_t c : consts) out.pod(c);
     for (const std::string& n : t_.input_names) out.text(n);
     for (double d : t_.immediates) out.pod(d);
+    for (const tape::IndexCheck& c : t_.index_checks) {
+      out.pod(c.length);
+      out.text(c.where);
+    }
     region(0, t_.code.size(), out);
     for (const auto& [name, regs] : t_.outputs) {
       out.text(name);
@@ -393,6 +397,8 @@ const std::map<std::string, std::uint64_t> kGolden = {
     {"every-light+rich", 0x70a885de7d94188full},
     {"every-lighting", 0xb888a1b972cdb840ull},
     {"every-lighting+rich", 0x6533c85efed1efc8ull},
+    {"fuzz/arrays.sl", 0x927d452cb4957f09ull},
+    {"fuzz/arrays.sl+rich", 0x927d452cb4957f09ull},
     {"fuzz/deep-parens.sl", 0x3c8e3dea7a46c212ull},
     {"fuzz/deep-parens.sl+rich", 0x3c8e3dea7a46c212ull},
     {"fuzz/include-cycle.sl", 0xa024c2fa96df6c82ull},
