@@ -69,7 +69,9 @@ namespace relief::tape {
   X(kLoop, 1)    /* a = condition; imm = cond length, b = body length, c = carries */ \
   X(kCarry, 1)   /* after kLoop: dst = loop variable, a = its initial value */        \
   X(kNext, 1)    /* after the body: dst = loop variable, a = its next value */        \
-  X(kTexture, 2) /* texture(): a = s, b = t, imm = index into Tape::textures */
+  X(kTexture, 2) /* texture(): a = s, b = t, imm = index into Tape::textures */       \
+  /* dst = b once the index a is checked; imm = slot in Tape::index_checks */         \
+  X(kCheckIndex, 2)
 
 enum class Op : std::uint8_t {
 #define RELIEF_OP_ENUM(name, arity) name,
