@@ -61,6 +61,11 @@ def load_scene(path):
             for k, v in params.items():
                 if isinstance(v, str):
                     params[k] = absolute(v)
+    # Model files (mesh shapes) likewise.
+    for o in s.get("objects", []):
+        shape = o.get("shape", {})
+        if isinstance(shape.get("file"), str):
+            shape["file"] = absolute(shape["file"])
     if "textures" in s:
         s["textures"] = {absolute(k): v for k, v in s["textures"].items()}
     return s
@@ -140,66 +145,102 @@ def median_time(runner, scene, args, tag, reps):
 
 
 # ---------------------------------------------------------------- section 1
+SECTION1_KEYS = ["scene", "size", "method", "param", "status", "time_s", "peak_rss_bytes",
+                 "geometry_bytes", "range_evals", "depth_mean_px", "depth_p99_px",
+                 "depth_max_px", "depth_max_interior_px", "normal_mean_deg", "normal_max_deg",
+                 "rmse", "psnr_db", "hit_miss_differ", "nonfinite_rgba", "err_max_px",
+                 "err_mean_px", "err_checked", "err_violations", "err_max_ratio"]
+
+
+def sweep(runner, scene, name, cfg, rows):
+    """One scene's renders of section 1 (and of the mesh study): a
+    reference, direct in every range domain at every tolerance of
+    cfg["domains"], then the tessellations of cfg["tess"] upwards while the
+    memory allows. Appends a row per render to `rows`; returns the
+    reference (exr, stats, time) and the finest tessellation that ran (N,
+    peak RSS, metrics), or None for the reference where it failed."""
+    fp = footprint(scene)
+    ref, ref_stats, status, ref_t = median_time(
+        runner, scene, ["--bounds", cfg["ref_bounds"], "--tolerance", str(cfg["ref_tol"])],
+        name + "-ref", 1)
+    if status != "ok":
+        print(f"{name}: reference failed: {status}", file=sys.stderr)
+        return None, None
+    methods = []
+    for dom, tols in cfg["domains"].items():
+        for tol in tols:
+            methods.append((f"direct-{dom}", tol, ["--bounds", dom, "--tolerance", str(tol)]))
+    for n in cfg["tess"]:
+        methods.append(("tessellate", n, ["--geometry", "tessellate", "--tessellation", str(n)]))
+    finest = None  # the finest tessellation that ran: (N, peak RSS, metrics)
+    for method, param, args in methods:
+        if method == "tessellate" and finest:
+            # "Where memory allows": the mesh grows as N^2; a run whose
+            # predicted peak passes the limit is skipped, not swapped.
+            need = finest[1] * (param / finest[0]) ** 2
+            if need > cfg["mem_limit"]:
+                rows.append({"scene": name, "size": cfg["size"], "method": method,
+                             "param": param,
+                             "status": f"skipped: needs about {need / 2**30:.0f} GiB"})
+                print(f"[error-vs-time] {name} {method} {param}: skipped (memory)", flush=True)
+                continue
+        exr, stats, status, t = median_time(runner, scene, args, f"{name}-{method}", cfg["reps"])
+        row = {"scene": name, "size": cfg["size"], "method": method, "param": param,
+               "status": status, "args": args}
+        if status == "ok":
+            m = compare(exr, ref, fp, scene)
+            row.update({"time_s": t, "peak_rss_bytes": stats["peak_rss_bytes"],
+                        "geometry_bytes": stats["geometry_bytes"],
+                        "range_evals": stats["range_evals"],
+                        "cache_peak_bytes": stats.get("cache", {}).get("peak_bytes"),
+                        "err_max_px": stats.get("err_max_px"),
+                        "err_mean_px": stats.get("err_mean_px"), **m})
+            if method == "tessellate":
+                finest = (param, stats["peak_rss_bytes"], m)
+        rows.append(row)
+        print(f"[error-vs-time] {name} {method} {param}: {status} "
+              f"{row.get('time_s', 0):.2f} s depth mean {row.get('depth_mean_px', float('nan')):.3f} px",
+              flush=True)
+    return (ref, ref_stats, ref_t), finest
+
+
+def write_csv(name, rows, keys):
+    with open(os.path.join(RESULTS, name), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow(r)
+
+
+def method_table(out, sub):
+    """Section 1's table of one scene's rows."""
+    out.append("| method | tol px / N | time s | peak RSS MiB | geometry KiB | range evals | "
+               "depth mean px | p99 | max | max interior | normal deg | PSNR dB | hit/miss |")
+    out.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in sub:
+        if r["status"] != "ok":
+            out.append(f"| {r['method']} | {r['param']} | {r['status']} | | | | | | | | | | |")
+            continue
+        out.append(
+            f"| {r['method']} | {r['param']} | {r['time_s']:.2f} | "
+            f"{r['peak_rss_bytes'] / 2**20:.0f} | {r['geometry_bytes'] / 1024:.1f} | "
+            f"{r['range_evals']} | {r['depth_mean_px']:.3f} | {r['depth_p99_px']:.3f} | "
+            f"{r['depth_max_px']:.2f} | {r['depth_max_interior_px']:.2f} | "
+            f"{r['normal_mean_deg']:.2f} | {r['psnr_db']:.1f} | "
+            f"{r['hit_miss_differ']:.4f} |")
+    out.append("")
+
+
 def error_vs_time(runner, cfg, out):
     rows = []
     cross = []
     for name in cfg["scenes"]:
         scene = with_err(load_scene(os.path.join(ROOT, "scenes", name + ".json")))
         scene["camera"]["width"] = scene["camera"]["height"] = cfg["size"]
-        fp = footprint(scene)
-        ref, ref_stats, status, ref_t = median_time(
-            runner, scene, ["--bounds", cfg["ref_bounds"], "--tolerance", str(cfg["ref_tol"])],
-            name + "-ref", 1)
-        if status != "ok":
-            print(f"{name}: reference failed: {status}", file=sys.stderr)
-            continue
-        methods = []
-        for dom, tols in cfg["domains"].items():
-            for tol in tols:
-                methods.append((f"direct-{dom}", tol, ["--bounds", dom, "--tolerance", str(tol)]))
-        for n in cfg["tess"]:
-            methods.append(("tessellate", n, ["--geometry", "tessellate", "--tessellation", str(n)]))
-        finest = None  # the finest tessellation that ran: (N, peak RSS, metrics)
-        for method, param, args in methods:
-            if method == "tessellate" and finest:
-                # "Where memory allows": the mesh grows as N^2; a run whose
-                # predicted peak passes the limit is skipped, not swapped.
-                need = finest[1] * (param / finest[0]) ** 2
-                if need > cfg["mem_limit"]:
-                    rows.append({"scene": name, "size": cfg["size"], "method": method,
-                                 "param": param,
-                                 "status": f"skipped: needs about {need / 2**30:.0f} GiB"})
-                    print(f"[error-vs-time] {name} {method} {param}: skipped (memory)", flush=True)
-                    continue
-            exr, stats, status, t = median_time(runner, scene, args, f"{name}-{method}", cfg["reps"])
-            row = {"scene": name, "size": cfg["size"], "method": method, "param": param,
-                   "status": status}
-            if status == "ok":
-                m = compare(exr, ref, fp, scene)
-                row.update({"time_s": t, "peak_rss_bytes": stats["peak_rss_bytes"],
-                            "geometry_bytes": stats["geometry_bytes"],
-                            "range_evals": stats["range_evals"],
-                            "err_max_px": stats.get("err_max_px"),
-                            "err_mean_px": stats.get("err_mean_px"), **m})
-                if method == "tessellate":
-                    finest = (param, stats["peak_rss_bytes"], m)
-            rows.append(row)
-            print(f"[error-vs-time] {name} {method} {param}: {status} "
-                  f"{row.get('time_s', 0):.2f} s depth mean {row.get('depth_mean_px', float('nan')):.3f} px",
-                  flush=True)
+        ref, finest = sweep(runner, scene, name, cfg, rows)
         if finest:
             cross.append((name, finest[0], finest[2]))
-    keys = ["scene", "size", "method", "param", "status", "time_s", "peak_rss_bytes",
-            "geometry_bytes", "range_evals", "depth_mean_px", "depth_p99_px", "depth_max_px",
-            "depth_max_interior_px",
-            "normal_mean_deg", "normal_max_deg", "rmse", "psnr_db", "hit_miss_differ",
-            "nonfinite_rgba", "err_max_px", "err_mean_px", "err_checked", "err_violations",
-            "err_max_ratio"]
-    with open(os.path.join(RESULTS, cfg.get("csv", "error-vs-time.csv")), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
-        w.writeheader()
-        for r in rows:
-            w.writerow(r)
+    write_csv(cfg.get("csv", "error-vs-time.csv"), rows, SECTION1_KEYS)
     plots = plot(rows, cfg)
     out.append("## 1. Error against run time\n")
     out.append(f"Scenes at {cfg['size']}x{cfg['size']}, one thread per core, "
@@ -229,21 +270,7 @@ def error_vs_time(runner, cfg, out):
         out.append(f"### {name}\n")
         if name in plots:
             out.append(f"![{name}: depth error against time]({plots[name]})\n")
-        out.append("| method | tol px / N | time s | peak RSS MiB | geometry KiB | range evals | "
-                   "depth mean px | p99 | max | max interior | normal deg | PSNR dB | hit/miss |")
-        out.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-        for r in sub:
-            if r["status"] != "ok":
-                out.append(f"| {r['method']} | {r['param']} | {r['status']} | | | | | | | | | | |")
-                continue
-            out.append(
-                f"| {r['method']} | {r['param']} | {r['time_s']:.2f} | "
-                f"{r['peak_rss_bytes'] / 2**20:.0f} | {r['geometry_bytes'] / 1024:.1f} | "
-                f"{r['range_evals']} | {r['depth_mean_px']:.3f} | {r['depth_p99_px']:.3f} | "
-                f"{r['depth_max_px']:.2f} | {r['depth_max_interior_px']:.2f} | "
-                f"{r['normal_mean_deg']:.2f} | {r['psnr_db']:.1f} | "
-                f"{r['hit_miss_differ']:.4f} |")
-        out.append("")
+        method_table(out, sub)
     return rows
 
 
@@ -718,6 +745,241 @@ def summary(runner, cfg, out, section1_rows=None):
         summary_from_section1(section1_rows, cfg, out)
 
 
+# ---------------------------------------------------------------- the mesh study
+# The mesh scene's views: its own camera, and a close-up of the flank where a
+# model triangle spans tens of pixels (the case displacement is for: detail
+# finer than the model's triangles). Only the camera differs.
+MESH_VIEWS = [("mesh", None),
+              ("mesh-close", {"eye": [1.6, 1.2, 1.4], "look_at": [0.3, 0.8, 0.2]})]
+MESH_KEYS = ["scene", "size", "method", "param", "status", "time_s", "peak_rss_bytes",
+             "geometry_bytes", "cache_peak_bytes", "triangles", "range_evals", "depth_mean_px",
+             "depth_p99_px", "depth_max_px", "depth_max_interior_px", "normal_mean_deg",
+             "normal_max_deg", "rmse", "psnr_db", "hit_miss_differ", "nonfinite_rgba",
+             "err_max_px", "err_mean_px", "err_checked", "err_violations", "err_max_ratio"]
+
+
+def model_triangles(path):
+    """The triangle count of an ASCII or binary PLY (its header) or an OBJ
+    (its faces, fanned), or None for another format."""
+    try:
+        if path.lower().endswith(".ply"):
+            with open(path, "rb") as f:
+                for line in f:
+                    w = line.split()
+                    if w[:2] == [b"element", b"face"]:
+                        return int(w[2])
+                    if w[:1] == [b"end_header"]:
+                        return None
+        if path.lower().endswith(".obj"):
+            n = 0
+            with open(path) as f:
+                for line in f:
+                    if line.startswith("f "):
+                        n += max(len(line.split()) - 3, 0)
+            return n
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def mesh_plot(rows, cfg, views):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("matplotlib missing: no plots", file=sys.stderr)
+        return None
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    for view in views:
+        for method, mark in (("direct-reduced-affine", "o"), ("tessellate", "s")):
+            pts = [r for r in rows if r["scene"] == view and r["method"] == method
+                   and r["status"] == "ok"]
+            if not pts:
+                continue
+            label = f"{view} {'direct' if method.startswith('direct') else 'tessellate'}"
+            for a, key in ((ax[0], "time_s"), (ax[1], "geometry_bytes")):
+                s = sorted(pts, key=lambda r: r[key])
+                line, = a.plot([r[key] for r in s], [max(r["depth_mean_px"], 1e-4) for r in s],
+                               marker=mark, label=label)
+                for r in s:
+                    a.annotate(str(r["param"]), (r[key], max(r["depth_mean_px"], 1e-4)),
+                               fontsize=6, xytext=(3, 3), textcoords="offset points",
+                               color=line.get_color())
+    for a, label in ((ax[0], "time (s)"), (ax[1], "geometry_bytes")):
+        a.set_xscale("log")
+        a.set_yscale("log")
+        a.set_xlabel(label)
+        a.set_ylabel("mean depth error (px footprints)")
+        a.grid(True, which="both", alpha=0.3)
+    ax[0].legend(fontsize=7)
+    fig.suptitle(f"mesh (Wuson, dented) at {cfg['size']}x{cfg['size']}: error against time and "
+                 "geometry memory (labels: tolerance px / N)")
+    fig.tight_layout()
+    fn = "error-vs-time-mesh.png"
+    fig.savefig(os.path.join(RESULTS, fn), dpi=90)
+    plt.close(fig)
+    return fn
+
+
+def side_by_side(runner, scene, d, t, reps, tag):
+    """Renders direct row `d` and tessellation row `t` alternately until
+    each has `reps` times (their sweep render is the first); their medians."""
+    dts, tts = [d["time_s"]], [t["time_s"]]
+    for _ in range(reps - 1):
+        _, _, s1, t1 = median_time(runner, scene, d["args"], f"{tag}-direct", 1)
+        _, _, s2, t2 = median_time(runner, scene, t["args"], f"{tag}-tess", 1)
+        if s1 == "ok" and s2 == "ok":
+            dts.append(t1)
+            tts.append(t2)
+    return statistics.median(dts), statistics.median(tts), len(dts)
+
+
+def mesh_study(runner, cfg, out):
+    """Direct against tessellation on the mesh scene, per view: the sweep of
+    section 1, then per direct tolerance the coarsest tessellation of no worse
+    mean depth error (and of no worse p99), their geometry and time ratios,
+    and the default tolerance's pair timed side by side."""
+    rows, info = [], {}
+    path = os.path.join(ROOT, "scenes", "mesh.json")
+    for view, cam in cfg["mesh_views"]:
+        scene = with_err(load_scene(path))
+        if cam:
+            scene["camera"].update(cam)
+        scene["camera"]["width"] = scene["camera"]["height"] = cfg["size"]
+        models = [o["shape"]["file"] for o in scene["objects"]
+                  if o.get("shape", {}).get("type") == "mesh"]
+        tris = sum(model_triangles(m) or 0 for m in models)
+        start = len(rows)
+        ref, finest = sweep(runner, scene, view, cfg, rows)
+        sub = rows[start:]
+        for r in sub:
+            if r["method"] == "tessellate" and tris:
+                r["triangles"] = tris * r["param"] ** 2
+        info[view] = {"scene": scene, "ref": ref, "tris": tris, "models": models}
+        if ref is None:
+            continue
+        # The default tolerance's pair, timed side by side.
+        dflt = [r for r in sub if r["method"] == "direct-reduced-affine"
+                and r["param"] == cfg["mesh_default_tol"] and r["status"] == "ok"]
+        if dflt:
+            match, fin = matching(dflt[0], [r for r in sub if r["method"] == "tessellate"])
+            other = match or fin
+            if other is not None:
+                info[view]["pair"] = (dflt[0], other, bool(match)) + side_by_side(
+                    runner, scene, dflt[0], other, cfg["mesh_reps"], view + "-sbs")
+    write_csv("error-vs-time-mesh.csv", rows, MESH_KEYS)
+    views = [v for v, _ in cfg["mesh_views"]]
+    fn = mesh_plot(rows, cfg, views)
+
+    target = cfg["mesh_target"]
+    out.append(f"Scene `scenes/mesh.json`: {', '.join(os.path.basename(m) for m in info[views[0]]['models'])} "
+               f"({info[views[0]]['tris']} triangles) displaced by `shaders/lib/dented.sl`, on an "
+               f"undisplaced floor patch, at {cfg['size']} x {cfg['size']}, one thread per core. "
+               "Views: `mesh` is the scene's own camera; `mesh-close` the same scene with the "
+               f"camera moved to {MESH_VIEWS[1][1]} (a close-up of the flank, where a model "
+               "triangle spans tens of pixels). Direct (`--geometry direct`, reduced-affine) at "
+               f"tolerances {', '.join(str(t) for t in cfg['domains']['reduced-affine'])} px; "
+               "tessellation (`--geometry tessellate --tessellation N`: each model triangle cut "
+               "into N x N triangles, the displacement sampled at their corners, the floor an "
+               f"N x N grid) at N = {', '.join(str(n) for n in cfg['tess'])}. Reference: direct "
+               f"{cfg['ref_bounds']} at {cfg['ref_tol']} px with Newton refinement. Error is "
+               "measured on the image against the reference, as in section 1 of "
+               "`error-vs-time.md`: depth |Z - Z_ref| in pixel footprints over the pixels both "
+               "hit, `max interior` without silhouette pixels, normal error in degrees, "
+               "`hit/miss` the share of pixels whose coverage differs. `time_s` is the render's "
+               "own (`--stats`: compilation, model loading, BVH build, tessellation, the render); "
+               f"in the sweep one render per row. `geometry_bytes`: direct counts the BVH, the "
+               "model, the triangles' boxes and the box cache's peak (its budget is 2 MiB by "
+               "default; `cache peak` below); tessellation the Embree mesh and BVH and the "
+               "shading arrays. `peak RSS` is the whole process (about 140 MiB of it is the "
+               "program and its libraries). A tessellation whose peak RSS, extrapolated as N^2 "
+               f"from the previous N, would pass {cfg['mem_limit'] / 2**30:.0f} GiB is skipped "
+               "(`--mem-limit-gib`). Raw: `docs/results/error-vs-time-mesh.csv`.\n")
+    if fn:
+        out.append(f"![mesh: mean depth error against time and geometry memory]({fn})\n")
+    for view in views:
+        sub = [r for r in rows if r["scene"] == view]
+        out.append(f"## {view}\n")
+        if info[view]["ref"] is None:
+            out.append("The reference render failed; nothing measured.\n")
+            continue
+        ref_exr, ref_stats, ref_t = info[view]["ref"]
+        out.append(f"Reference: {ref_t:.2f} s, its certified error (`err`) at most "
+                   f"{ref_stats.get('err_max_px', float('nan')):.3g} px, mean "
+                   f"{ref_stats.get('err_mean_px', float('nan')):.3g} px.\n")
+        method_table(out, sub)
+        checked = [r for r in sub if r["method"].startswith("direct") and r["status"] == "ok"
+                   and "err_checked" in r]
+        if checked:
+            out.append("The certified error checked on each direct render against the "
+                       "reference (as in section 5 of `error-vs-time.md`: on interior pixels the "
+                       "two hits' distance along the normal must not exceed `err` plus the "
+                       "reference's `err`; `bench/exr_compare --camera`):\n")
+            out.append("| direct tol px | err max px | err mean px | pixels checked | violations | "
+                       "max ratio |")
+            out.append("|---|---|---|---|---|---|")
+            for r in checked:
+                out.append(f"| {r['param']} | {r['err_max_px']:.3g} | {r['err_mean_px']:.3g} | "
+                           f"{r['err_checked']} | {r['err_violations']} | "
+                           f"{r['err_max_ratio']:.3g} |")
+            out.append("")
+        out.append("At equal error, per direct tolerance: the coarsest N whose mean depth "
+                   "error is no worse than direct's (and, as a check that silhouettes do not "
+                   "decide it, the coarsest N of no worse p99). Ratios are direct / "
+                   "tessellation; `<=` marks a row where no N was as good and the finest stands "
+                   "in (a matching one would be finer and larger). Times from the sweep (one "
+                   "render each).\n")
+        out.append("| direct tol px | direct depth mean px | direct geometry KiB (cache peak) | "
+                   "N (mean) | its depth mean px | its triangles | its geometry KiB | "
+                   "geometry ratio | time ratio | N (p99) | geometry ratio (p99) |")
+        out.append("|---|---|---|---|---|---|---|---|---|---|---|")
+        tess = [r for r in sub if r["method"] == "tessellate"]
+        for d in (r for r in sub if r["method"].startswith("direct") and r["status"] == "ok"):
+            match, fin = matching(d, tess)
+            n, _, t, g = ratio_cells(d, match, fin)
+            other = match or fin
+            p99 = [r for r in sorted((r for r in tess if r["status"] == "ok"),
+                                     key=lambda r: r["param"])
+                   if r["depth_p99_px"] <= d["depth_p99_px"]]
+            n99 = str(p99[0]["param"]) if p99 else "none"
+            g99 = (f"{d['geometry_bytes'] / max(p99[0]['geometry_bytes'], 1):.3f}" if p99 else "")
+            cache = d.get("cache_peak_bytes")
+            out.append(
+                f"| {d['param']} | {d['depth_mean_px']:.4f} | {d['geometry_bytes'] / 1024:.0f} "
+                f"({cache / 1024 if cache is not None else float('nan'):.0f}) | {n} | "
+                f"{other['depth_mean_px']:.4f} | {other.get('triangles', '')} | "
+                f"{other['geometry_bytes'] / 1024:.0f} | {g} | {t} | {n99} | {g99} |"
+                if other else f"| {d['param']} | {d['depth_mean_px']:.4f} | | none ran | | | | | | | |")
+        out.append("")
+        pair = info[view].get("pair")
+        if pair:
+            d, o, matched, dt, tt, k = pair
+            ratio = d["geometry_bytes"] / max(o["geometry_bytes"], 1)
+            verdict = ("met" if matched and ratio <= target else
+                       "not met" if matched else
+                       f"undecided (no N up to {o['param']} was as good; a matching one would be "
+                       "larger, so the ratio would be lower)")
+            out.append(
+                f"**At the direct render's error** (tolerance {d['param']} px, the scene's "
+                f"default: mean depth error {d['depth_mean_px']:.4f} px), the tessellation needs "
+                f"N = {o['param'] if matched else 'more than ' + str(o['param'])} "
+                f"({o['depth_mean_px']:.4f} px, {o.get('triangles', '?')} triangles) and "
+                f"{o['geometry_bytes']} bytes; direct uses {d['geometry_bytes']} bytes "
+                f"(of which the box cache's peak {d.get('cache_peak_bytes')}): ratio "
+                f"{'<= ' if not matched else ''}{ratio:.3f}. The target, direct at most "
+                f"1/{round(1 / target)} ({target}) of the tessellation's geometry memory at "
+                f"equal error, is **{verdict}** in this view.\n")
+            out.append(
+                f"Time, side by side (direct and N = {o['param']} rendered alternately, "
+                f"{k} each, medians): direct {dt:.2f} s, tessellation {tt:.2f} s, ratio "
+                f"{dt / tt:.2f} (below 1: direct is faster). Peak RSS "
+                f"{d['peak_rss_bytes'] / 2**20:.0f} MiB against {o['peak_rss_bytes'] / 2**20:.0f} "
+                "MiB. The machine was shared with other engineers' builds: only ratios within "
+                "this run mean anything.\n")
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
@@ -725,13 +987,17 @@ def main():
     ap.add_argument("--size", type=int, help="image width and height (quick: 128, full: 256)")
     ap.add_argument("--mem-limit-gib", type=float, default=8.0,
                     help="skip a tessellation whose predicted peak memory passes this")
-    ap.add_argument("--section", choices=["all", "summary", "errors"], default="all",
+    ap.add_argument("--section", choices=["all", "summary", "errors", "mesh"], default="all",
                     help="summary: only section 5's side-by-side part "
-                         "(docs/results/error-vs-time-summary.md)")
+                         "(docs/results/error-vs-time-summary.md); mesh: the displaced-mesh "
+                         "study (docs/results/error-vs-time-mesh.md)")
     ap.add_argument("--summary-size", type=int,
                     help="section 5's side-by-side size (quick: 128, full: 512)")
     ap.add_argument("--tess", help="comma-separated tessellation sizes for section 1 "
-                                   "(e.g. 64,128,256,512,1024,2048)")
+                                   "(e.g. 64,128,256,512,1024,2048) or the mesh study "
+                                   "(N per triangle edge, default 1,2,4,8,16,32,64)")
+    ap.add_argument("--tols", help="comma-separated direct tolerances for the mesh study "
+                                   "(default 2,1,0.5,0.25)")
     ap.add_argument("--ref-bounds", choices=["affine", "reduced-affine", "interval"],
                     help="the reference's range domain (default affine)")
     ap.add_argument("--timeout", type=int, help="seconds one render may take")
@@ -762,8 +1028,20 @@ def main():
                    summary_size=512, summary_ref_tol=0.05,
                    summary_tess=[64, 128, 256, 512, 1024, 2048])
     cfg["summary_scenes"] = ["wave", "nail", "smooth", "ufo", "multi", "spikes"]
+    if a.section == "mesh":
+        # Model triangles, not patches: N is per triangle edge, so the
+        # ladder starts at 1 (the model itself, displaced at its vertices).
+        cfg.update(ref_bounds="reduced-affine", ref_tol=0.02,
+                   domains={"reduced-affine": [2, 1, 0.5, 0.25]},
+                   tess=[1, 2, 4, 8, 16] if a.quick else [1, 2, 4, 8, 16, 32, 64],
+                   reps=1, mesh_reps=1 if a.quick else 3, mesh_views=MESH_VIEWS,
+                   mesh_default_tol=0.5, mesh_target=1 / 20)
+        if a.tols:
+            cfg["domains"] = {"reduced-affine": [float(x) for x in a.tols.split(",")]}
+    elif a.tols:
+        sys.exit("report: --tols is for --section mesh")
     if a.scenes:
-        if a.section == "all":
+        if a.section in ("all", "mesh"):
             sys.exit("report: --scenes needs --section summary or errors")
         cfg["summary_scenes"] = a.scenes.split(",")
     if a.summary_size:
@@ -800,6 +1078,10 @@ def main():
         out[0] = f"# Error against run time: {', '.join(names)} (the report's section 1)\n"
         error_vs_time(runner, cfg, out)
         target = f"error-vs-time-{tag}.md"
+    elif a.section == "mesh":
+        out[0] = "# Error against run time and memory: a displaced triangle mesh\n"
+        mesh_study(runner, cfg, out)
+        target = "error-vs-time-mesh.md"
     else:
         rows = error_vs_time(runner, cfg, out)
         stress(runner, cfg, out)
