@@ -20,6 +20,12 @@ this one run, on this machine:
    512 x 512 (and the same summary from section 1's size), and the check of
    the certified error (the `err` channel) on every scene.
 
+`--section mesh` runs the displaced-mesh study instead (scenes/mesh.json in
+its own view and a close-up: direct at several tolerances against
+tessellation at N = 1 .. 64 per model triangle edge; at the direct render's
+error, the tessellation's N and geometry bytes against direct's, and the two
+timed side by side), writing docs/results/error-vs-time-mesh.md, .csv, .png.
+
 `--section summary` runs section 5 alone (its 512 x 512 part and the error
 check there), writing docs/results/error-vs-time-summary.md instead of the
 whole report.
@@ -849,6 +855,10 @@ def mesh_study(runner, cfg, out):
         scene["camera"]["width"] = scene["camera"]["height"] = cfg["size"]
         models = [o["shape"]["file"] for o in scene["objects"]
                   if o.get("shape", {}).get("type") == "mesh"]
+        for m in models:
+            if not os.path.exists(m):
+                sys.exit(f"report: {m} is missing (deploy/install-deps.sh installs it: "
+                         "assimp-testmodels)")
         tris = sum(model_triangles(m) or 0 for m in models)
         start = len(rows)
         ref, finest = sweep(runner, scene, view, cfg, rows)

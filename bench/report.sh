@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The error-against-time report: docs/results/error-vs-time.md, its CSV and
 # plots, regenerated in one run (bench/report.py holds the study).
-#   bench/report.sh [--quick] [--size N] [--mem-limit-gib G] [--section all|summary|errors]
-#                   [--summary-size N] [--scenes a,b]
+#   bench/report.sh [--quick] [--size N] [--mem-limit-gib G]
+#                   [--section all|summary|errors|mesh] [--summary-size N] [--scenes a,b]
 #     full: 256x256, median of 3, every setting (about 35 minutes on 2 cores),
 #       and section 5's summary at 512x512
 #     --quick: 128x128, fewer settings (< 10 min); its summary at 128x128
@@ -12,6 +12,12 @@
 #     --section errors --scenes terrain [--tess N,N..] [--ref-bounds D] [--timeout S]:
 #       section 1 alone for those scenes,
 #       written to docs/results/error-vs-time-terrain.md and .csv
+#     --section mesh [--tess N,N..] [--tols T,T..] [--ref-bounds D] [--timeout S]:
+#       the displaced-mesh study (scenes/mesh.json, its own view and a close-up):
+#       direct at 2, 1, 0.5, 0.25 px against tessellation at N = 1 .. 64 per
+#       model triangle edge, the equal-error geometry and time ratios, to
+#       docs/results/error-vs-time-mesh.md, .csv and .png (about 10 minutes;
+#       --quick: 128x128, N up to 16)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
