@@ -192,7 +192,7 @@ def sweep(runner, scene, name, cfg, rows):
                 continue
         exr, stats, status, t = median_time(runner, scene, args, f"{name}-{method}", cfg["reps"])
         row = {"scene": name, "size": cfg["size"], "method": method, "param": param,
-               "status": status, "args": args}
+               "status": status, "args": args, "exr": exr}
         if status == "ok":
             m = compare(exr, ref, fp, scene)
             row.update({"time_s": t, "peak_rss_bytes": stats["peak_rss_bytes"],
@@ -805,7 +805,8 @@ def mesh_plot(rows, cfg, views):
                 continue
             label = f"{view} {'direct' if method.startswith('direct') else 'tessellate'}"
             for a, key in ((ax[0], "time_s"), (ax[1], "geometry_bytes")):
-                s = sorted(pts, key=lambda r: r[key])
+                # In the order of the setting: tolerance down, N up.
+                s = sorted(pts, key=lambda r: r["param"] if method == "tessellate" else -r["param"])
                 line, = a.plot([r[key] for r in s], [max(r["depth_mean_px"], 1e-4) for r in s],
                                marker=mark, label=label)
                 for r in s:
@@ -828,16 +829,35 @@ def mesh_plot(rows, cfg, views):
     return fn
 
 
+def depth_error_maps(images, ref, fp, name):
+    """|Z - Z_ref| in footprints of each image, 0 black to 0.5 px white,
+    side by side in docs/results/`name` (oiiotool); the file name or None."""
+    tiles = []
+    for i, exr in enumerate(images):
+        tile = os.path.join(os.path.dirname(ref), f"dz-{i}-{os.path.basename(exr)}.png")
+        cmd = ["oiiotool", exr, "--ch", "Z", ref, "--ch", "Z", "--absdiff", ref, "--ch", "Z",
+               "--mulc", repr(fp), "--div", "--fixnan", "black", "--mulc", "2",
+               "--clamp:min=0:max=1", "-d", "uint8", "-o", tile]
+        if subprocess.run(cmd, capture_output=True).returncode != 0:
+            return None
+        tiles.append(tile)
+    cmd = ["oiiotool"] + tiles + ["--mosaic:pad=4", f"{len(tiles)}x1", "-o",
+                                  os.path.join(RESULTS, name)]
+    return name if subprocess.run(cmd, capture_output=True).returncode == 0 else None
+
+
 def side_by_side(runner, scene, d, t, reps, tag):
-    """Renders direct row `d` and tessellation row `t` alternately until
-    each has `reps` times (their sweep render is the first); their medians."""
-    dts, tts = [d["time_s"]], [t["time_s"]]
-    for _ in range(reps - 1):
+    """Renders direct row `d` and tessellation row `t` alternately, `reps`
+    times each; their median times and how many pairs ran."""
+    dts, tts = [], []
+    for _ in range(reps):
         _, _, s1, t1 = median_time(runner, scene, d["args"], f"{tag}-direct", 1)
         _, _, s2, t2 = median_time(runner, scene, t["args"], f"{tag}-tess", 1)
         if s1 == "ok" and s2 == "ok":
             dts.append(t1)
             tts.append(t2)
+    if not dts:
+        return float("nan"), float("nan"), 0
     return statistics.median(dts), statistics.median(tts), len(dts)
 
 
@@ -878,6 +898,9 @@ def mesh_study(runner, cfg, out):
             if other is not None:
                 info[view]["pair"] = (dflt[0], other, bool(match)) + side_by_side(
                     runner, scene, dflt[0], other, cfg["mesh_reps"], view + "-sbs")
+                info[view]["dz"] = depth_error_maps(
+                    [dflt[0]["exr"], other["exr"]], ref[0], footprint(scene),
+                    f"error-vs-time-mesh.dz-{view}.png")
     write_csv("error-vs-time-mesh.csv", rows, MESH_KEYS)
     views = [v for v, _ in cfg["mesh_views"]]
     fn = mesh_plot(rows, cfg, views)
@@ -887,7 +910,8 @@ def mesh_study(runner, cfg, out):
                f"({info[views[0]]['tris']} triangles) displaced by `shaders/lib/dented.sl`, on an "
                f"undisplaced floor patch, at {cfg['size']} x {cfg['size']}, one thread per core. "
                "Views: `mesh` is the scene's own camera; `mesh-close` the same scene with the "
-               f"camera moved to {MESH_VIEWS[1][1]} (a close-up of the flank, where a model "
+               "camera moved to " +
+               ", ".join(f"{k} {tuple(v)}" for k, v in MESH_VIEWS[1][1].items()) + " (a close-up of the flank, where a model "
                "triangle spans tens of pixels). Direct (`--geometry direct`, reduced-affine) at "
                f"tolerances {', '.join(str(t) for t in cfg['domains']['reduced-affine'])} px; "
                "tessellation (`--geometry tessellate --tessellation N`: each model triangle cut "
@@ -899,7 +923,7 @@ def mesh_study(runner, cfg, out):
                "hit, `max interior` without silhouette pixels, normal error in degrees, "
                "`hit/miss` the share of pixels whose coverage differs. `time_s` is the render's "
                "own (`--stats`: compilation, model loading, BVH build, tessellation, the render); "
-               f"in the sweep one render per row. `geometry_bytes`: direct counts the BVH, the "
+               f"in the sweep the median of {cfg['reps']} render(s) per row. `geometry_bytes`: direct counts the BVH, the "
                "model, the triangles' boxes and the box cache's peak (its budget is 2 MiB by "
                "default; `cache peak` below); tessellation the Embree mesh and BVH and the "
                "shading arrays. `peak RSS` is the whole process (about 140 MiB of it is the "
@@ -908,6 +932,15 @@ def mesh_study(runner, cfg, out):
                "(`--mem-limit-gib`). Raw: `docs/results/error-vs-time-mesh.csv`.\n")
     if fn:
         out.append(f"![mesh: mean depth error against time and geometry memory]({fn})\n")
+    out.append(f"Summary, per view, at direct's default tolerance ({cfg['mesh_default_tol']} px): "
+               "the coarsest tessellation of no worse mean depth error, the geometry ratio "
+               f"against the target (direct at most {target} of the tessellation's "
+               "`geometry_bytes`) and the time ratio side by side (details below).\n")
+    out.append("| view | direct depth mean px | tessellation N | its depth mean px | direct bytes | "
+               "tessellation bytes | geometry ratio | target | time ratio (side by side) |")
+    out.append("|---|---|---|---|---|---|---|---|---|")
+    summary_at = len(out)
+    out.append("")
     for view in views:
         sub = [r for r in rows if r["scene"] == view]
         out.append(f"## {view}\n")
@@ -938,8 +971,8 @@ def mesh_study(runner, cfg, out):
                    "error is no worse than direct's (and, as a check that silhouettes do not "
                    "decide it, the coarsest N of no worse p99). Ratios are direct / "
                    "tessellation; `<=` marks a row where no N was as good and the finest stands "
-                   "in (a matching one would be finer and larger). Times from the sweep (one "
-                   "render each).\n")
+                   "in (a matching one would be finer and larger). Times from the sweep (median "
+                   f"of {cfg['reps']}, taken in turn, not side by side).\n")
         out.append("| direct tol px | direct depth mean px | direct geometry KiB (cache peak) | "
                    "N (mean) | its depth mean px | its triangles | its geometry KiB | "
                    "geometry ratio | time ratio | N (p99) | geometry ratio (p99) |")
@@ -970,6 +1003,12 @@ def mesh_study(runner, cfg, out):
                        "not met" if matched else
                        f"undecided (no N up to {o['param']} was as good; a matching one would be "
                        "larger, so the ratio would be lower)")
+            out.insert(summary_at, f"| {view} | {d['depth_mean_px']:.4f} | "
+                       f"{o['param'] if matched else '> ' + str(o['param'])} | "
+                       f"{o['depth_mean_px']:.4f} | {d['geometry_bytes']} | {o['geometry_bytes']} | "
+                       f"{'<= ' if not matched else ''}{ratio:.3f} | {verdict.split(' (')[0]} | "
+                       f"{dt / tt:.2f} |")
+            summary_at += 1
             out.append(
                 f"**At the direct render's error** (tolerance {d['param']} px, the scene's "
                 f"default: mean depth error {d['depth_mean_px']:.4f} px), the tessellation needs "
@@ -980,6 +1019,12 @@ def mesh_study(runner, cfg, out):
                 f"{'<= ' if not matched else ''}{ratio:.3f}. The target, direct at most "
                 f"1/{round(1 / target)} ({target}) of the tessellation's geometry memory at "
                 f"equal error, is **{verdict}** in this view.\n")
+            if info[view].get("dz"):
+                out.append(f"Where the error is: |Z - Z_ref| in footprints, black 0 to white "
+                           f"0.5 px and above, direct at {d['param']} px (left) and the "
+                           f"tessellation at N = {o['param']} (right):\n")
+                out.append(f"![{view}: depth error of direct and of the tessellation]"
+                           f"({info[view]['dz']})\n")
             out.append(
                 f"Time, side by side (direct and N = {o['param']} rendered alternately, "
                 f"{k} each, medians): direct {dt:.2f} s, tessellation {tt:.2f} s, ratio "
@@ -1044,7 +1089,8 @@ def main():
         cfg.update(ref_bounds="reduced-affine", ref_tol=0.02,
                    domains={"reduced-affine": [2, 1, 0.5, 0.25]},
                    tess=[1, 2, 4, 8, 16] if a.quick else [1, 2, 4, 8, 16, 32, 64],
-                   reps=1, mesh_reps=1 if a.quick else 3, mesh_views=MESH_VIEWS,
+                   reps=1 if a.quick else 3, mesh_reps=1 if a.quick else 3,
+                   mesh_views=MESH_VIEWS,
                    mesh_default_tol=0.5, mesh_target=1 / 20)
         if a.tols:
             cfg["domains"] = {"reduced-affine": [float(x) for x in a.tols.split(",")]}
