@@ -16,7 +16,8 @@
 #       the displaced-mesh study (scenes/mesh.json, its own view and a close-up):
 #       direct at 2, 1, 0.5, 0.25 px against tessellation at N = 1 .. 64 per
 #       model triangle edge, the equal-error geometry and time ratios, to
-#       docs/results/error-vs-time-mesh.md, .csv and .png (about 10 minutes;
+#       docs/results/error-vs-time-mesh.md, .csv, .png and .dz-VIEW.png depth-error
+#       maps (19 minutes on the loaded 2 cores;
 #       --quick: 128x128, N up to 16)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
