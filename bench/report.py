@@ -906,12 +906,15 @@ def mesh_study(runner, cfg, out):
     fn = mesh_plot(rows, cfg, views)
 
     target = cfg["mesh_target"]
-    out.append(f"Scene `scenes/mesh.json`: {', '.join(os.path.basename(m) for m in info[views[0]]['models'])} "
+    model_names = ", ".join(os.path.basename(m) for m in info[views[0]]["models"])
+    close = dict(cfg["mesh_views"]).get("mesh-close") or {}
+    out.append(f"Scene `scenes/mesh.json`: {model_names} "
                f"({info[views[0]]['tris']} triangles) displaced by `shaders/lib/dented.sl`, on an "
                f"undisplaced floor patch, at {cfg['size']} x {cfg['size']}, one thread per core. "
                "Views: `mesh` is the scene's own camera; `mesh-close` the same scene with the "
                "camera moved to " +
-               ", ".join(f"{k} {tuple(v)}" for k, v in MESH_VIEWS[1][1].items()) + " (a close-up of the flank, where a model "
+               ", ".join(f"{k} {tuple(v)}" for k, v in close.items()) +
+               " (a close-up of the flank, where a model "
                "triangle spans tens of pixels). Direct (`--geometry direct`, reduced-affine) at "
                f"tolerances {', '.join(str(t) for t in cfg['domains']['reduced-affine'])} px; "
                "tessellation (`--geometry tessellate --tessellation N`: each model triangle cut "
@@ -923,7 +926,8 @@ def mesh_study(runner, cfg, out):
                "hit, `max interior` without silhouette pixels, normal error in degrees, "
                "`hit/miss` the share of pixels whose coverage differs. `time_s` is the render's "
                "own (`--stats`: compilation, model loading, BVH build, tessellation, the render); "
-               f"in the sweep the median of {cfg['reps']} render(s) per row. `geometry_bytes`: direct counts the BVH, the "
+               f"in the sweep the median of {cfg['reps']} render(s) per row. "
+               "`geometry_bytes`: direct counts the BVH, the "
                "model, the triangles' boxes and the box cache's peak (its budget is 2 MiB by "
                "default; `cache peak` below); tessellation the Embree mesh and BVH and the "
                "shading arrays. `peak RSS` is the whole process (about 140 MiB of it is the "
@@ -936,8 +940,8 @@ def mesh_study(runner, cfg, out):
                "the coarsest tessellation of no worse mean depth error, the geometry ratio "
                f"against the target (direct at most {target} of the tessellation's "
                "`geometry_bytes`) and the time ratio side by side (details below).\n")
-    out.append("| view | direct depth mean px | tessellation N | its depth mean px | direct bytes | "
-               "tessellation bytes | geometry ratio | target | time ratio (side by side) |")
+    out.append("| view | direct depth mean px | tessellation N | its depth mean px | "
+               "direct bytes | tessellation bytes | geometry ratio | target | time ratio (side by side) |")
     out.append("|---|---|---|---|---|---|---|---|---|")
     summary_at = len(out)
     out.append("")
@@ -993,7 +997,8 @@ def mesh_study(runner, cfg, out):
                 f"({cache / 1024 if cache is not None else float('nan'):.0f}) | {n} | "
                 f"{other['depth_mean_px']:.4f} | {other.get('triangles', '')} | "
                 f"{other['geometry_bytes'] / 1024:.0f} | {g} | {t} | {n99} | {g99} |"
-                if other else f"| {d['param']} | {d['depth_mean_px']:.4f} | | none ran | | | | | | | |")
+                if other else
+                f"| {d['param']} | {d['depth_mean_px']:.4f} | | none ran | | | | | | | |")
         out.append("")
         pair = info[view].get("pair")
         if pair:
@@ -1005,7 +1010,8 @@ def mesh_study(runner, cfg, out):
                        "larger, so the ratio would be lower)")
             out.insert(summary_at, f"| {view} | {d['depth_mean_px']:.4f} | "
                        f"{o['param'] if matched else '> ' + str(o['param'])} | "
-                       f"{o['depth_mean_px']:.4f} | {d['geometry_bytes']} | {o['geometry_bytes']} | "
+                       f"{o['depth_mean_px']:.4f} | {d['geometry_bytes']} | "
+                       f"{o['geometry_bytes']} | "
                        f"{'<= ' if not matched else ''}{ratio:.3f} | {verdict.split(' (')[0]} | "
                        f"{dt / tt:.2f} |")
             summary_at += 1
