@@ -26,7 +26,41 @@ struct Context {
   double best_t;
   unsigned best_id, best_prim;
   bool hit;
+  /// The best hit's window (CandidateHit): a refined candidate before
+  /// best_limit still wins over an unrefined best. Used only in a scene
+  /// without Embree triangles (which Embree accepts by tfar alone).
+  double best_limit;
+  bool best_refined;
+  bool windows;
 };
+
+/// How far along the ray a candidate may still win: up to the closest hit
+/// so far, or, past an unrefined one, to its window's end.
+double window_end(const Context& ctx) {
+  if (!ctx.hit) return ctx.best_t;
+  return ctx.best_refined || !ctx.windows ? ctx.best_t : ctx.best_limit;
+}
+
+/// Whether candidate h wins over the best so far (the rule of a surface's
+/// own traversal, Intersector::traverse's take_hit): a refined hit wins if
+/// nearer than a refined best or within an unrefined best's window; an
+/// unrefined one if its whole window lies before a refined best, or it is
+/// nearer than an unrefined best.
+bool wins(const Context& ctx, const CandidateHit& h, double limit) {
+  if (!ctx.hit || !ctx.windows) return h.t < limit;
+  if (h.refined) return ctx.best_refined ? h.t < ctx.best_t : h.t <= ctx.best_limit;
+  return ctx.best_refined ? h.limit < ctx.best_t : h.t < ctx.best_t;
+}
+
+void record(Context& ctx, const CandidateHit& h, unsigned id, unsigned prim) {
+  ctx.query->accept();
+  ctx.best_t = h.t;
+  ctx.best_limit = std::max(h.t, h.limit);
+  ctx.best_refined = h.refined;
+  ctx.best_id = id;
+  ctx.best_prim = prim;
+  ctx.hit = true;
+}
 
 struct Geo {
   std::array<double, 6> box;
@@ -60,15 +94,14 @@ void intersect_fn(const RTCIntersectFunctionNArguments* args) {
   RTCRayHit* rh = reinterpret_cast<RTCRayHit*>(args->rayhit);
   // The closest hit so far may be a triangle, which Embree recorded in tfar
   // without touching the context: a user geometry must come closer than both.
-  double limit = std::min(ctx->best_t, static_cast<double>(rh->ray.tfar));
+  double limit =
+      ctx->windows ? window_end(*ctx) : std::min(ctx->best_t, static_cast<double>(rh->ray.tfar));
   const unsigned prim = g->prims ? g->ids[args->primID] : 0;
-  auto t = ctx->query->intersect(g->id, prim, limit);
-  if (t && *t < limit) {
-    ctx->best_t = *t;
-    ctx->best_id = g->id;
-    ctx->best_prim = prim;
-    ctx->hit = true;
-    rh->ray.tfar = fp::to_float_up(*t);  // culls only boxes that start beyond the hit
+  auto h = ctx->query->intersect(g->id, prim, limit);
+  if (h && wins(*ctx, *h, limit)) {
+    record(*ctx, *h, g->id, prim);
+    // Culls only boxes that start beyond what may still win.
+    rh->ray.tfar = fp::to_float_up(window_end(*ctx));
     rh->hit.geomID = g->id;
     rh->hit.primID = args->primID;
   }
@@ -112,6 +145,8 @@ struct EmbreeScene::Impl {
   /// Objects (and primitives) whose box is huge or unbounded: every ray
   /// tests them, outside the BVH, so that none is lost.
   std::vector<std::pair<unsigned, unsigned>> always;
+  /// Whether the scene holds Embree triangles (the tessellation baseline).
+  bool triangles = false;
   std::size_t bytes = 0;
 
   Impl() = default;
@@ -138,6 +173,7 @@ EmbreeScene::EmbreeScene(const std::vector<std::array<double, 6>>& boxes,
     impl_->geos[i].id = i;
     impl_->geos[i].mesh = i < meshes.size() && meshes[i] != nullptr;
     if (impl_->geos[i].mesh) {
+      impl_->triangles = true;
       const Mesh& m = *meshes[i];
       RTCGeometry g = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
       float* v = static_cast<float*>(rtcSetNewGeometryBuffer(
@@ -213,6 +249,9 @@ std::optional<BvhHit> EmbreeScene::intersect(const Vec3<double>& o, const Vec3<d
   ctx.best_id = 0;
   ctx.best_prim = 0;
   ctx.hit = false;
+  ctx.best_limit = tmax;
+  ctx.best_refined = true;
+  ctx.windows = !impl_->triangles;
   RTCRayHit rh;
   setup_ray(rh.ray, o, d, tmin, tmax);
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
@@ -223,13 +262,12 @@ std::optional<BvhHit> EmbreeScene::intersect(const Vec3<double>& o, const Vec3<d
   for (auto [i, prim] : impl_->always) {
     // Up to the closest hit so far: the BVH's (a triangle's float t, widened)
     // or a user geometry's double t.
-    double limit = mesh_hit ? std::min(ctx.best_t, static_cast<double>(rh.ray.tfar)) : ctx.best_t;
-    auto t = q.intersect(i, prim, limit);
-    if (t && *t < limit) {
-      ctx.best_t = *t;
-      ctx.best_id = i;
-      ctx.best_prim = prim;
-      ctx.hit = true;
+    double limit = mesh_hit      ? std::min(ctx.best_t, static_cast<double>(rh.ray.tfar))
+                   : ctx.windows ? window_end(ctx)
+                                 : ctx.best_t;
+    auto h = q.intersect(i, prim, limit);
+    if (h && wins(ctx, *h, limit)) {
+      record(ctx, *h, i, prim);
       mesh_hit = false;
     }
   }
@@ -260,6 +298,9 @@ bool EmbreeScene::occluded(const Vec3<double>& o, const Vec3<double>& d, double 
   ctx.query = &q;
   ctx.best_t = tmax;
   ctx.hit = false;
+  ctx.best_limit = tmax;
+  ctx.best_refined = true;
+  ctx.windows = false;
   RTCRay r;
   setup_ray(r, o, d, tmin, tmax);
   rtcOccluded1(impl_->scene, &ctx.base, &r);

@@ -12,6 +12,17 @@
 
 namespace relief::render {
 
+/// A candidate's hit: t along the ray, and whether it is a point of the
+/// surface (refined) or a box the ray enters, whose surface may first be met
+/// as far as `limit` (the box's exit along the ray). A refined hit of
+/// another candidate before that limit wins over an unrefined one, as within
+/// one surface (docs/render.md, "Traversal").
+struct CandidateHit {
+  double t = 0;
+  double limit = 0;
+  bool refined = true;
+};
+
 /// What the BVH asks for each candidate object; implemented per thread by
 /// the renderer, which knows the current double-precision ray.
 class SceneQuery {
@@ -19,7 +30,9 @@ class SceneQuery {
   virtual ~SceneQuery() = default;
   /// The object's closest hit before tmax, or nullopt; `prim` is the
   /// primitive (a displaced mesh's triangle; 0 for other objects).
-  virtual std::optional<double> intersect(unsigned object, unsigned prim, double tmax) = 0;
+  virtual std::optional<CandidateHit> intersect(unsigned object, unsigned prim, double tmax) = 0;
+  /// The hit the last intersect() call returned is the best so far.
+  virtual void accept() = 0;
   virtual bool occluded(unsigned object, unsigned prim, double tmax) = 0;
 };
 

@@ -572,6 +572,9 @@ bool Intersector::jump_seen(double u0, double u1, double v0, double v1, double b
 }
 
 namespace {
+/// A leaf where Newton fails is split on until its box is this many times
+/// smaller than the tolerance (traverse).
+constexpr double kFinerLeaves = 8.0;
 /// Newton's iterations before a leaf's hit counts as not converged.
 constexpr int kNewtonIterations = 12;
 /// Converged: the residual |F|_1 within kNewtonResidual (1 + |P|_inf), the
@@ -916,46 +919,69 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       h.error = kBoxDiagonalPerSide * size;  // until Newton refines it
       h.first_error = h.error;
       double entry = h.t;
-      if (!h.wall && refine(r, c.u0, c.u1, c.v0, c.v1, h))
-        h.first_error = h.error + std::max(0.0, h.t - entry) * dir_length;
-      // A wall's hit is where the ray crosses the surface in its box (the
-      // box's bound stays its error); a crossing is a point of the surface,
-      // as a refined hit is. A wall box the ray passes through on one side
-      // of the surface all along (sampled at steps within the tolerance)
-      // holds no hit: a grazing ray goes on to the cell where it does cross.
-      if (h.wall) {
-        WallCrossing crossing = wall_crossing(r, h, std::min(c.t1, r.tmax));
-        if (crossing == WallCrossing::kNone) {
-          ++stats.uncrossed_walls;
+      // A leaf's Newton root counts only within the cell's own stretch of
+      // the ray: one further on is another cell's, which the traversal
+      // reaches itself, while this cell, where Newton went elsewhere, may
+      // still hold the surface in front of it (its error bound would have to
+      // span the whole way from the cell's entry).
+      if (!h.wall) {
+        Hit n = h;
+        if (refine(r, c.u0, c.u1, c.v0, c.v1, n) && n.t <= c.t1) {
+          h = n;
+          h.first_error = h.error + std::max(0.0, h.t - entry) * dir_length;
+        }
+      }
+      // A leaf where Newton fails is a box the ray enters, not yet a point
+      // of the surface: a ray that passes a silhouette within the tolerance
+      // enters it too, and meets the surface only further on. Such a leaf is
+      // split on, down to 1/kFinerLeaves of the tolerance: a ray that misses
+      // the surface by more than that finds no box, one that meets it finds
+      // Newton's point in a smaller cell, and what remains is a box that
+      // much smaller (docs/render.md, "Traversal and stopping rules").
+      const bool finer = small && !h.wall && !h.refined && !spurious && !wall &&
+                         !c.box.discontinuous && c.depth < s_.max_depth &&
+                         size > s_.tolerance_px * footprint / kFinerLeaves;
+      if (!finer) {
+        // A wall's hit is where the ray crosses the surface in its box (the
+        // box's bound stays its error); a crossing is a point of the surface,
+        // as a refined hit is. A wall box the ray passes through on one side
+        // of the surface all along (sampled at steps within the tolerance)
+        // holds no hit: a grazing ray goes on to the cell where it does cross.
+        if (h.wall) {
+          WallCrossing crossing = wall_crossing(r, h, std::min(c.t1, r.tmax));
+          if (crossing == WallCrossing::kNone) {
+            ++stats.uncrossed_walls;
+            continue;
+          }
+          if (crossing == WallCrossing::kCrossed) h.refined = true;
+        }
+        // A spurious wall's cell where Newton failed may still hold the
+        // surface (a steep one, as at the foot of ufo's dome, where sqrt's
+        // slope is unbounded): the ray's crossing of it, when sampling finds
+        // one, is the hit; otherwise the cell is dropped.
+        if (spurious && !h.refined) {
+          h.cell = {c.u0, c.u1, c.v0, c.v1};
+          if (wall_crossing(r, h, std::min(c.t1, r.tmax)) != WallCrossing::kCrossed) {
+            ++stats.spurious_walls;
+            continue;
+          }
+          h.refined = true;
+        }
+        // Where the shader is NaN there is no surface: a leaf that may be NaN,
+        // where Newton failed and the surface at its centre is NaN, is a hole,
+        // as the tessellation's dropped triangles are (the bound of sqrt of a
+        // negative range holds only its defined part, and the box's entry
+        // would show that part as a flat, undisplaced surface).
+        if (!h.refined && c.box.maybe_nan && !h.wall && nan_at(c.u0, c.u1, c.v0, c.v1)) {
+          ++stats.nan_cells;
           continue;
         }
-        if (crossing == WallCrossing::kCrossed) h.refined = true;
-      }
-      // A spurious wall's cell where Newton failed may still hold the
-      // surface (a steep one, as at the foot of ufo's dome, where sqrt's
-      // slope is unbounded): the ray's crossing of it, when sampling finds
-      // one, is the hit; otherwise the cell is dropped.
-      if (spurious && !h.refined) {
-        h.cell = {c.u0, c.u1, c.v0, c.v1};
-        if (wall_crossing(r, h, std::min(c.t1, r.tmax)) != WallCrossing::kCrossed) {
-          ++stats.spurious_walls;
-          continue;
-        }
-        h.refined = true;
-      }
-      // Where the shader is NaN there is no surface: a leaf that may be NaN,
-      // where Newton failed and the surface at its centre is NaN, is a hole,
-      // as the tessellation's dropped triangles are (the bound of sqrt of a
-      // negative range holds only its defined part, and the box's entry
-      // would show that part as a flat, undisplaced surface).
-      if (!h.refined && c.box.maybe_nan && !h.wall && nan_at(c.u0, c.u1, c.v0, c.v1)) {
-        ++stats.nan_cells;
+        double limit = h.refined ? h.t : std::min(c.t1, r.tmax);
+        take_hit(h, limit);
+        if (any && best) return best;
         continue;
       }
-      double limit = h.refined ? h.t : std::min(c.t1, r.tmax);
-      take_hit(h, limit);
-      if (any && best) return best;
-      continue;
+      ++stats.finer_leaves;
     }
     // Split along the parameter whose coefficients widen the box most.
     bool split_u = c.split_u;
@@ -1032,6 +1058,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       if (std::isfinite(t) && t >= best->t && t <= best_limit) best->t = t;
     }
   }
+  if (best) best->limit = best->refined ? best->t : std::max(best->t, best_limit);
   return best;
 }
 

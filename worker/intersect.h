@@ -56,6 +56,10 @@ struct Hit {
   /// the front between the box's entry and the root; the flat-cell rule's
   /// roots all lie within its window along the ray.
   double first_error = 0.0;
+  /// Where the hit's window ends along the ray: t for a refined hit; for an
+  /// unrefined one, the exit of its box, before which a refined hit of
+  /// another primitive or object wins over it (the scene BVH's rule too).
+  double limit = 0.0;
   unsigned prim = 0;     ///< tessellated meshes: the triangle
   float b1 = 0, b2 = 0;  ///< and its barycentric coordinates
 };
@@ -69,6 +73,8 @@ struct IntersectStats {
   std::uint64_t spurious_walls = 0;
   /// Wall leaves the ray passes on one side of the surface: dropped.
   std::uint64_t uncrossed_walls = 0;
+  /// Leaves where Newton failed, split on below the tolerance.
+  std::uint64_t finer_leaves = 0;
   /// Leaves dropped because the shader is NaN there (holes, see traverse).
   std::uint64_t nan_cells = 0;
   std::uint64_t cache_hits = 0;    ///< cell boxes read from the box cache

@@ -164,11 +164,14 @@ struct ThreadState final : SceneQuery {
   const std::vector<ObjectData>* objs = nullptr;
   WorldRay ray;
   double tmin = kRayTmin;
-  std::vector<Hit> last;                   ///< per object: its last hit
+  std::vector<Hit> last;                   ///< per object: its last accepted hit
+  Hit pending;                             ///< the last intersect()'s hit...
+  unsigned pending_object = 0;             ///< ...and its object
   std::vector<std::pair<int, int>> order;  ///< scratch: a tile's pixels in ray order
 
   Ray object_ray(unsigned i, double tmax) const;
-  std::optional<double> intersect(unsigned object, unsigned prim, double tmax) override;
+  std::optional<CandidateHit> intersect(unsigned object, unsigned prim, double tmax) override;
+  void accept() override { last[pending_object] = pending; }
   bool occluded(unsigned object, unsigned prim, double tmax) override;
   /// The object's intersector, on the primitive's triangle for a mesh.
   Intersector& intersector(unsigned object, unsigned prim);
@@ -206,7 +209,7 @@ Intersector& ThreadState::intersector(unsigned i, unsigned prim) {
   return is;
 }
 
-std::optional<double> ThreadState::intersect(unsigned i, unsigned prim, double tmax) {
+std::optional<CandidateHit> ThreadState::intersect(unsigned i, unsigned prim, double tmax) {
   const ObjectData& od = (*objs)[i];
   Ray r = object_ray(i, tmax);
   std::optional<Hit> h =
@@ -215,8 +218,13 @@ std::optional<double> ThreadState::intersect(unsigned i, unsigned prim, double t
           : intersector(i, prim).closest(r, intersect_stats);
   if (!h) return std::nullopt;
   h->prim = prim;
-  last[i] = *h;
-  return h->t;
+  // A candidate that does not win leaves the object's last hit as it was:
+  // the last one kept is the BVH's answer's (EmbreeScene records which).
+  CandidateHit c{h->t, h->refined ? h->t : std::max(h->t, h->limit), h->refined};
+  if (od.undisplaced) c = CandidateHit{h->t, h->t, true};
+  pending = *h;
+  pending_object = i;
+  return c;
 }
 
 bool ThreadState::occluded(unsigned i, unsigned prim, double tmax) {
