@@ -140,6 +140,16 @@ class Cluster:
         self.workers.append(p)
         return p
 
+    def start_workers_with_tmp(self, n):
+        """n workers, each with a TMPDIR of its own (its blob cache lives
+        there); waits for them and returns the folders."""
+        tmps = [os.path.join(self.dir, "tmp%d" % i) for i in range(n)]
+        for t in tmps:
+            os.makedirs(t)
+            self.start_worker(env={"TMPDIR": t})
+        self.wait_workers(n)
+        return tmps
+
     def metric(self, name):
         st, _, body = http("GET", self.url + "/metrics")
         if st != 200:

@@ -61,11 +61,7 @@ def mesh_scene(d, model, size=64, name="mesh.json"):
 def case_wuson():
     with Cluster("wuson") as c:
         c.start_coordinator()
-        tmps = [os.path.join(c.dir, "tmp%d" % i) for i in range(2)]
-        for t in tmps:
-            os.makedirs(t)
-            c.start_worker(env={"TMPDIR": t})
-        c.wait_workers(2)
+        tmps = c.start_workers_with_tmp(2)
         scene = mesh_scene(os.path.join(c.dir, "scene"), os.path.join(MODELS, "PLY", "Wuson.ply"))
         ref = fe.reference(scene, os.path.join(c.dir, "ref.exr"))
         out = os.path.join(c.dir, "farm.exr")
@@ -134,11 +130,7 @@ def case_bad_models():
         c.start_coordinator()
         # Two workers: the same fault on both is the job's (the coordinator's
         # poison rule fails it), not a worker's.
-        for i in range(2):
-            wtmp = os.path.join(c.dir, "wtmp%d" % i)
-            os.makedirs(wtmp)
-            c.start_worker(env={"TMPDIR": wtmp})
-        c.wait_workers(2)
+        c.start_workers_with_tmp(2)
         models = bad_models(os.path.join(c.dir, "bad"))
         refused = accepted = 0
         for i, (model, what) in enumerate(models):

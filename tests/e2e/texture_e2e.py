@@ -67,11 +67,7 @@ def error_code(body):
 def case_terrain():
     with Cluster("terrain") as c:
         c.start_coordinator()
-        blobs = [os.path.join(c.dir, "tmp%d" % i) for i in range(2)]
-        for b in blobs:
-            os.makedirs(b)
-            c.start_worker(env={"TMPDIR": b})
-        c.wait_workers(2)
+        blobs = c.start_workers_with_tmp(2)
         scene = terrain_scene(os.path.join(c.dir, "scene"))
         ref = fe.reference(scene, os.path.join(c.dir, "ref.exr"))
         out = os.path.join(c.dir, "farm.exr")
