@@ -4,7 +4,9 @@
 // compile error when constant, a stop of the point evaluation otherwise),
 // Dual derivatives through a selected element, and soundness of varying
 // indices in every range domain against dense sampling (RELIEF_LONG_TESTS=1
-// runs 100x more cells), with bounds that are the hull of the candidates.
+// runs 100x more cells), with bounds that are the hull of the candidates;
+// and the same sampling for the newer built-ins (rotate, random() and the
+// spline bases), with rotate's values.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -302,13 +304,42 @@ const char* kArrayShaders[] = {
        })",
 };
 
+/// The built-ins added with the corpus work, each in a displacement whose
+/// bound the soundness test below samples: rotate, random() and the spline
+/// bases with float and point knots.
+const char* const kNewBuiltinShaders[] = {
+    R"(displacement rot(float a = 2.5) {
+         P = rotate(P, a * u - 1, point(0.2, -0.1, 0), point(0.3, 0.7, 1)) + 0.1 * N * v;
+       })",
+    R"(displacement rnd() { P += 0.05 * random() * N + 0.02 * point(random()); })",
+    R"(displacement bases() {
+         float x = u * 0.98 + 0.01;
+         P += N * (spline("bspline", x, 0, 1, -1, 0.5, 0.2, 0) +
+                   spline("bezier", v, 0, 0.4, -0.3, 1) +
+                   spline("hermite", x, 0, 1, 0.5, -2) + spline("catmull-rom", v, 1, 0, 2, -1, 0));
+         P += spline("bspline", x, point(0), point(1, 0, 0), point(0, 1, 0), point(1), point(0));
+       })",
+};
+
 template <class T>
 class ArraySoundness : public ::testing::Test {};
 using RangeDomains = ::testing::Types<Interval, ReducedAffine, Affine>;
 TYPED_TEST_SUITE(ArraySoundness, RangeDomains);
 
+template <class T>
+void expect_sound(const char* src);
+
 TYPED_TEST(ArraySoundness, DenseSamplingLiesInsideTheBox) {
-  for (const char* src : kArrayShaders) {
+  for (const char* src : kArrayShaders) expect_sound<TypeParam>(src);
+}
+
+TYPED_TEST(ArraySoundness, NewBuiltinsDenseSamplingLiesInsideTheBox) {
+  for (const char* src : kNewBuiltinShaders) expect_sound<TypeParam>(src);
+}
+
+template <class TypeParam>
+void expect_sound(const char* src) {
+  {
     CompiledShader sh = compile_or_die(src);
     tape::Evaluator<TypeParam> ev(sh.bound);
     tape::Evaluator<double> pt(sh.bound);
@@ -342,6 +373,32 @@ TYPED_TEST(ArraySoundness, DenseSamplingLiesInsideTheBox) {
     EXPECT_EQ(bad, 0) << first;
     EXPECT_EQ(samples, long(cells) * 24 * 24 * 3);
   }
+}
+
+TEST(Builtins, RotateTurnsAPointAboutAnAxis) {
+  // A quarter turn about z through (1, 0, 0) takes (2, 0, 5) to (1, 1, 5);
+  // a half turn about the axis (0,0,0)-(1,1,0) takes (1, 0, 0) to (0, 1, 0).
+  CompiledShader a = compile_or_die(
+      "displacement d() { P = rotate(point(2, 0, 5), PI / 2, point(1, 0, 0), point(1, 0, 1)); }");
+  auto p = at(a, 0.3, 0.6);
+  EXPECT_NEAR(p[0], 1, 1e-12);
+  EXPECT_NEAR(p[1], 1, 1e-12);
+  EXPECT_NEAR(p[2], 5, 1e-12);
+  CompiledShader b = compile_or_die(
+      "displacement d() { P = rotate(point(1, 0, 0), PI, point(0, 0, 0), point(1, 1, 0)); }");
+  auto q = at(b, 0.5, 0.5);
+  EXPECT_NEAR(q[0], 0, 1e-12);
+  EXPECT_NEAR(q[1], 1, 1e-12);
+  EXPECT_NEAR(q[2], 0, 1e-12);
+  // Distances to the axis are kept whatever the angle.
+  CompiledShader c = compile_or_die(
+      "displacement d() { P = rotate(P, 7 * u, point(0.5, 0, 0), point(0.5, 0, 1)); }");
+  for (double u : {0.0, 0.2, 0.7})
+    for (double v : {0.1, 0.9}) {
+      auto r = at(c, u, v);
+      EXPECT_NEAR(std::hypot(r[0] - 0.5, r[1]), std::hypot(u - 0.5, v), 1e-12) << u << " " << v;
+      EXPECT_NEAR(r[2], 0, 1e-12);
+    }
 }
 
 }  // namespace

@@ -94,6 +94,7 @@ Lowerer::BuiltinLowering Lowerer::special_lowering(BuiltinId id) {
       Special{BuiltinId::kReflect, &Lowerer::reflect},
       Special{BuiltinId::kRefract, &Lowerer::refract},
       Special{BuiltinId::kPtlined, &Lowerer::ptlined},
+      Special{BuiltinId::kRotate, &Lowerer::rotate},
       Special{BuiltinId::kTransform, &Lowerer::transform_call},
       Special{BuiltinId::kVtransform, &Lowerer::transform_call},
       Special{BuiltinId::kNtransform, &Lowerer::transform_call},
@@ -375,6 +376,27 @@ Value Lowerer::ptlined(const Expr&, const std::vector<Value>& a) {
   Reg t = op(Op::kClamp, op(Op::kDiv, dot(w, d), length_sq(d)), k(0.0), k(1.0));
   Value q = map2(Op::kSub, w, scale(d, t));
   return scalar(op(Op::kSqrt, length_sq(q)));
+}
+
+/// rotate(Q, angle, P0, P1): Q turned by `angle` radians about the axis
+/// through P0 and P1 (right-handed about P1 - P0), by Rodrigues' formula:
+/// with k the unit axis and w = Q - P0, P0 + w cos a + (k x w) sin a +
+/// k (k . w)(1 - cos a). Composed of the tape's operations, so its range
+/// bounds are theirs: sound in every domain. P0 = P1 has no axis: NaN.
+Value Lowerer::rotate(const Expr&, const std::vector<Value>& a) {
+  const Value& q = a[0];
+  Reg angle = a[1][0];
+  Value axis = normalize(map2(Op::kSub, a[3], a[2]));
+  Value w = map2(Op::kSub, q, a[2]);
+  Reg c = op(Op::kCos, angle), sn = op(Op::kSin, angle);
+  Reg along = op(Op::kMul, dot(axis, w), op(Op::kSub, k(1.0), c));
+  Value kw = cross(axis, w);
+  Value r;
+  for (int i = 0; i < 3; ++i) {
+    Reg t = op(Op::kAdd, op(Op::kMul, w[i], c), op(Op::kMul, kw[i], sn));
+    r.r.push_back(op(Op::kAdd, a[2][i], op(Op::kAdd, t, op(Op::kMul, axis[i], along))));
+  }
+  return r;
 }
 
 /// transform, vtransform, ntransform: ([from,] to, value).

@@ -345,6 +345,7 @@ class Lowerer {
   Value reflect(const Expr& e, const std::vector<Value>& a);
   Value refract(const Expr& e, const std::vector<Value>& a);
   Value ptlined(const Expr& e, const std::vector<Value>& a);
+  Value rotate(const Expr& e, const std::vector<Value>& a);
   Value transform_call(const Expr& e, const std::vector<Value>& a);
   Value deriv(const Expr& e, const std::vector<Value>& a);
   Value calculatenormal(const Expr& e, const std::vector<Value>& a);

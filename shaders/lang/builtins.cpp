@@ -131,6 +131,7 @@ const Entry kEntries[] = {
     // Not pure: two calls give different values (at the same point, too).
     {BuiltinId::kRandom, "random", kDiscontinuous | kNoise, {"float()", "%()"}},
     {BuiltinId::kArraylength, "arraylength", P, {"float(@[])", "float(string[])"}},
+    {BuiltinId::kRotate, "rotate", P, {"point(point,float,point,point)"}},
 };
 
 [[noreturn]] void bad(std::string_view sig) {

@@ -88,6 +88,7 @@ enum class BuiltinId : std::uint16_t {
   kCtransform,
   kRandom,
   kArraylength,
+  kRotate,
   kCount,
 };
 
