@@ -312,6 +312,12 @@ const char* const kNewBuiltinShaders[] = {
          P = rotate(P, a * u - 1, point(0.2, -0.1, 0), point(0.3, 0.7, 1)) + 0.1 * N * v;
        })",
     R"(displacement rnd() { P += 0.05 * random() * N + 0.02 * point(random()); })",
+    R"(displacement hues() {
+         color c = ctransform("hsv", "rgb", color(u * 1.7, v, 0.8));
+         color d = ctransform("hsl", color(v, u, 0.4)) + color "hsl" (u, 1, v);
+         color e = ctransform("rgb", "hsv", color(u, v, 0.3));
+         P += 0.1 * N * (comp(c, 0) - comp(c, 1) + comp(c, 2) + comp(d, 1) + comp(e, 0));
+       })",
     R"(displacement bases() {
          float x = u * 0.98 + 0.01;
          P += N * (spline("bspline", x, 0, 1, -1, 0.5, 0.2, 0) +
@@ -373,6 +379,35 @@ void expect_sound(const char* src) {
     EXPECT_EQ(bad, 0) << first;
     EXPECT_EQ(samples, long(cells) * 24 * 24 * 3);
   }
+}
+
+TEST(Builtins, ColourSpacesHsvAndHsl) {
+  auto rgb_of = [](const std::string& expr) {
+    CompiledShader sh = compile_or_die("displacement d() { color c = " + expr +
+                                       "; P = point(comp(c, 0), comp(c, 1), comp(c, 2)); }");
+    return at(sh, 0.5, 0.5);
+  };
+  auto near = [](std::array<double, 3> a, std::array<double, 3> b) {
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(a[k], b[k], 1e-12) << k;
+  };
+  near(rgb_of("color \"hsv\" (0, 1, 1)"), {1, 0, 0});
+  near(rgb_of("color \"hsv\" (1.0 / 3, 1, 1)"), {0, 1, 0});
+  near(rgb_of("color \"hsv\" (2.0 / 3, 1, 1)"), {0, 0, 1});
+  near(rgb_of("color \"hsv\" (0.5, 0.5, 1)"), {0.5, 1, 1});
+  near(rgb_of("ctransform(\"hsv\", \"rgb\", color(5.0 / 6, 1, 0.5))"), {0.5, 0, 0.5});
+  near(rgb_of("color \"hsl\" (0, 1, 0.5)"), {1, 0, 0});
+  near(rgb_of("color \"hsl\" (1.0 / 3, 1, 0.25)"), {0, 0.5, 0});
+  near(rgb_of("ctransform(\"hsv\", color(1, 0.5, 0))"), {1.0 / 12, 1, 1});
+  near(rgb_of("ctransform(\"hsl\", color(0.25, 0.25, 0.25))"), {0, 0, 0.25});
+  // Round trips through each space.
+  CompiledShader trip = compile_or_die(R"(displacement d() {
+    color c = color(u, v, 0.3);
+    color a = ctransform("hsv", "rgb", ctransform("hsv", c));
+    color b = ctransform("hsl", "rgb", ctransform("rgb", "hsl", c));
+    P = point(comp(a, 0) - u, comp(a, 1) - v, comp(b, 0) - u + comp(b, 1) - v + comp(b, 2) - 0.3);
+  })");
+  for (double u : {0.0, 0.1, 0.45, 0.8, 1.0})
+    for (double v : {0.05, 0.3, 0.6, 0.95}) near(at(trip, u, v), {0, 0, 0});
 }
 
 TEST(Builtins, RotateTurnsAPointAboutAnAxis) {

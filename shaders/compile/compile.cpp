@@ -601,8 +601,12 @@ Value Lowerer::construct(const Expr& e) {
     for (const auto& o : e.operands) v.r.push_back(expr(*o)[0]);
   }
   if (!e.space.empty() && e.target != Type::kColor) v = transform(e.space, "current", v, e.target);
+  // color "hsv" (h, s, v) and color "hsl" (h, s, l): converted to rgb.
+  if (e.target == Type::kColor && e.space == "hsv") return hsv_to_rgb(v);
+  if (e.target == Type::kColor && e.space == "hsl") return hsl_to_rgb(v);
   if (e.target == Type::kColor && !e.space.empty() && e.space != "rgb") {
-    throw LowerError{e.loc, "colour space '" + e.space + "' is not supported yet (only rgb)"};
+    throw LowerError{e.loc,
+                     "colour space '" + e.space + "' is not supported yet (only rgb, hsv and hsl)"};
   }
   return v;
 }

@@ -410,16 +410,100 @@ Value Lowerer::transform_call(const Expr& e, const std::vector<Value>& a) {
 
 /// ctransform([from,] to, color): only between "rgb" and itself so far; the
 /// hsv and hsl conversions have no range bounds yet, and say so.
+/// ctransform([from,] to, c): through rgb, between "rgb", "hsv" and "hsl"
+/// (hue, saturation and value or lightness, each in [0, 1], the hue a fraction
+/// of a turn), as RenderMan defines them. Composed of the tape's operations
+/// (floor, min, max, select), so the bounds are theirs: where a range
+/// straddles a branch (a hue sector, a grey colour) the select takes the hull
+/// of both sides.
 Value Lowerer::ctransform(const Expr& e, const std::vector<Value>& a) {
   const std::string from = a.size() == 3 ? a[0].text : "rgb";
   const std::string to = a.size() == 3 ? a[1].text : a[0].text;
   for (const std::string& space : {from, to}) {
-    if (space != "rgb") {
+    if (space != "rgb" && space != "hsv" && space != "hsl") {
       throw LowerError{e.loc, "ctransform() to or from colour space '" + space +
-                                  "' is not supported (only \"rgb\")"};
+                                  "' is not supported (only \"rgb\", \"hsv\" and \"hsl\")"};
     }
   }
-  return a.back();
+  Value c = a.back();
+  if (from == to) return c;
+  if (from == "hsv") c = hsv_to_rgb(c);
+  if (from == "hsl") c = hsl_to_rgb(c);
+  if (to == "hsv") c = rgb_to_hsv(c, false);
+  if (to == "hsl") c = rgb_to_hsv(c, true);
+  return c;
+}
+
+/// The rgb of hue sector i (0 to 5, from floor(6 h)) with the three levels
+/// hi >= mid values: the usual table, as a chain of selects on i.
+Value Lowerer::hue_sectors(Reg i, Reg hi, Reg lo, Reg rising, Reg falling) {
+  // Sector:   0        1        2        3        4        5
+  // rgb:  hi,ri,lo fa,hi,lo lo,hi,ri lo,fa,hi ri,lo,hi hi,lo,fa
+  const Reg table[6][3] = {{hi, rising, lo},  {falling, hi, lo}, {lo, hi, rising},
+                           {lo, falling, hi}, {rising, lo, hi},  {hi, lo, falling}};
+  Value r;
+  for (int ch = 0; ch < 3; ++ch) {
+    Reg v = table[5][ch];
+    for (int s = 4; s >= 0; --s) v = op(Op::kSelect, op(Op::kLt, i, k(s + 1.0)), table[s][ch], v);
+    r.r.push_back(v);
+  }
+  return r;
+}
+
+Value Lowerer::hsv_to_rgb(const Value& c) {
+  Reg h6 = op(Op::kMul, op(Op::kMod, c[0], k(1.0)), k(6.0));
+  Reg i = op(Op::kFloor, h6), f = op(Op::kSub, h6, i);
+  Reg sat = c[1], val = c[2];
+  Reg lo = op(Op::kMul, val, op(Op::kSub, k(1.0), sat));
+  Reg falling = op(Op::kMul, val, op(Op::kSub, k(1.0), op(Op::kMul, sat, f)));
+  Reg rising = op(Op::kMul, val, op(Op::kSub, k(1.0), op(Op::kMul, sat, op(Op::kSub, k(1.0), f))));
+  return hue_sectors(i, val, lo, rising, falling);
+}
+
+Value Lowerer::hsl_to_rgb(const Value& c) {
+  // Chroma (1 - |2 l - 1|) s; the levels l + chroma / 2 and l - chroma / 2.
+  Reg h6 = op(Op::kMul, op(Op::kMod, c[0], k(1.0)), k(6.0));
+  Reg i = op(Op::kFloor, h6), f = op(Op::kSub, h6, i);
+  Reg light = c[2];
+  Reg chroma = op(
+      Op::kMul,
+      op(Op::kSub, k(1.0), op(Op::kAbs, op(Op::kSub, op(Op::kMul, light, k(2.0)), k(1.0)))), c[1]);
+  Reg lo = op(Op::kSub, light, op(Op::kMul, chroma, k(0.5)));
+  Reg hi = op(Op::kAdd, lo, chroma);
+  Reg rising = op(Op::kAdd, lo, op(Op::kMul, chroma, f));
+  Reg falling = op(Op::kSub, hi, op(Op::kMul, chroma, f));
+  return hue_sectors(i, hi, lo, rising, falling);
+}
+
+/// rgb to hsv (or, lightness, to hsl): hue from the largest channel (0 for
+/// a grey), saturation 0 where there is no chroma.
+Value Lowerer::rgb_to_hsv(const Value& c, bool hsl) {
+  Reg r = c[0], g = c[1], b = c[2];
+  Reg mx = op(Op::kMax, r, op(Op::kMax, g, b)), mn = op(Op::kMin, r, op(Op::kMin, g, b));
+  Reg d = op(Op::kSub, mx, mn);
+  Reg grey = op(Op::kLe, d, k(0.0));
+  Reg safe = op(Op::kSelect, grey, k(1.0), d);  // no division by a zero chroma
+  Reg hr = op(Op::kMod, op(Op::kDiv, op(Op::kSub, g, b), safe), k(6.0));
+  Reg hg = op(Op::kAdd, op(Op::kDiv, op(Op::kSub, b, r), safe), k(2.0));
+  Reg hb = op(Op::kAdd, op(Op::kDiv, op(Op::kSub, r, g), safe), k(4.0));
+  Reg h6 = op(Op::kSelect, op(Op::kEq, mx, r), hr, op(Op::kSelect, op(Op::kEq, mx, g), hg, hb));
+  Reg hue = op(Op::kSelect, grey, k(0.0), op(Op::kDiv, h6, k(6.0)));
+  Value out;
+  out.r.push_back(hue);
+  if (!hsl) {
+    Reg s = op(Op::kSelect, op(Op::kLe, mx, k(0.0)), k(0.0),
+               op(Op::kDiv, d, op(Op::kSelect, op(Op::kLe, mx, k(0.0)), k(1.0), mx)));
+    out.r.push_back(s);
+    out.r.push_back(mx);
+    return out;
+  }
+  Reg light = op(Op::kMul, op(Op::kAdd, mx, mn), k(0.5));
+  Reg denom = op(Op::kSub, k(1.0), op(Op::kAbs, op(Op::kSub, op(Op::kMul, light, k(2.0)), k(1.0))));
+  Reg flat = op(Op::kOr, grey, op(Op::kLe, denom, k(0.0)));
+  Reg s = op(Op::kSelect, flat, k(0.0), op(Op::kDiv, d, op(Op::kSelect, flat, k(1.0), denom)));
+  out.r.push_back(s);
+  out.r.push_back(light);
+  return out;
 }
 
 // ---- derivatives ----

@@ -346,6 +346,10 @@ class Lowerer {
   Value refract(const Expr& e, const std::vector<Value>& a);
   Value ptlined(const Expr& e, const std::vector<Value>& a);
   Value rotate(const Expr& e, const std::vector<Value>& a);
+  Value hue_sectors(Reg i, Reg hi, Reg lo, Reg rising, Reg falling);
+  Value hsv_to_rgb(const Value& c);
+  Value hsl_to_rgb(const Value& c);
+  Value rgb_to_hsv(const Value& c, bool hsl);
   Value transform_call(const Expr& e, const std::vector<Value>& a);
   Value deriv(const Expr& e, const std::vector<Value>& a);
   Value calculatenormal(const Expr& e, const std::vector<Value>& a);
