@@ -413,18 +413,13 @@ TEST(Builtins, ColourSpacesHsvAndHsl) {
 TEST(Builtins, RotateTurnsAPointAboutAnAxis) {
   // A quarter turn about z through (1, 0, 0) takes (2, 0, 5) to (1, 1, 5);
   // a half turn about the axis (0,0,0)-(1,1,0) takes (1, 0, 0) to (0, 1, 0).
-  CompiledShader a = compile_or_die(
-      "displacement d() { P = rotate(point(2, 0, 5), PI / 2, point(1, 0, 0), point(1, 0, 1)); }");
-  auto p = at(a, 0.3, 0.6);
-  EXPECT_NEAR(p[0], 1, 1e-12);
-  EXPECT_NEAR(p[1], 1, 1e-12);
-  EXPECT_NEAR(p[2], 5, 1e-12);
-  CompiledShader b = compile_or_die(
-      "displacement d() { P = rotate(point(1, 0, 0), PI, point(0, 0, 0), point(1, 1, 0)); }");
-  auto q = at(b, 0.5, 0.5);
-  EXPECT_NEAR(q[0], 0, 1e-12);
-  EXPECT_NEAR(q[1], 1, 1e-12);
-  EXPECT_NEAR(q[2], 0, 1e-12);
+  auto expect_p = [](const char* call, std::array<double, 3> want) {
+    CompiledShader sh = compile_or_die(std::string("displacement d() { P = ") + call + "; }");
+    auto p = at(sh, 0.3, 0.6);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(p[k], want[k], 1e-12) << call << " " << k;
+  };
+  expect_p("rotate(point(2, 0, 5), PI / 2, point(1, 0, 0), point(1, 0, 1))", {1, 1, 5});
+  expect_p("rotate(point(1, 0, 0), PI, point(0, 0, 0), point(1, 1, 0))", {0, 1, 0});
   // Distances to the axis are kept whatever the angle.
   CompiledShader c = compile_or_die(
       "displacement d() { P = rotate(P, 7 * u, point(0.5, 0, 0), point(0.5, 0, 1)); }");
