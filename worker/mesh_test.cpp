@@ -315,6 +315,20 @@ TEST(Mesh, AMeshSceneRendersBitIdenticalForAnyThreadCount) {
   EXPECT_GT(covered, 200);
   ASSERT_EQ(a.pixels.size(), b.pixels.size());
   EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)), 0);
+  // A farm job (no folder) never reads a path on the worker, absolute or not.
+  {
+    scene::Scene farm = *s;
+    farm.base_dir.clear();
+    farm.objects[0].shape.file = (dir / "models" / "ico.obj").string();
+    try {
+      Renderer r(farm, one);
+      ADD_FAILURE() << "a farm job read a model from a path";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("a farm job names each model by its blob"),
+                std::string::npos)
+          << e.what();
+    }
+  }
   // A farm job's scene names the model by a blob it cannot have here.
   s->objects[0].shape.blob = std::string(64, 'a');
   s->objects[0].shape.bytes = 1;

@@ -587,7 +587,9 @@ void Renderer::Impl::load_object_mesh(std::size_t i, ObjectData& d) {
     if (!sh.blob.empty()) {
       if (!s.blob_path) throw std::runtime_error(sh.file + ": the model's blob cannot be had here");
       path = s.blob_path(sh.blob);
-    } else if (s.base_dir.empty() && !std::filesystem::path(sh.file).is_absolute()) {
+    } else if (s.base_dir.empty()) {
+      // A farm job (no folder): its models come as blobs, never from a path
+      // on the worker, absolute or not.
       throw std::runtime_error(sh.file + ": a farm job names each model by its blob");
     } else {
       path = (std::filesystem::path(s.base_dir) / sh.file).string();
