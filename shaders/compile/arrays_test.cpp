@@ -410,6 +410,29 @@ TEST(Builtins, ColourSpacesHsvAndHsl) {
     for (double v : {0.05, 0.3, 0.6, 0.95}) near(at(trip, u, v), {0, 0, 0});
 }
 
+TEST(Strings, AStringSetUnderAConditionDecidedAtRunTimeIsAnError) {
+  // The tape has no string registers: such a value cannot be kept, and once
+  // it was silently dropped (name read "a" at u = 0.7).
+  for (const char* src :
+       {"displacement d() { string name = \"a\"; if (u > 0.5) name = \"b\";\n"
+        "  P += name == \"b\" ? N : 0; }",
+        "displacement d() { string name = \"a\"; float i;\n"
+        "  for (i = 0; i < u * 4; i += 1) name = \"b\"; P += name == \"b\" ? N : 0; }"}) {
+    std::string errors;
+    EXPECT_FALSE(try_compile(src, {}, errors)) << src;
+    EXPECT_NE(errors.find("the string 'name' is given a value under a condition"),
+              std::string::npos)
+        << errors;
+  }
+  // Set alike on both sides, or under a constant condition: kept.
+  CompiledShader sh = compile_or_die(
+      "displacement d() { string name = \"a\"; if (u > 0.5) name = \"b\"; else name = \"b\";\n"
+      "  if (1 > 0) name = name == \"b\" ? \"c\" : \"d\"; P += name == \"c\" ? point(1, 0, 0) : 0; "
+      "}");
+  EXPECT_EQ(at(sh, 0.7, 0.5)[0], 1.7);
+  EXPECT_EQ(at(sh, 0.2, 0.5)[0], 1.2);
+}
+
 TEST(Builtins, RotateTurnsAPointAboutAnAxis) {
   // A quarter turn about z through (1, 0, 0) takes (2, 0, 5) to (1, 1, 5);
   // a half turn about the axis (0,0,0)-(1,1,0) takes (1, 0, 0) to (0, 1, 0).

@@ -218,6 +218,9 @@ class Lowerer {
     for (const auto& [s, v0] : before) {
       const Value& vt = env_t.at(s);
       const Value& ve = env_e.at(s);
+      // Strings are known at compile time only: the tape has no registers
+      // for them, so one cannot take a value decided at run time.
+      if (vt.text != ve.text || vt.texts != ve.texts) throw varying_string(s);
       for (std::size_t i = 0; i < v0.r.size(); ++i) {
         pairs.emplace_back(vt[i], ve[i]);
         where.emplace_back(s, i);
@@ -227,6 +230,18 @@ class Lowerer {
     env_ = before;
     for (std::size_t i = 0; i < merged.size(); ++i)
       env_[where[i].first].r[where[i].second] = merged[i];
+    // A string both sides set alike keeps its new value.
+    for (auto& [s, v] : env_) {
+      v.text = env_t.at(s).text;
+      v.texts = env_t.at(s).texts;
+    }
+  }
+  /// The error for a string variable given a value under a condition, or in
+  /// a loop, decided at run time.
+  LowerError varying_string(const Symbol* s) const {
+    return LowerError{loc_, "the string '" + s->name +
+                                "' is given a value under a condition (or in a loop) decided at "
+                                "run time: strings are known at compile time only"};
   }
   /// `stop` holds flags that end the loop when set: its break flag, and the
   /// return flags of the enclosing function or shader.
@@ -248,6 +263,8 @@ class Lowerer {
     b_.loop_condition(c);
     Env at_top = env_;
     body_fn();
+    for (const auto& [s, v] : at_top)
+      if (env_.at(s).text != v.text || env_.at(s).texts != v.texts) throw varying_string(s);
     std::vector<Reg> next;
     for (const auto& [s, i] : where) next.push_back(env_.at(s).r[i]);
     b_.end_loop(next);
