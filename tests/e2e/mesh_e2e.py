@@ -14,7 +14,6 @@ error while the workers live on and a good job still finishes.
 Cases: wuson, bad_models. Standard library only; no timing thresholds."""
 
 import glob
-import hashlib
 import json
 import os
 import shutil
@@ -23,19 +22,9 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import farm_e2e as fe  # noqa: E402
 from farm_e2e import Cluster, check  # noqa: E402
+from texture_e2e import error_code, sha  # noqa: E402
 
 MODELS = "/usr/share/assimp/models"
-
-
-def sha(b):
-    return hashlib.sha256(b).hexdigest()
-
-
-def error_code(body):
-    try:
-        return json.loads(body)["error"]["code"]
-    except (ValueError, KeyError, TypeError):
-        return None
 
 
 def mesh_scene(d, model, size=64, name="mesh.json"):
