@@ -207,10 +207,11 @@ void check_scene_shaders(const scene::Scene& sc) {
   }
 }
 
-/// The job's textures (docs/http-api.md, "Blobs"): every texture a shader
-/// names must be listed under "textures" with its blob, and every blob
-/// listed must be in the store with its size. Returns the blobs' hashes.
-std::vector<std::string> check_scene_textures(scene::Scene& sc, BlobStore* blobs) {
+/// The job's blobs (docs/http-api.md, "Blobs"): every texture a shader
+/// names must be listed under "textures" with its blob, every mesh must name
+/// one, and every blob named must be in the store with its size. Returns the
+/// blobs' hashes.
+std::vector<std::string> check_scene_blobs(scene::Scene& sc, BlobStore* blobs) {
   std::vector<std::string> shas;
   for (const auto& [name, ref] : sc.textures) {
     if (ref.blob.empty()) continue;
@@ -764,7 +765,7 @@ wire::JobStatus Coordinator::submit(const std::string& body, const Submitter& wh
   if (!canonical) throw scene_error(errors);
   auto sc = scene::parse_scene(*canonical, "", errors, opt_.limits);
   if (!sc) throw scene_error(errors);
-  const std::vector<std::string> blobs = check_scene_textures(*sc, opt_.blobs.get());
+  const std::vector<std::string> blobs = check_scene_blobs(*sc, opt_.blobs.get());
   check_job_size(*sc, opt_.max_job_samples);
   // The tile limit first: parsing 10^5 frames of a job that is refused anyway
   // would be wasted work.

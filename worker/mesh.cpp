@@ -333,7 +333,6 @@ std::vector<std::uint32_t> weld(const std::vector<Vec3<double>>& P) {
     std::size_t operator()(const Key& k) const {
       auto h = [](double d) {
         std::uint64_t b;
-        d = d == 0.0 ? 0.0 : d;  // -0 and 0 weld
         std::memcpy(&b, &d, sizeof b);
         return b * 0x9E3779B97F4A7C15ull;
       };
@@ -343,10 +342,9 @@ std::vector<std::uint32_t> weld(const std::vector<Vec3<double>>& P) {
   std::unordered_map<Key, std::uint32_t, Hash> ids;
   std::vector<std::uint32_t> id(P.size());
   for (std::size_t i = 0; i < P.size(); ++i) {
+    // -0 and 0 weld: the key holds +0 for both.
     Key k{P[i].x == 0 ? 0.0 : P[i].x, P[i].y == 0 ? 0.0 : P[i].y, P[i].z == 0 ? 0.0 : P[i].z};
-    auto [it, fresh] = ids.emplace(k, static_cast<std::uint32_t>(i));
-    id[i] = it->second;
-    (void)fresh;
+    id[i] = ids.emplace(k, static_cast<std::uint32_t>(i)).first->second;
   }
   return id;
 }

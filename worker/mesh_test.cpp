@@ -278,7 +278,7 @@ TEST(Mesh, AClosedDisplacedMeshHasNoCracksAtItsSharedEdges) {
   const std::string obj = icosphere_obj(2);
   int rays = 0;
   EXPECT_EQ(rays_through(*load_mesh(obj, "ico.obj"), sh, rays), 0);
-  EXPECT_GT(rays, 700);
+  EXPECT_EQ(rays, 1440);  // 480 shared edges, 3 targets each (docs/render.md)
   // The test sees cracks: with each triangle's own face normal (a crease at
   // every edge) rays slip between the displaced faces.
   MeshOptions faceted;

@@ -220,8 +220,10 @@ std::optional<CandidateHit> ThreadState::intersect(unsigned i, unsigned prim, do
   h->prim = prim;
   // A candidate that does not win leaves the object's last hit as it was:
   // the last one kept is the BVH's answer's (EmbreeScene records which).
-  CandidateHit c{h->t, h->refined ? h->t : std::max(h->t, h->limit), h->refined};
-  if (od.undisplaced) c = CandidateHit{h->t, h->t, true};
+  // An analytic hit is a point of the surface; the intersector's carries
+  // its window (Hit::limit).
+  const bool exact = od.undisplaced || h->refined;
+  const CandidateHit c{h->t, exact ? h->t : h->limit, exact};
   pending = *h;
   pending_object = i;
   return c;
