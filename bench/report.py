@@ -573,6 +573,43 @@ def matching(direct, tess_rows):
     return None, (ok[-1] if ok else None)
 
 
+def extrapolated(direct, tess_rows):
+    """Where no tessellation matched: the N whose mean depth error would
+    equal direct's and its time, each extended as a power of N from the two
+    finest tessellations that ran (error ~ N^-p, time ~ N^q). An estimate,
+    not a measurement; None when the two do not both fall and rise."""
+    ok = sorted((r for r in tess_rows if r.get("status") == "ok"), key=lambda r: r["param"])
+    if len(ok) < 2 or direct["depth_mean_px"] <= 0:
+        return None
+    a, b = ok[-2], ok[-1]
+    if min(a["depth_mean_px"], b["depth_mean_px"], a["time_s"], b["time_s"]) <= 0:
+        return None
+    span = math.log(b["param"] / a["param"])
+    p = math.log(a["depth_mean_px"] / b["depth_mean_px"]) / span
+    q = math.log(b["time_s"] / a["time_s"]) / span
+    if p <= 0 or q <= 0:
+        return None
+    n = b["param"] * (b["depth_mean_px"] / direct["depth_mean_px"]) ** (1 / p)
+    return {"n": n, "time_s": b["time_s"] * (n / b["param"]) ** q, "p": p, "q": q}
+
+
+def extrapolated_cell(direct, match, tess_rows):
+    if match:
+        return ""
+    e = extrapolated(direct, tess_rows)
+    if e is None:
+        return "n/a"
+    return (f"N ~ {e['n']:,.0f} (error ~ N^-{e['p']:.2f}, time ~ N^{e['q']:.2f}): "
+            f"~{direct['time_s'] / e['time_s']:.3f}x")
+
+
+def extrapolated_fields(direct, match, tess_rows):
+    e = None if match else extrapolated(direct, tess_rows)
+    if e is None:
+        return {}
+    return {"extrapolated_n": round(e["n"]), "extrapolated_time_ratio": direct["time_s"] / e["time_s"]}
+
+
 def ratio_cells(direct, match, finest):
     """Time and memory ratios (direct / tessellation) as table cells: `<=`
     where no tessellation matched and the finest stands in (a matching one
@@ -604,20 +641,20 @@ def summary_from_section1(rows, cfg, out):
                "mean depth error is no worse; ratios are direct / tessellation (time below 1 "
                "means direct is faster), geometry is `geometry_bytes`.\n")
     out.append("| scene | direct s | direct depth mean px | tessellation N | tess s | "
-               "time ratio | geometry ratio |")
-    out.append("|---|---|---|---|---|---|---|")
+               "time ratio | geometry ratio | where none matched: extrapolated |")
+    out.append("|---|---|---|---|---|---|---|---|")
     for name in cfg["summary_scenes"]:
         direct = [r for r in rows if r["scene"] == name and r["method"] == "direct-reduced-affine"
                   and r["param"] == 0.5 and r["status"] == "ok"]
         if not direct:
-            out.append(f"| {name} | not run | | | | | |")
+            out.append(f"| {name} | not run | | | | | | |")
             continue
         d = direct[0]
-        match, finest = matching(d, [r for r in rows if r["scene"] == name and
-                                     r["method"] == "tessellate"])
+        tess = [r for r in rows if r["scene"] == name and r["method"] == "tessellate"]
+        match, finest = matching(d, tess)
         n, tt, t, g = ratio_cells(d, match, finest)
         out.append(f"| {name} | {d['time_s']:.3f} | {d['depth_mean_px']:.4f} | {n} | {tt} | {t} | "
-                   f"{g} |")
+                   f"{g} | {extrapolated_cell(d, match, tess)} |")
     out.append("")
     out.append("### The certified error, checked (section 1's renders)\n")
     out.append("Every direct render of section 1 against its reference, both with the `err` "
@@ -663,11 +700,14 @@ def summary_side_by_side(runner, cfg, out):
                "`geometry_bytes` (direct: the BVH and the box cache's peak; tessellation: BVH "
                "and mesh). `<=` marks a scene where no N matched: the finest stands in, and a "
                "matching one would be finer, slower and larger. The err columns check the "
-               "direct render's certified error against the reference (see below).\n")
+               "direct render's certified error against the reference (see below). The last "
+               "column, where no N matched, extends the two finest tessellations' error and "
+               "time as powers of N to the N that would match, and gives the time ratio "
+               "against it: an estimate, not a measurement.\n")
     out.append("| scene | direct s | depth mean px | tessellation N | its depth mean px | tess s | "
                "time ratio | geometry ratio | peak RSS MiB (d / t) | err checked | violations | "
-               "max ratio |")
-    out.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+               "max ratio | where none matched: extrapolated |")
+    out.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in cfg["summary_scenes"]:
         scene = with_err(load_scene(os.path.join(ROOT, "scenes", name + ".json")))
         scene["camera"]["width"] = scene["camera"]["height"] = size
@@ -677,7 +717,7 @@ def summary_side_by_side(runner, cfg, out):
                                     f"sum-{name}-ref", 1)
         exr, dstats, ds, dt = median_time(runner, scene, [], f"sum-{name}-direct", 1)
         if rs != "ok" or ds != "ok":
-            out.append(f"| {name} | reference {rs}, direct {ds} | | | | | | | | | | |")
+            out.append(f"| {name} | reference {rs}, direct {ds} | | | | | | | | | | | |")
             continue
         d = {"scene": name, "method": "direct", "param": "defaults", "status": "ok",
              "time_s": dt, "geometry_bytes": dstats["geometry_bytes"],
@@ -719,7 +759,8 @@ def summary_side_by_side(runner, cfg, out):
                if other else "")
         tmean = f"{other['depth_mean_px']:.4f}" if other else ""
         out.append(f"| {name} | {d['time_s']:.3f} | {d['depth_mean_px']:.4f} | {n} | {tmean} | "
-                   f"{tt} | {t} | {g} | {rss} | {oc} | {ov} | {om} |")
+                   f"{tt} | {t} | {g} | {rss} | {oc} | {ov} | {om} | "
+                   f"{extrapolated_cell(d, match, tess_rows)} |")
         rows.append({"scene": name, "size": size, "direct_s": d["time_s"],
                      "direct_depth_mean_px": d["depth_mean_px"],
                      "tess_n": other["param"] if other else "", "matched": bool(match),
@@ -730,12 +771,14 @@ def summary_side_by_side(runner, cfg, out):
                                         if other else ""),
                      "err_max_px": d.get("err_max_px"), "err_mean_px": d.get("err_mean_px"),
                      "err_checked": d.get("err_checked"), "err_violations": d.get("err_violations"),
-                     "err_max_ratio": d.get("err_max_ratio")})
+                     "err_max_ratio": d.get("err_max_ratio"),
+                     **extrapolated_fields(d, match, tess_rows)})
         print(f"[summary] {name}: direct {d['time_s']:.2f} s, tessellation {n}: {t}", flush=True)
     out.append("")
     keys = ["scene", "size", "direct_s", "direct_depth_mean_px", "tess_n", "matched", "tess_s",
             "tess_depth_mean_px", "time_ratio", "geometry_ratio", "err_max_px", "err_mean_px",
-            "err_checked", "err_violations", "err_max_ratio"]
+            "err_checked", "err_violations", "err_max_ratio", "extrapolated_n",
+            "extrapolated_time_ratio"]
     with open(os.path.join(RESULTS, "error-vs-time-summary.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
