@@ -3,7 +3,7 @@
 # plots, regenerated in one run (bench/report.py holds the study).
 #   bench/report.sh [--quick] [--size N] [--mem-limit-gib G]
 #                   [--section all|summary|errors|mesh] [--summary-size N] [--scenes a,b]
-#     full: 256x256, median of 3, every setting (about 35 minutes on 2 cores),
+#     full: 256x256, median of 3, every setting (about 55 minutes on 2 cores),
 #       and section 5's summary at 512x512
 #     --quick: 128x128, fewer settings (< 10 min); its summary at 128x128
 #     --section summary: section 5's side-by-side summary alone, written to
