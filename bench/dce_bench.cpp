@@ -42,7 +42,7 @@ double ns_per_eval(const tape::Tape& tape, int iterations) {
         v = parameter<T>(v0, v0 + 0.01, 1);
       }
       auto sp = geo::evaluate(patch, u, v);
-      geo::bind_globals(ev, in, sp, u, v, 0.01, 0.01, {0, 0, 0});
+      geo::bind_globals(ev, in, sp, u, v, {0, 0, 0});
       ev.run();
     }
     double ns =

@@ -65,7 +65,7 @@ void tape_bench(benchmark::State& state, const char* file, bool sphere) {
   if (sphere) shape.type = geo::ShapeParams::Type::kSphere;
   T u = parameter<T>(kU0, kU1, 0), v = parameter<T>(kV0, kV1, 1);
   auto sp = geo::evaluate(shape, u, v);
-  geo::bind_globals(ev, sp, u, v, kU1 - kU0, kV1 - kV0, {0, 0, 0});
+  geo::bind_globals(ev, sp, u, v, {0, 0, 0});
   const auto& P = *sh.bound.find_output("P");
   for (auto _ : state) {
     ev.run();

@@ -130,7 +130,7 @@ nlohmann::json bounds_in(const shading::CompiledShader& sh, const geo::ShapePara
   tape::Evaluator<T> ev(sh.bound, eo);
   T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
   geo::SurfacePoint<T> sp = geo::evaluate(shape, u, v);
-  geo::bind_globals(ev, sp, u, v, u1 - u0, v1 - v0, {0, 0, 0});
+  geo::bind_globals(ev, sp, u, v, {0, 0, 0});
   ev.run();
   const std::vector<tape::Reg>& P = *sh.bound.find_output("P");
   nlohmann::json mn = nlohmann::json::array(), mx = nlohmann::json::array();
@@ -193,7 +193,7 @@ int shader_eval(const ShaderToolOptions& o, std::ostream& out, std::ostream& err
     tape::Evaluator<Dual> ev(sh->hit, eo);
     Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
     geo::SurfacePoint<Dual> sp = geo::evaluate(shape, du, dv);
-    geo::bind_globals(ev, sp, du, dv, 1.0 / 64, 1.0 / 64, {0, 0, 0});
+    geo::bind_globals(ev, sp, du, dv, {0, 0, 0});
     ev.run();
     Vec3<double> p = value_of(ev, *sh->hit.find_output("P"));
     Vec3<double> n = value_of(ev, *sh->hit.find_output("N"));

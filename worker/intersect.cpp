@@ -277,7 +277,7 @@ Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const geo::Cel
   if (model) model->valid = false;
   T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
   auto sp = surface.at(u, v);
-  geo::bind_globals(ev, in, sp, u, v, u1 - u0, v1 - v0, {0, 0, 0});
+  geo::bind_globals(ev, in, sp, u, v, {0, 0, 0});
   if (ev.try_run() != tape::EvalStatus::kOk) return unbounded_box(u0, u1, v0, v1, split);
   Box b;
   double wu = 0.0, wv = 0.0;
@@ -349,12 +349,11 @@ Box Intersector::bound(double u0, double u1, double v0, double v1, std::array<do
   }
 }
 
-tape::Evaluator<Dual>& Intersector::bind_point(double u, double v, double du_width,
-                                               double dv_width) {
+tape::Evaluator<Dual>& Intersector::bind_point(double u, double v) {
   tape::Evaluator<Dual>& ev = impl_->dual;
   Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
   auto sp = impl_->cell_surface.at(du, dv);
-  geo::bind_globals(ev, impl_->dual_in, sp, du, dv, du_width, dv_width, {0, 0, 0});
+  geo::bind_globals(ev, impl_->dual_in, sp, du, dv, {0, 0, 0});
   return ev;
 }
 
@@ -363,9 +362,8 @@ Vec3<double> Intersector::point_of(const tape::Evaluator<Dual>& ev) const {
   return {ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v};
 }
 
-std::optional<Vec3<double>> Intersector::try_point(double u, double v, double du_width,
-                                                   double dv_width) {
-  tape::Evaluator<Dual>& ev = bind_point(u, v, du_width, dv_width);
+std::optional<Vec3<double>> Intersector::try_point(double u, double v) {
+  tape::Evaluator<Dual>& ev = bind_point(u, v);
   if (ev.try_run() != tape::EvalStatus::kOk) return std::nullopt;
   return point_of(ev);
 }
@@ -402,7 +400,7 @@ bool sample_grid(Intersector& is, double u0, double u1, double v0, double v1, Gr
   for (int j = 0; j < kGridSide; ++j)
     for (int i = 0; i < kGridSide; ++i) {
       auto q = grid_uv(u0, u1, v0, v1, i, j);
-      auto sample = is.try_point(q[0], q[1], u1 - u0, v1 - v0);
+      auto sample = is.try_point(q[0], q[1]);
       if (!sample) return false;
       for (int k = 0; k < 3; ++k)
         if (!std::isfinite((*sample)[k])) return false;
@@ -534,7 +532,7 @@ std::optional<std::pair<Vec3<double>, Vec3<double>>> Intersector::wall_plane(dou
 
 bool Intersector::nan_at(double u0, double u1, double v0, double v1) {
   // At the centre, with the cell's widths as du and dv, as Newton binds them.
-  auto p = try_point(0.5 * (u0 + u1), 0.5 * (v0 + v1), u1 - u0, v1 - v0);
+  auto p = try_point(0.5 * (u0 + u1), 0.5 * (v0 + v1));
   if (!p) return false;  // a budget overrun says nothing of NaN: keep the hit
   return std::isnan(p->x) || std::isnan(p->y) || std::isnan(p->z);
 }
@@ -619,7 +617,7 @@ bool Intersector::refine(const Ray& ray, double u0, double u1, double v0, double
   bool converged = false;
   double last_residual = 0.0, last_scale = 0.0;
   for (int it = 0; it < kNewtonIterations; ++it) {
-    tape::Evaluator<Dual>& ev = bind_point(u, v, u1 - u0, v1 - v0);
+    tape::Evaluator<Dual>& ev = bind_point(u, v);
     if (ev.try_run() != tape::EvalStatus::kOk) return false;
     double f[3], j[3][3];
     double scale = 0.0;
@@ -1076,7 +1074,6 @@ constexpr int kWallMaxBisections = 60;
 
 WallCrossing Intersector::wall_crossing(const Ray& r, Hit& h, double limit) {
   const std::array<double, 4>& c = h.cell;
-  const double du_width = c[1] - c[0], dv_width = c[3] - c[2];
   const std::array<double, 2> guess = {0.5 * (c[0] + c[1]), 0.5 * (c[2] + c[3])};
   const double dir_length = length(r.d);
   auto footprint_at = [&](double t) { return r.footprint0 + r.footprint1 * std::max(t, 0.0); };
@@ -1089,7 +1086,7 @@ WallCrossing Intersector::wall_crossing(const Ray& r, Hit& h, double limit) {
   auto side = [&](double t, std::array<double, 3>& uvl) {
     if (!geo::base_foot(impl_->shape, r.o + r.d * t, uvl, guess)) return 0;
     if (!(uvl[0] >= 0.0 && uvl[0] <= 1.0 && uvl[1] >= 0.0 && uvl[1] <= 1.0)) return 0;
-    auto q = try_point(uvl[0], uvl[1], du_width, dv_width);
+    auto q = try_point(uvl[0], uvl[1]);
     if (!q) return 0;
     geo::SurfacePoint<double> sp =
         geo::evaluate(impl_->shape, uvl[0], uvl[1], geo::SurfaceNeeds{true, true, false, false});

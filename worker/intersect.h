@@ -158,11 +158,10 @@ class Intersector {
   std::optional<Hit> closest(const Ray& ray, IntersectStats& stats);
   /// Any hit in (tmin, tmax): for shadow rays.
   bool occluded(const Ray& ray, IntersectStats& stats);
-  /// The displaced point at (u, v): the bounding tape in Dual, with du and
-  /// dv (the shader's filter widths) bound to the given widths; nullopt when
-  /// the shader ran past its instruction budget.
-  std::optional<Vec3<double>> try_point(double u, double v, double du_width = 0.0,
-                                        double dv_width = 0.0);
+  /// The displaced point at (u, v): the bounding tape in Dual (du and dv,
+  /// the shader's filter widths, are geo::kFilterWidth as everywhere);
+  /// nullopt when the shader ran past its instruction budget.
+  std::optional<Vec3<double>> try_point(double u, double v);
   /// Whether the displaced point at the cell's centre is NaN.
   bool nan_at(double u0, double u1, double v0, double v1);
   /// Whether points of the surface sampled in the cell spread over enough
@@ -189,7 +188,7 @@ class Intersector {
   std::unique_ptr<Impl> impl_;
   std::optional<Hit> traverse(const Ray& ray, IntersectStats& stats, bool any);
   /// The Dual evaluator with the globals of (u, v) bound, ready to run.
-  tape::Evaluator<Dual>& bind_point(double u, double v, double du_width, double dv_width);
+  tape::Evaluator<Dual>& bind_point(double u, double v);
   /// P from the Dual evaluator after a run.
   Vec3<double> point_of(const tape::Evaluator<Dual>& ev) const;
   /// A wall's hit (h.wall, h.cell) moved to where the ray crosses the

@@ -214,7 +214,7 @@ TEST(Mesh, RangeBoundsOfATrianglesCellsHoldItsDisplacedPoints) {
       for (int k = 0; k < 40; ++k) {
         double u = u0 + w * uni(rng), v = v0 + w * uni(rng);
         if (k == 0) u = u0;  // the cell's edges, the fold's corner among them
-        auto p = is.try_point(u, v, w, w);
+        auto p = is.try_point(u, v);
         ASSERT_TRUE(p);
         for (int a = 0; a < 3; ++a) {
           EXPECT_LE(b.lo[a], (*p)[a]) << int(dom) << " " << t << " " << u << " " << v;

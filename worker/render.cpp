@@ -44,8 +44,6 @@ constexpr double kRayTmin = 1e-9;
 /// A shadow ray's start moves off the surface by this much of |P| too (the
 /// rounding of P itself).
 constexpr double kShadowOffsetRelative = 1e-9;
-/// The filter widths du, dv bound when the hit tape computes a hit's normal.
-constexpr double kHitFilterWidth = 1e-3;
 /// A world box is padded by this much of its coordinates' size: its corners
 /// were mapped to world in double, each rounded.
 constexpr double kWorldBoxPad = 1e-9;
@@ -318,12 +316,11 @@ std::array<double, 6> world_box(Intersector& is, const ObjectData& d, bool& mayb
 /// The bound saying "may be NaN" is not enough: loose bounds say it too
 /// (sqrt of a square whose range dips below 0).
 std::string nan_sample(Intersector& is, const std::atomic<bool>* cancel) {
-  constexpr double kStep = 1 / double(kNanSampleCells);
   for (int j = 0; j <= kNanSampleCells; ++j)
     for (int k = 0; k <= kNanSampleCells; ++k) {
       if (cancel && cancel->load(std::memory_order_relaxed)) throw Cancelled();
       double u = k / double(kNanSampleCells), v = j / double(kNanSampleCells);
-      const std::optional<Vec3<double>> p = is.try_point(u, v, kStep, kStep);
+      const std::optional<Vec3<double>> p = is.try_point(u, v);
       if (!p) continue;  // over the instruction budget: no answer here
       if (std::isnan(p->x) || std::isnan(p->y) || std::isnan(p->z))
         return "u=" + std::to_string(u) + ", v=" + std::to_string(v);
@@ -897,8 +894,7 @@ Vec3<double> Renderer::Impl::displacement_normal(ThreadState& ts, const Found& f
   double u = d.mesh ? std::max(found.hit.u, geo::kFoldCornerU) : found.hit.u;
   Dual du = Dual::variable(u, 0), dv = Dual::variable(found.hit.v, 1);
   auto sp = geo::evaluate(d.shape_at(found.hit), du, dv);
-  geo::bind_globals(hit_tape, ts.normal_in[found.object], sp, du, dv, kHitFilterWidth,
-                    kHitFilterWidth, {0, 0, 0});
+  geo::bind_globals(hit_tape, ts.normal_in[found.object], sp, du, dv, {0, 0, 0});
   hit_tape.run();
   const auto& n = *d.displacement.hit.find_output("N");
   return {hit_tape.reg(n[0]).v, hit_tape.reg(n[1]).v, hit_tape.reg(n[2]).v};

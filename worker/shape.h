@@ -64,6 +64,12 @@ struct SurfaceNeeds {
 /// shader's calculatenormal) is taken at u >= this instead.
 inline constexpr double kFoldCornerU = 1e-7;
 
+/// The shader globals du and dv (the filter widths that filterwidth(),
+/// filterstep() and area() scale derivatives by): one constant for every
+/// evaluation, range or point, direct or tessellated, so that a shader that
+/// reads them still defines one surface, which its cells' boxes bound.
+inline constexpr double kFilterWidth = 1e-3;
+
 /// A mesh triangle (ShapeParams::Type::kTriangle) at (u, v) of its folded
 /// square: P = A + (B - A) u + (C - B) u v; N the corners' normals
 /// interpolated the same way, normalized (the direction a shader displaces
@@ -308,7 +314,7 @@ struct GlobalInputs {
 /// I = P - E; a mesh triangle's u, v, s, t and Ng are its own (SurfacePoint).
 template <class T>
 void bind_globals(tape::Evaluator<T>& ev, const GlobalInputs& in, const SurfacePoint<T>& sp,
-                  const T& u, const T& v, double du, double dv, const Vec3<double>& eye) {
+                  const T& u, const T& v, const Vec3<double>& eye) {
   auto set = [&](tape::Reg r, const T& x) {
     if (r != tape::kNoReg) ev.reg(r) = x;
   };
@@ -335,15 +341,15 @@ void bind_globals(tape::Evaluator<T>& ev, const GlobalInputs& in, const SurfaceP
     set(in.scalar[GlobalInputs::kS], u);
     set(in.scalar[GlobalInputs::kT], v);
   }
-  set(in.scalar[GlobalInputs::kDu], T(du));
-  set(in.scalar[GlobalInputs::kDv], T(dv));
+  set(in.scalar[GlobalInputs::kDu], T(kFilterWidth));
+  set(in.scalar[GlobalInputs::kDv], T(kFilterWidth));
 }
 
 /// The same, resolving the registers on the spot (for cold paths).
 template <class T>
 void bind_globals(tape::Evaluator<T>& ev, const SurfacePoint<T>& sp, const T& u, const T& v,
-                  double du, double dv, const Vec3<double>& eye) {
-  bind_globals(ev, GlobalInputs(ev.tape()), sp, u, v, du, dv, eye);
+                  const Vec3<double>& eye) {
+  bind_globals(ev, GlobalInputs(ev.tape()), sp, u, v, eye);
 }
 
 }  // namespace relief::geo

@@ -36,7 +36,7 @@ Sample sample(tape::Evaluator<Dual>& ev, const geo::GlobalInputs& inputs,
               const std::vector<tape::Reg>& N, double u, double v, int n) {
   Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
   auto sp = geo::evaluate(shape, du, dv);
-  geo::bind_globals(ev, inputs, sp, du, dv, 1.0 / n, 1.0 / n, {0, 0, 0});
+  geo::bind_globals(ev, inputs, sp, du, dv, {0, 0, 0});
   ev.run();
   return {{ev.reg(P[0]).v, ev.reg(P[1]).v, ev.reg(P[2]).v},
           {ev.reg(N[0]).v, ev.reg(N[1]).v, ev.reg(N[2]).v}};

@@ -9,9 +9,11 @@
 // spline bases), with rotate's values.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <random>
+#include <set>
 #include <string>
 
 #include "shaders/compile/compile.h"
@@ -50,7 +52,7 @@ std::array<T, 3> displaced(tape::Evaluator<T>& ev, const tape::Tape& t, double u
   geo::ShapeParams sh;
   T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
   auto sp = geo::evaluate(sh, u, v);
-  geo::bind_globals(ev, sp, u, v, u1 - u0, v1 - v0, {0, 0, 0});
+  geo::bind_globals(ev, sp, u, v, {0, 0, 0});
   ev.run();
   const auto& P = *t.find_output("P");
   return {ev.reg(P[0]), ev.reg(P[1]), ev.reg(P[2])};
@@ -181,7 +183,7 @@ tape::EvalStatus status_at(const CompiledShader& sh, double u) {
   tape::Evaluator<T> ev(sh.bound, eo);
   T uu = parameter<T>(u, u, 0), vv = parameter<T>(0.5, 0.5, 1);
   auto sp = geo::evaluate(geo::ShapeParams{}, uu, vv);
-  geo::bind_globals(ev, sp, uu, vv, 0.0, 0.0, {0, 0, 0});
+  geo::bind_globals(ev, sp, uu, vv, {0, 0, 0});
   return ev.try_run();
 }
 
@@ -325,7 +327,63 @@ const char* const kNewBuiltinShaders[] = {
                    spline("hermite", x, 0, 1, 0.5, -2) + spline("catmull-rom", v, 1, 0, 2, -1, 0));
          P += spline("bspline", x, point(0), point(1, 0, 0), point(0, 1, 0), point(1), point(0));
        })",
+    R"(displacement four(float t = 2.5) {
+         P += N * (noise(P * 4, u * 7 + v * 3) + snoise(P * 3, t) + cellnoise(P * 6, u * 5) +
+                   pnoise(P * 5, v * 9, point(2, 3, 4), 3));
+         P += 0.1 * (point noise(P * 2, v * 6) + vector snoise(P, u * 4 - 2) +
+                     point pnoise(P * 3, u * 9, point(4), 2) + point cellnoise(P * 4, v * 3));
+       })",
 };
+
+TEST(Builtins, FourDimensionalNoise) {
+  // u drives the fourth coordinate w = 8 u across integer steps; v moves
+  // the position.
+  CompiledShader sh = compile_or_die(R"(displacement d() {
+    point q = point(1.3, 2.7, 0.4) + v * point(3.1, 1.7, 2.3);
+    P = point(noise(q, u * 8), pnoise(q, u * 8, point(4), 3), cellnoise(q, u * 8));
+    N = point(pnoise(q, u * 8 + 3, point(4), 3), snoise(q, u * 8), cellnoise(q + 1, u * 8));
+  })");
+  tape::Evaluator<double> ev(sh.full);
+  auto eval = [&](double u, double v) {
+    geo::ShapeParams shape;
+    auto sp = geo::evaluate(shape, u, v);
+    geo::bind_globals(ev, sp, u, v, {0, 0, 0});
+    ev.run();
+    std::array<double, 6> r{};
+    for (int k = 0; k < 3; ++k) {
+      r[k] = ev.reg((*sh.full.find_output("P"))[k]);
+      r[3 + k] = ev.reg((*sh.full.find_output("N"))[k]);
+    }
+    return r;
+  };
+  double lo = 1, hi = 0, slo = 1, shi = -1, jump = 0;
+  std::set<double> cells;
+  for (int i = 0; i <= 400; ++i) {
+    double u = i / 400.0, v = 0.37;
+    auto r = eval(u, v);
+    lo = std::min(lo, r[0]), hi = std::max(hi, r[0]);
+    slo = std::min(slo, r[4]), shi = std::max(shi, r[4]);
+    EXPECT_EQ(r[1], r[3]) << "pnoise is periodic in w with period 3, at u = " << u;
+    cells.insert(r[2]);
+  }
+  EXPECT_GE(lo, 0.0);
+  EXPECT_LE(hi, 1.0);
+  EXPECT_GT(hi - lo, 0.2) << "noise varies along w";
+  EXPECT_GE(slo, -1.0);
+  EXPECT_LE(shi, 1.0);
+  EXPECT_LT(slo, 0.0);
+  EXPECT_GT(shi, 0.0);
+  // Continuous across each integer step of w, and cellnoise constant within a step but not
+  // across all of them.
+  for (int step = 1; step < 8; ++step) {
+    double u = step / 8.0;
+    auto a = eval(u - 1e-9, 0.37), b = eval(u + 1e-9, 0.37);
+    jump = std::max({jump, std::fabs(a[0] - b[0]), std::fabs(a[1] - b[1]), std::fabs(a[4] - b[4])});
+    EXPECT_EQ(eval(u + 0.01, 0.37)[2], eval(u + 0.11, 0.37)[2]) << "cellnoise in step " << step;
+  }
+  EXPECT_LT(jump, 1e-6);
+  EXPECT_GE(cells.size(), 6u) << "cellnoise differs between steps of w";
+}
 
 template <class T>
 class ArraySoundness : public ::testing::Test {};

@@ -19,7 +19,7 @@ bool run_cell(const relief::tape::Tape& t, relief::tape::Evaluator<T>& ev, const
   using namespace relief;
   geo::ShapeParams shape;
   auto sp = geo::evaluate(shape, u, v);
-  geo::bind_globals(ev, sp, u, v, du, du, {0, 0, -1});
+  geo::bind_globals(ev, sp, u, v, {0, 0, -1});
   try {
     ev.run();
   } catch (const tape::EvalError&) {

@@ -36,7 +36,7 @@ std::array<T, 3> displaced(tape::Evaluator<T>& ev, const tape::Tape& t, const ge
                            double u0, double u1, double v0, double v1) {
   T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
   auto sp = geo::evaluate(sh, u, v);
-  geo::bind_globals(ev, sp, u, v, u1 - u0, v1 - v0, {0, 0, 0});
+  geo::bind_globals(ev, sp, u, v, {0, 0, 0});
   ev.run();
   const auto& P = *t.find_output("P");
   return {ev.reg(P[0]), ev.reg(P[1]), ev.reg(P[2])};
@@ -352,7 +352,7 @@ TEST(Compile, CalculatenormalOfUndisplacedShapesIsTheAnalyticNormal) {
       for (double v : {0.2, 0.5, 0.7}) {
         Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
         auto sp = geo::evaluate(shape, du, dv);
-        geo::bind_globals(ev, sp, du, dv, 0.01, 0.01, {0, 0, 0});
+        geo::bind_globals(ev, sp, du, dv, {0, 0, 0});
         ev.run();
         const auto& N = *sh.hit.find_output("N");
         double n[3] = {ev.reg(N[0]).v, ev.reg(N[1]).v, ev.reg(N[2]).v};

@@ -40,8 +40,6 @@ constexpr std::array kOneToOne = {
     OneToOne{BuiltinId::kSmoothstep, Op::kSmoothstep, false},
     OneToOne{BuiltinId::kClamp, Op::kClamp, false},
     OneToOne{BuiltinId::kMix, Op::kMix, false},
-    OneToOne{BuiltinId::kDu, Op::kDu, true},
-    OneToOne{BuiltinId::kDv, Op::kDv, true},
 };
 
 const OneToOne* one_to_one_of(BuiltinId id) {
@@ -98,6 +96,8 @@ Lowerer::BuiltinLowering Lowerer::special_lowering(BuiltinId id) {
       Special{BuiltinId::kTransform, &Lowerer::transform_call},
       Special{BuiltinId::kVtransform, &Lowerer::transform_call},
       Special{BuiltinId::kNtransform, &Lowerer::transform_call},
+      Special{BuiltinId::kDu, &Lowerer::du_dv},
+      Special{BuiltinId::kDv, &Lowerer::du_dv},
       Special{BuiltinId::kDeriv, &Lowerer::deriv},
       Special{BuiltinId::kCalculatenormal, &Lowerer::calculatenormal},
       Special{BuiltinId::kArea, &Lowerer::area},
@@ -164,8 +164,8 @@ Value Lowerer::filterstep(const Expr& e, const std::vector<Value>& a) {
   } else {
     derivs_ = true;
     Reg du = read(global(GlobalId::kDu), e.loc)[0], dv = read(global(GlobalId::kDv), e.loc)[0];
-    w = op(Op::kAdd, op(Op::kAbs, op(Op::kMul, op(Op::kDu, a[1][0]), du)),
-           op(Op::kAbs, op(Op::kMul, op(Op::kDv, a[1][0]), dv)));
+    w = op(Op::kAdd, op(Op::kAbs, op(Op::kMul, derivative(a[1][0], 0), du)),
+           op(Op::kAbs, op(Op::kMul, derivative(a[1][0], 1), dv)));
   }
   Reg t = op(Op::kAdd, op(Op::kDiv, op(Op::kSub, a[1][0], a[0][0]), w), k(0.5));
   return scalar(op(Op::kClamp, t, k(0.0), k(1.0)));
@@ -508,13 +508,164 @@ Value Lowerer::rgb_to_hsv(const Value& c, bool hsl) {
 
 // ---- derivatives ----
 
+/// d x / d u (axis 0) or d x / d v (axis 1), differentiated symbolically
+/// through the instructions that computed x (the chain rule, op by op), so
+/// that every domain evaluates the same expression and the range domains
+/// bound it as soundly as any other: a derivative of P reads dPdu and dPdv,
+/// of u and v is 1 or 0, of a constant or a uniform global 0. Where the
+/// rules stop (noise, textures, a value merged by control flow, N, s, t, a
+/// second derivative), the kDu/kDv opcode stands in for that operand: exact
+/// in Dual, unbounded under ranges.
+Reg Lowerer::derivative(Reg x, int axis) {
+  std::unordered_map<Reg, Reg> memo;
+  return derivative(x, axis, memo, 0);
+}
+
+Reg Lowerer::derivative(Reg x, int axis, std::unordered_map<Reg, Reg>& memo, int depth) {
+  if (auto it = memo.find(x); it != memo.end()) return it->second;
+  Reg r = derivative_rule(x, axis, memo, depth);
+  memo[x] = r;
+  return r;
+}
+
+Reg Lowerer::derivative_rule(Reg x, int axis, std::unordered_map<Reg, Reg>& memo, int depth) {
+  using Kind = tape::Builder::Definition::Kind;
+  constexpr int kMaxDepth = 256;  // deeper chains fall back to the opcode
+  const Reg zero = k(0.0);
+  auto opaque = [&] { return op(axis == 0 ? Op::kDu : Op::kDv, x); };
+  tape::Builder::Definition def = b_.definition(x);
+  if (def.kind == Kind::kConstant) return zero;
+  if (def.kind == Kind::kInput) {
+    const std::string& n = def.input;
+    if (n == "u") return k(axis == 0 ? 1.0 : 0.0);
+    if (n == "v") return k(axis == 1 ? 1.0 : 0.0);
+    if (n == "du" || n == "dv" || n.rfind("E.", 0) == 0) return zero;
+    if (n.size() == 3 && (n[0] == 'P' || n[0] == 'I') && n[1] == '.')
+      return input1((axis == 0 ? "dPdu" : "dPdv") + n.substr(1));
+    return opaque();
+  }
+  if (def.kind != Kind::kComputed || depth > kMaxDepth) return opaque();
+  const tape::Instr& in = def.ins;
+  auto d = [&](Reg y) { return derivative(y, axis, memo, depth + 1); };
+  auto is_zero = [&](Reg y) { return b_.is_constant(y) && b_.constant_value(y) == 0.0; };
+  // f'(a) * da, skipping f' where da is 0 (most operands do not vary).
+  auto times = [&](Reg da, auto&& f) { return is_zero(da) ? zero : op(Op::kMul, f(), da); };
+  auto pick = [&](Reg cond, Reg t, Reg e) { return t == e ? t : op(Op::kSelect, cond, t, e); };
+  const Reg a = in.a, b = in.b, c = in.c;
+  switch (in.op) {
+    case Op::kCopy:
+      return d(a);
+    case Op::kNeg:
+      return op(Op::kNeg, d(a));
+    case Op::kAdd:
+      return op(Op::kAdd, d(a), d(b));
+    case Op::kSub:
+      return op(Op::kSub, d(a), d(b));
+    case Op::kMul:
+      return op(Op::kAdd, times(d(a), [&] { return b; }), times(d(b), [&] { return a; }));
+    case Op::kDiv:  // (a' - x b') / b
+      return op(Op::kDiv, op(Op::kSub, d(a), times(d(b), [&] { return x; })), b);
+    case Op::kSqr:
+      return times(d(a), [&] { return op(Op::kMul, k(2.0), a); });
+    case Op::kSqrt:
+      return times(d(a), [&] { return op(Op::kDiv, k(0.5), x); });
+    case Op::kInverseSqrt:  // -x / (2 a)
+      return times(d(a), [&] { return op(Op::kDiv, op(Op::kMul, k(-0.5), x), a); });
+    case Op::kExp:
+      return times(d(a), [&] { return x; });
+    case Op::kLog:
+      return times(d(a), [&] { return op(Op::kDiv, k(1.0), a); });
+    case Op::kPow:
+      if (b_.is_constant(b)) {
+        double e = b_.constant_value(b);
+        return times(d(a), [&] { return op(Op::kMul, k(e), op(Op::kPow, a, k(e - 1.0))); });
+      }
+      if (b_.is_constant(a)) return times(d(b), [&] { return op(Op::kMul, x, op(Op::kLog, a)); });
+      return opaque();
+    case Op::kSin:
+      return times(d(a), [&] { return op(Op::kCos, a); });
+    case Op::kCos:
+      return times(d(a), [&] { return op(Op::kNeg, op(Op::kSin, a)); });
+    case Op::kTan:
+      return times(d(a), [&] { return op(Op::kAdd, k(1.0), op(Op::kSqr, x)); });
+    case Op::kAsin:
+    case Op::kAcos: {
+      Reg g =
+          times(d(a), [&] { return op(Op::kInverseSqrt, op(Op::kSub, k(1.0), op(Op::kSqr, a))); });
+      return in.op == Op::kAsin ? g : op(Op::kNeg, g);
+    }
+    case Op::kAtan:
+      return times(d(a),
+                   [&] { return op(Op::kDiv, k(1.0), op(Op::kAdd, k(1.0), op(Op::kSqr, a))); });
+    case Op::kAtan2:  // atan2(a, b): (b a' - a b') / (a^2 + b^2)
+      return op(Op::kDiv,
+                op(Op::kSub, times(d(a), [&] { return b; }), times(d(b), [&] { return a; })),
+                op(Op::kAdd, op(Op::kSqr, a), op(Op::kSqr, b)));
+    case Op::kAbs:
+      return times(d(a), [&] { return op(Op::kSign, a); });
+    case Op::kSign:
+    case Op::kFloor:
+    case Op::kCeil:
+    case Op::kRound:
+    case Op::kStep:
+    case Op::kLt:
+    case Op::kLe:
+    case Op::kEq:
+    case Op::kNe:
+    case Op::kAnd:
+    case Op::kOr:
+    case Op::kNot:
+    case Op::kCellnoise1:
+    case Op::kCellnoise2:
+    case Op::kCellnoise3:
+      return zero;  // piecewise constant: 0 wherever it has a derivative
+    case Op::kMod:  // a - b floor(a / b)
+      return op(Op::kSub, d(a), times(d(b), [&] { return op(Op::kFloor, op(Op::kDiv, a, b)); }));
+    case Op::kMin:
+      return pick(op(Op::kLt, a, b), d(a), d(b));
+    case Op::kMax:
+      return pick(op(Op::kLt, b, a), d(a), d(b));
+    case Op::kClamp:  // clamp(a, lo = b, hi = c)
+      return pick(op(Op::kLt, a, b), d(b), pick(op(Op::kLt, c, a), d(c), d(a)));
+    case Op::kSmoothstep:
+      if (b_.is_constant(a) && b_.is_constant(b) && b_.constant_value(b) > b_.constant_value(a)) {
+        double w = b_.constant_value(b) - b_.constant_value(a);
+        return times(d(c), [&] {
+          Reg t = op(Op::kClamp, op(Op::kDiv, op(Op::kSub, c, a), k(w)), k(0.0), k(1.0));
+          return op(Op::kMul, op(Op::kMul, k(6.0 / w), t), op(Op::kSub, k(1.0), t));
+        });
+      }
+      return opaque();
+    case Op::kMix:  // a + c (b - a)
+      return op(Op::kAdd, op(Op::kAdd, d(a), times(op(Op::kSub, d(b), d(a)), [&] { return c; })),
+                times(d(c), [&] { return op(Op::kSub, b, a); }));
+    case Op::kRadians:
+      return times(d(a), [&] { return k(M_PI / 180.0); });
+    case Op::kDegrees:
+      return times(d(a), [&] { return k(180.0 / M_PI); });
+    case Op::kSelect:
+      return pick(a, d(b), d(c));
+    default:
+      return opaque();  // noise, textures, derivatives, index checks
+  }
+}
+
+/// Du(x) and Dv(x), component by component.
+Value Lowerer::du_dv(const Expr& e, const std::vector<Value>& a) {
+  derivs_ = true;
+  Value r;
+  for (Reg x : a[0].r) r.r.push_back(derivative(x, e.builtin == BuiltinId::kDu ? 0 : 1));
+  return r;
+}
+
 /// d num / d den along u and v, summed.
 Value Lowerer::deriv(const Expr&, const std::vector<Value>& a) {
   derivs_ = true;
   Value r;
+  Reg den_u = derivative(a[1][0], 0), den_v = derivative(a[1][0], 1);
   for (std::size_t c = 0; c < a[0].r.size(); ++c) {
-    Reg du = op(Op::kDiv, op(Op::kDu, a[0][c]), op(Op::kDu, a[1][0]));
-    Reg dv = op(Op::kDiv, op(Op::kDv, a[0][c]), op(Op::kDv, a[1][0]));
+    Reg du = op(Op::kDiv, derivative(a[0][c], 0), den_u);
+    Reg dv = op(Op::kDiv, derivative(a[0][c], 1), den_v);
     r.r.push_back(op(Op::kAdd, du, dv));
   }
   return r;
@@ -529,7 +680,12 @@ Value Lowerer::calculatenormal(const Expr&, const std::vector<Value>& a) {
 Value Lowerer::area(const Expr& e, const std::vector<Value>& a) {
   derivs_ = true;
   Reg du = read(global(GlobalId::kDu), e.loc)[0], dv = read(global(GlobalId::kDv), e.loc)[0];
-  Value c = cross(scale(map1(Op::kDu, a[0]), du), scale(map1(Op::kDv, a[0]), dv));
+  Value pu, pv;
+  for (Reg x : a[0].r) {
+    pu.r.push_back(derivative(x, 0));
+    pv.r.push_back(derivative(x, 1));
+  }
+  Value c = cross(scale(pu, du), scale(pv, dv));
   return scalar(op(Op::kSqrt, length_sq(c)));
 }
 

@@ -1,6 +1,9 @@
 // Lowering of the noise family (see lowerer.h): noise, snoise, pnoise and
-// cellnoise over 1 to 3 coordinates, to one opcode per dimension and kind,
-// with float or triple results.
+// cellnoise over 1 to 4 coordinates, to one opcode per dimension and kind
+// (4-D composed of 3-D ones), with float or triple results.
+#include <algorithm>
+#include <cmath>
+
 #include "shaders/compile/lowerer.h"
 
 namespace relief::shading::detail {
@@ -20,16 +23,62 @@ Value Lowerer::noise_call(const Expr& e, const std::vector<Value>& a) {
   std::vector<Reg> p;
   for (std::size_t i = 0; i < npos; ++i)
     for (Reg r : a[i].r) p.push_back(r);
-  if (p.size() > 3) throw LowerError{e.loc, "4-D noise is not supported yet"};
   std::uint32_t imm = periodic ? noise_periods(e, a, npos) : 0;
-  if (!lang::is_triple(e.type)) return scalar(noise_at(e.builtin, p, imm));
+  // The period along w (checked constant by noise_periods).
+  double pw = periodic && p.size() == 4 ? b_.constant_value(a.back().r.back()) : 1.0;
+  auto at = [&](const std::vector<Reg>& q) {
+    return q.size() == 4 ? noise4_at(e.builtin, q, imm, pw) : noise_at(e.builtin, q, imm);
+  };
+  if (!lang::is_triple(e.type)) return scalar(at(p));
   Value v;
   for (int c = 0; c < 3; ++c) {
     std::vector<Reg> q = p;
-    for (std::size_t j = 0; j < q.size(); ++j) q[j] = op(Op::kAdd, q[j], k(kChannelOffset[c][j]));
-    v.r.push_back(noise_at(e.builtin, q, imm));
+    for (std::size_t j = 0; j < q.size() && j < 3; ++j)
+      q[j] = op(Op::kAdd, q[j], k(kChannelOffset[c][j]));
+    v.r.push_back(at(q));
   }
   return v;
+}
+
+/// 4-D noise, noise(point, float) and its kin: the fourth axis w is a quintic
+/// blend between two 3-D noises, one per integer step of w, each at its own
+/// offset in noise space (256 times a cellnoise of the step, one per axis),
+/// so that the noise is C2 in all four coordinates and lies in the 3-D
+/// noise's range; a uniform w (a frame's time) costs two 3-D lookups. It is
+/// made of the tape's operations, so every domain's bound is the
+/// composition's; the final clamp to the 3-D range changes no value (the
+/// blend is convex) but keeps range bounds from widening past it. cellnoise
+/// shifts the 3-D cell by whole numbers drawn from the step, so it stays
+/// constant on each unit cell of the four coordinates. pnoise's period along
+/// w (rounded to an integer >= 1, as the others) wraps the step.
+Reg Lowerer::noise4_at(BuiltinId id, const std::vector<Reg>& q, std::uint32_t imm, double pw) {
+  Reg fw = op(Op::kFloor, q[3]);
+  auto step_offset = [&](Reg step, int axis) { return op(Op::kCellnoise2, step, k(0.5 + axis)); };
+  if (id == BuiltinId::kCellnoise) {
+    std::vector<Reg> s(3);
+    for (int j = 0; j < 3; ++j)
+      s[j] = op(Op::kAdd, q[j], op(Op::kFloor, op(Op::kMul, step_offset(fw, j), k(65536.0))));
+    return noise_at(id, s, imm);
+  }
+  Reg steps[2] = {fw, op(Op::kAdd, fw, k(1.0))};
+  if (id == BuiltinId::kPnoise) {
+    pw = std::isfinite(pw) && pw >= 1.0 ? std::min(std::round(pw), 0x1p60) : 1.0;
+    for (Reg& s : steps) s = op(Op::kMod, s, k(pw));
+  }
+  Reg n[2];
+  for (int i = 0; i < 2; ++i) {
+    std::vector<Reg> s(3);
+    for (int j = 0; j < 3; ++j)
+      s[j] = op(Op::kAdd, q[j], op(Op::kMul, step_offset(steps[i], j), k(256.0)));
+    n[i] = noise_at(id, s, imm);
+  }
+  Reg t = op(Op::kSub, q[3], fw);
+  Reg fade =
+      op(Op::kMul, op(Op::kMul, op(Op::kMul, t, t), t),
+         op(Op::kAdd, op(Op::kMul, t, op(Op::kSub, op(Op::kMul, t, k(6.0)), k(15.0))), k(10.0)));
+  fade = op(Op::kClamp, fade, k(0.0), k(1.0));
+  Reg blend = op(Op::kAdd, n[0], op(Op::kMul, fade, op(Op::kSub, n[1], n[0])));
+  return op(Op::kClamp, blend, k(id == BuiltinId::kSnoise ? -1.0 : 0.0), k(1.0));
 }
 
 /// random(): cellnoise on a lattice of 2^20 cells per unit of the surface

@@ -50,7 +50,7 @@ double eval_at(const tape::Tape& t, const char* out, int comp, double u, double 
   tape::Evaluator<double> ev(t);
   geo::ShapeParams shape;
   auto sp = geo::evaluate(shape, u, v);
-  geo::bind_globals(ev, sp, u, v, 0.01, 0.01, {0, 0, 5});
+  geo::bind_globals(ev, sp, u, v, {0, 0, 5});
   ev.run();
   return ev.reg((*t.find_output(out))[comp]);
 }
@@ -143,14 +143,14 @@ void shader_soundness(unsigned seed) {
     double u0 = uni(rng) * (1 - w), v0 = uni(rng) * (1 - w);
     T u = parameter<T>(u0, u0 + w, 0), v = parameter<T>(v0, v0 + w, 1);
     auto sp = geo::evaluate(shape, u, v);
-    geo::bind_globals(ev, sp, u, v, w, w, {0, 0, 5});
+    geo::bind_globals(ev, sp, u, v, {0, 0, 5});
     ev.run();
     Interval z = range_of(ev.reg((*sh->bound.find_output("P"))[2]));
     for (int a = 0; a < 7; ++a)
       for (int b = 0; b < 7; ++b) {
         double pu = u0 + w * a / 6, pv = v0 + w * b / 6;
         auto ps = geo::evaluate(shape, pu, pv);
-        geo::bind_globals(pt, ps, pu, pv, w, w, {0, 0, 5});
+        geo::bind_globals(pt, ps, pu, pv, {0, 0, 5});
         pt.run();
         double pz = pt.reg((*sh->bound.find_output("P"))[2]);
         ++samples;

@@ -368,7 +368,11 @@ class Lowerer {
   Value hsl_to_rgb(const Value& c);
   Value rgb_to_hsv(const Value& c, bool hsl);
   Value transform_call(const Expr& e, const std::vector<Value>& a);
+  Value du_dv(const Expr& e, const std::vector<Value>& a);
   Value deriv(const Expr& e, const std::vector<Value>& a);
+  Reg derivative(Reg x, int axis);
+  Reg derivative(Reg x, int axis, std::unordered_map<Reg, Reg>& memo, int depth);
+  Reg derivative_rule(Reg x, int axis, std::unordered_map<Reg, Reg>& memo, int depth);
   Value calculatenormal(const Expr& e, const std::vector<Value>& a);
   Value area(const Expr& e, const std::vector<Value>& a);
 
@@ -381,6 +385,8 @@ class Lowerer {
   Value ctransform(const Expr& e, const std::vector<Value>& a);
   std::uint32_t noise_periods(const Expr& e, const std::vector<Value>& a, std::size_t from);
   Reg noise_at(BuiltinId id, const std::vector<Reg>& position, std::uint32_t periods);
+  Reg noise4_at(BuiltinId id, const std::vector<Reg>& position, std::uint32_t periods,
+                double period_w);
 
   // ---- lighting (lower_lighting.cpp) ----
   void light_inputs(int light, Value& L, Value& Cl);

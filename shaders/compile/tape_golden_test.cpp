@@ -249,7 +249,7 @@ std::string read_file(const std::filesystem::path& p) {
 
 // Every built-in and every statement and expression kind, in each form the
 // lowering treats apart (1 and 2 argument log/atan, 2 and 3 argument
-// filterstep, both spline bases, constant and varying comp, noise over 1-3
+// filterstep, both spline bases, constant and varying comp, noise over 1-4
 // dimensions with float and triple results, transforms between spaces).
 const char* kEveryBuiltin = R"(
 float helper(float x; output float y) { y = x * 2; if (x > 0.5) return x; return -x; }
@@ -282,6 +282,8 @@ displacement everything(float amp = 0.1; point centre = point(0.5, 0.5, 0); stri
   a += noise(u) + noise(u, v) + noise(P) + snoise(u, v) + snoise(u) + snoise(P) + cellnoise(P);
   a += pnoise(u, 4) + pnoise(u, v, 2, 3) + pnoise(P, point(2, 2, 2)) + cellnoise(u, v);
   point np = noise(P) + snoise(P) + cellnoise(u) + point pnoise(u, 8);
+  a += noise(P, u) + snoise(P, v) + cellnoise(P, u * 3) + pnoise(P, u, point(2, 2, 2), 3);
+  np += point noise(P, v) + vector snoise(P, u) + point cellnoise(P, v) + point pnoise(P, u, point(3, 4, 5), 2);
   float y = 0;
   a += helper(a, y) + y;
   nothing(q);
@@ -327,7 +329,7 @@ const char* kLoweringErrors[] = {
     "displacement d() { P += 0.1 * noise(P * 3) * normalize(N); }",
     "surface s() { Ci = ctransform(\"xyz\", Cs); }",
     "displacement d(point c = 0) { P += c; }",
-    "displacement d() { P += noise(P, u); }",
+    "displacement d() { P += pnoise(P, u, point(2, 2, 2), v); }",
 };
 
 std::map<std::string, std::uint64_t> all_hashes() {
@@ -548,7 +550,7 @@ TEST(TapeGolden, TheErrorCasesFailInTheLowering) {
                          "",
                          "colour space 'xyz' is not supported",
                          "",
-                         "4-D noise is not supported yet"};
+                         "pnoise periods must be constants"};
   static_assert(std::size(kWant) == std::size(kLoweringErrors));
   for (std::size_t i = 0; i < std::size(kLoweringErrors); ++i) {
     lang::Diagnostics d;

@@ -89,6 +89,7 @@ enum class Kind : std::uint8_t { kConst, kInput, kComputed };
 struct Builder::Impl {
   std::vector<Kind> kind;            // per virtual register
   std::vector<std::uint32_t> index;  // constant or input index
+  std::vector<Instr> def;            // per virtual register: its computing instruction
   std::vector<Constant> constants;
   std::vector<std::string> inputs;
   std::vector<double> immediates;
@@ -104,6 +105,7 @@ struct Builder::Impl {
   Reg new_reg(Kind k, std::uint32_t idx) {
     kind.push_back(k);
     index.push_back(idx);
+    def.push_back(Instr{Op::kPhi, kNoReg, kNoReg, kNoReg, kNoReg, 0});
     return static_cast<Reg>(kind.size() - 1);
   }
   Reg add_constant(const Constant& c) {
@@ -167,6 +169,28 @@ double Builder::constant_value(Reg r) const {
   return c ? c->d : 0.0;
 }
 
+Builder::Definition Builder::definition(Reg r) const {
+  const Impl& m = *impl_;
+  Definition d;
+  if (r == kNoReg || r >= m.kind.size()) return d;
+  switch (m.kind[r]) {
+    case Kind::kConst:
+      d.kind = Definition::Kind::kConstant;
+      break;
+    case Kind::kInput:
+      d.kind = Definition::Kind::kInput;
+      d.input = m.inputs[m.index[r]];
+      break;
+    case Kind::kComputed:
+      d.ins = m.def[r];
+      // Phis and loop variables keep the placeholder: their value depends
+      // on control flow.
+      d.kind = d.ins.op == Op::kPhi ? Definition::Kind::kOpaque : Definition::Kind::kComputed;
+      break;
+  }
+  return d;
+}
+
 Reg Builder::emit(Op op, Reg a, Reg b, Reg c, std::uint32_t imm) {
   Impl& m = *impl_;
   int n = arity(op);
@@ -218,6 +242,7 @@ Reg Builder::emit(Op op, Reg a, Reg b, Reg c, std::uint32_t imm) {
   Reg dst = m.new_reg(Kind::kComputed, 0);
   Node node;
   node.ins = Instr{op, dst, a, key.b, key.c, imm};
+  m.def[dst] = node.ins;
   m.region.back()->push_back(std::move(node));
   m.cse.back()[key] = dst;
   return dst;

@@ -101,6 +101,16 @@ class Builder {
   bool is_constant(Reg r) const;
   double constant_value(Reg r) const;
 
+  /// How a register got its value, for the lowering's symbolic derivatives:
+  /// a constant, an input (with its name), a computing instruction (with its
+  /// operands), or an opaque one (a phi or a loop variable).
+  struct Definition {
+    enum class Kind { kConstant, kInput, kComputed, kOpaque } kind = Kind::kOpaque;
+    Instr ins{};
+    std::string input;
+  };
+  Definition definition(Reg r) const;
+
   // if (cond) { ... } else { ... }: values of the two sides merge by phi.
   void begin_if(Reg cond);
   void begin_else();
