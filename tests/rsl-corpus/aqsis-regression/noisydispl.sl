@@ -1,0 +1,7 @@
+
+
+displacement noisydispl(float ampl=1,freq=1)
+{
+  P = P + ampl*noise(freq*P);
+  N = calculatenormal(P);
+}
