@@ -46,6 +46,11 @@ struct SurfacePoint {
   bool mesh = false;
   T bu, bv, s, t;
   Vec3<T> Ng;
+  /// ds/du, ds/dv, dt/du, dt/dv along the shader's u and v (the lowering's
+  /// derivatives of s and t read them): constant on every shape, the
+  /// identity where s = u and t = v, a triangle's texture-coordinate
+  /// differences on a mesh.
+  std::array<double, 4> st_derivatives{1.0, 0.0, 0.0, 1.0};
 };
 
 template <class T>
@@ -98,6 +103,9 @@ void evaluate_triangle(const ShapeParams& s, const T& u, const T& v, const Surfa
   sp.s = u * (st[1][0] - st[0][0]) + uv * (st[2][0] - st[1][0]) + st[0][0];
   sp.t = u * (st[1][1] - st[0][1]) + uv * (st[2][1] - st[1][1]) + st[0][1];
   sp.Ng = vconst<T>(s.face_normal);
+  // s = st0 + (st1 - st0) bu + (st2 - st0) bv.
+  sp.st_derivatives = {st[1][0] - st[0][0], st[2][0] - st[0][0], st[1][1] - st[0][1],
+                       st[2][1] - st[0][1]};
 }
 
 /// The base surface at (u, v); N is normalize(dPdu x dPdv), except on the
@@ -278,7 +286,7 @@ namespace relief::geo {
 /// hit point costs no string work: this sits in the intersector's hot path.
 struct GlobalInputs {
   enum Triple { kP, kN, kNg, kDPdu, kDPdv, kE, kI, kTriples };
-  enum Scalar { kU, kV, kS, kT, kDu, kDv, kScalars };
+  enum Scalar { kU, kV, kS, kT, kDu, kDv, kDsdu, kDsdv, kDtdu, kDtdv, kScalars };
   std::array<std::array<tape::Reg, 3>, kTriples> triple;
   std::array<tape::Reg, kScalars> scalar;
 
@@ -286,7 +294,8 @@ struct GlobalInputs {
   /// leaves the declarations) resolves to kNoReg too: nothing binds it.
   explicit GlobalInputs(const tape::Tape& t) {
     static const char* kTripleNames[] = {"P", "N", "Ng", "dPdu", "dPdv", "E", "I"};
-    static const char* kScalarNames[] = {"u", "v", "s", "t", "du", "dv"};
+    static const char* kScalarNames[] = {"u",  "v",    "s",    "t",    "du",
+                                         "dv", "dsdu", "dsdv", "dtdu", "dtdv"};
     static const char* kAxes[] = {".x", ".y", ".z"};
     std::vector<bool> read(t.num_regs, false);
     auto mark = [&](tape::Reg r) {
@@ -343,6 +352,7 @@ void bind_globals(tape::Evaluator<T>& ev, const GlobalInputs& in, const SurfaceP
   }
   set(in.scalar[GlobalInputs::kDu], T(kFilterWidth));
   set(in.scalar[GlobalInputs::kDv], T(kFilterWidth));
+  for (int i = 0; i < 4; ++i) set(in.scalar[GlobalInputs::kDsdu + i], T(sp.st_derivatives[i]));
 }
 
 /// The same, resolving the registers on the spot (for cold paths).

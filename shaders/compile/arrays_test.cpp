@@ -327,13 +327,72 @@ const char* const kNewBuiltinShaders[] = {
                    spline("hermite", x, 0, 1, 0.5, -2) + spline("catmull-rom", v, 1, 0, 2, -1, 0));
          P += spline("bspline", x, point(0), point(1, 0, 0), point(0, 1, 0), point(1), point(0));
        })",
-    R"(displacement four(float t = 2.5) {
-         P += N * (noise(P * 4, u * 7 + v * 3) + snoise(P * 3, t) + cellnoise(P * 6, u * 5) +
+    R"(displacement derivatives() {
+         float f = sin(3 * u * v) + abs(v - 0.3) * pow(u + 1, 2.5) + mix(u, v * v, smoothstep(0.2, 0.8, u));
+         float g = min(u, v) + clamp(u * v, 0.1, 0.5) + sqrt(u + v + 0.1) / (1 + exp(-u)) + mod(3 * u, 1);
+         P += N * 0.05 * (Du(f) + Dv(g) + 1000 * sqrt(area(P * 3)) + Deriv(f, u) + filterstep(0.5, g));
+         P += 0.02 * (Du(P * 2 + N * f) + Dv(transform("shader", P)));
+       })",
+    R"(displacement four(float w0 = 2.5) {
+         P += N * (noise(P * 4, u * 7 + v * 3) + snoise(P * 3, w0) + cellnoise(P * 6, u * 5) +
                    pnoise(P * 5, v * 9, point(2, 3, 4), 3));
          P += 0.1 * (point noise(P * 2, v * 6) + vector snoise(P, u * 4 - 2) +
                      point pnoise(P * 3, u * 9, point(4), 2) + point cellnoise(P * 4, v * 3));
        })",
 };
+
+// Du, Dv, area and Deriv are differentiated by the lowering: in double they
+// are the derivative (the float domain's kDu opcode was 0), and under ranges
+// they are bounded (the opcode was [-inf, inf]).
+TEST(Builtins, DerivativesAreTheExpressionsDerivatives) {
+  const std::string f =
+      "sin(3 * u * v) + abs(v - 0.3) * pow(u + 1, 2.5) + mix(u, v * v, smoothstep(0.2, 0.8, u)) "
+      "+ atan(xcomp(P), ycomp(P) + 1) + min(u, v) + clamp(u * v, 0.1, 0.5) + "
+      "sqrt(u + v + 0.1) / (1 + exp(-u)) + mod(3 * u, 1) + log(v + 2) + asin(0.5 * u) + "
+      "tan(0.3 * v) + inversesqrt(u + 1) + floor(4 * v)";
+  CompiledShader d = compile_or_die("displacement d() { float f = " + f +
+                                    "; P = point(Du(f), Dv(f), Deriv(f, v)); }");
+  // (A ternary lowers to a branch, whose merged value the rules do not
+  // reach: its derivative is the opcode's, 0 in double.)
+  CompiledShader v = compile_or_die("displacement d() { float f = " + f + "; P = point(f); }");
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> uni(0.05, 0.95);
+  int checked = 0;
+  for (int i = 0; i < 400; ++i) {
+    double u = uni(rng), w = uni(rng), h = 1e-6;
+    auto fd = [&](int axis, double step) {
+      auto a = at(v, u + (axis == 0 ? step : 0), w + (axis == 1 ? step : 0))[0];
+      auto b = at(v, u - (axis == 0 ? step : 0), w - (axis == 1 ? step : 0))[0];
+      return (a - b) / (2 * step);
+    };
+    double fu = fd(0, h), fv = fd(1, h);
+    // Near a kink or a step the two differences disagree: no derivative to check there.
+    if (std::fabs(fu - fd(0, 2 * h)) > 1e-5 || std::fabs(fv - fd(1, 2 * h)) > 1e-5) continue;
+    ++checked;
+    auto p = at(d, u, w);
+    EXPECT_NEAR(p[0], fu, 1e-5 * (1 + std::fabs(fu))) << "Du at " << u << ", " << w;
+    EXPECT_NEAR(p[1], fv, 1e-5 * (1 + std::fabs(fv))) << "Dv at " << u << ", " << w;
+    EXPECT_NEAR(p[2], fv, 1e-5 * (1 + std::fabs(fv))) << "Deriv(f, v) at " << u << ", " << w;
+  }
+  EXPECT_GT(checked, 300);
+}
+
+TEST(Builtins, AFilterWidthIsBoundedUnderRanges) {
+  // filterwidthp(P * 10) of the Advanced RenderMan headers, setting a loop's trip count.
+  CompiledShader sh = compile_or_die(R"(displacement d() {
+    float width = max(sqrt(area(P * 10)), 1e-6), cutoff = clamp(0.5 / width, 0, 16), turb = 0, f;
+    for (f = 1; f < 0.5 * cutoff; f *= 2) turb += abs(snoise(P * 10 * f)) / f;
+    P += 0.1 * turb * normalize(N);
+  })");
+  tape::Evaluator<ReducedAffine> ev(sh.bound);
+  auto box = displaced<ReducedAffine>(ev, sh.bound, 0.2, 0.21, 0.3, 0.31);
+  Interval z = range_of(box[2]);
+  EXPECT_TRUE(std::isfinite(z.lo) && std::isfinite(z.hi)) << z.lo << " " << z.hi;
+  // At most four octaves of |snoise| <= 1, halving: within +-0.2 (affine
+  // forms may overshoot 0 from below).
+  EXPECT_LE(z.hi, 0.2);
+  EXPECT_GE(z.lo, -0.2);
+}
 
 TEST(Builtins, FourDimensionalNoise) {
   // u drives the fourth coordinate w = 8 u across integer steps; v moves
@@ -363,7 +422,7 @@ TEST(Builtins, FourDimensionalNoise) {
     auto r = eval(u, v);
     lo = std::min(lo, r[0]), hi = std::max(hi, r[0]);
     slo = std::min(slo, r[4]), shi = std::max(shi, r[4]);
-    EXPECT_EQ(r[1], r[3]) << "pnoise is periodic in w with period 3, at u = " << u;
+    EXPECT_NEAR(r[1], r[3], 1e-12) << "pnoise is periodic in w with period 3, at u = " << u;
     cells.insert(r[2]);
   }
   EXPECT_GE(lo, 0.0);

@@ -596,7 +596,9 @@ Value Lowerer::assignment(const Expr& e) {
 Value Lowerer::construct(const Expr& e) {
   Value v;
   if (e.operands.size() == 1) {
-    v = broadcast(expr(*e.operands[0])[0]);
+    // point "space" (f) broadcasts a float; point "space" (Q) takes a triple.
+    Value a = expr(*e.operands[0]);
+    v = a.r.size() == 3 ? a : broadcast(a[0]);
   } else {
     for (const auto& o : e.operands) v.r.push_back(expr(*o)[0]);
   }

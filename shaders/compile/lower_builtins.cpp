@@ -512,10 +512,11 @@ Value Lowerer::rgb_to_hsv(const Value& c, bool hsl) {
 /// through the instructions that computed x (the chain rule, op by op), so
 /// that every domain evaluates the same expression and the range domains
 /// bound it as soundly as any other: a derivative of P reads dPdu and dPdv,
-/// of u and v is 1 or 0, of a constant or a uniform global 0. Where the
-/// rules stop (noise, textures, a value merged by control flow, N, s, t, a
-/// second derivative), the kDu/kDv opcode stands in for that operand: exact
-/// in Dual, unbounded under ranges.
+/// of s and t the inputs dsdu, dsdv, dtdu, dtdv (constant per shape), of u
+/// and v is 1 or 0, of a constant or a uniform global 0. Where the rules
+/// stop (noise, textures, a value merged by control flow, N, a second
+/// derivative), the kDu/kDv opcode stands in for that operand: exact in
+/// Dual, unbounded under ranges.
 Reg Lowerer::derivative(Reg x, int axis) {
   std::unordered_map<Reg, Reg> memo;
   return derivative(x, axis, memo, 0);
@@ -539,7 +540,11 @@ Reg Lowerer::derivative_rule(Reg x, int axis, std::unordered_map<Reg, Reg>& memo
     const std::string& n = def.input;
     if (n == "u") return k(axis == 0 ? 1.0 : 0.0);
     if (n == "v") return k(axis == 1 ? 1.0 : 0.0);
-    if (n == "du" || n == "dv" || n.rfind("E.", 0) == 0) return zero;
+    if (n == "s") return input1(axis == 0 ? "dsdu" : "dsdv");
+    if (n == "t") return input1(axis == 0 ? "dtdu" : "dtdv");
+    if (n == "du" || n == "dv" || n.rfind("E.", 0) == 0 || n.rfind("ds", 0) == 0 ||
+        n.rfind("dt", 0) == 0)
+      return zero;
     if (n.size() == 3 && (n[0] == 'P' || n[0] == 'I') && n[1] == '.')
       return input1((axis == 0 ? "dPdu" : "dPdv") + n.substr(1));
     return opaque();
@@ -658,15 +663,21 @@ Value Lowerer::du_dv(const Expr& e, const std::vector<Value>& a) {
   return r;
 }
 
-/// d num / d den along u and v, summed.
+/// d num / d den: Du(num) / Du(den) + Dv(num) / Dv(den), each term only
+/// where den varies along its axis (so Deriv(P, s) on a patch, where s does
+/// not vary along v, is dP/du rather than infinite).
 Value Lowerer::deriv(const Expr&, const std::vector<Value>& a) {
   derivs_ = true;
   Value r;
-  Reg den_u = derivative(a[1][0], 0), den_v = derivative(a[1][0], 1);
+  Reg den[2] = {derivative(a[1][0], 0), derivative(a[1][0], 1)};
   for (std::size_t c = 0; c < a[0].r.size(); ++c) {
-    Reg du = op(Op::kDiv, derivative(a[0][c], 0), den_u);
-    Reg dv = op(Op::kDiv, derivative(a[0][c], 1), den_v);
-    r.r.push_back(op(Op::kAdd, du, dv));
+    Reg sum = k(0.0);
+    for (int axis = 0; axis < 2; ++axis) {
+      if (b_.is_constant(den[axis]) && b_.constant_value(den[axis]) == 0.0) continue;
+      Reg term = op(Op::kDiv, derivative(a[0][c], axis), den[axis]);
+      sum = op(Op::kAdd, sum, op(Op::kSelect, op(Op::kNe, den[axis], k(0.0)), term, k(0.0)));
+    }
+    r.r.push_back(sum);
   }
   return r;
 }

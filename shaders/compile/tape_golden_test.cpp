@@ -393,8 +393,8 @@ std::map<std::string, std::uint64_t> all_hashes() {
 // Recorded from the compiler before the lowering was split (see the file
 // comment).
 const std::map<std::string, std::uint64_t> kGolden = {
-    {"every-builtin", 0xde163db06175eb07ull},
-    {"every-builtin+rich", 0x1029c33b089daad9ull},
+    {"every-builtin", 0xe60798ceb7138dfaull},
+    {"every-builtin+rich", 0x12072a3cbacc3466ull},
     {"every-light", 0x70a885de7d94188full},
     {"every-light+rich", 0x70a885de7d94188full},
     {"every-lighting", 0xb888a1b972cdb840ull},
@@ -467,8 +467,8 @@ const std::map<std::string, std::uint64_t> kGolden = {
     {"lowering-error-3+rich", 0x5cdc81267be84434ull},
     {"lowering-error-4", 0x5521f616501b65acull},
     {"lowering-error-4+rich", 0x5521f616501b65acull},
-    {"lowering-error-5", 0xae02f637b739a996ull},
-    {"lowering-error-5+rich", 0xae02f637b739a996ull},
+    {"lowering-error-5", 0xe510de16306f3754ull},
+    {"lowering-error-5+rich", 0xe510de16306f3754ull},
     {"lowering-error-budget", 0xed3fdb972c7400cdull},
     {"lowering-error-params", 0x7883a36270b1e198ull},
     {"scenes/mesh.json/0/matte", 0x2d8976a81fb0a336ull},

@@ -31,7 +31,8 @@
 //               Output arguments (setxcomp, user `output` params) are
 //               kVariable nodes.
 //   kConstruct  target (triple type), space ("" = current), operands: 3 floats
-//               (x, y, z) or 1 float (all three components).
+//               (x, y, z), 1 float (all three components), or, with a space, 1
+//               triple of the target type (taken as given in that space).
 //   kConvert    target == type; operands[0] of another type. Conversions:
 //               bool->float, float->triple (broadcast), bool->triple,
 //               spatial triple -> spatial triple (tag only).

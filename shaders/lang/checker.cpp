@@ -1018,8 +1018,16 @@ class Checker {
       e->type = target;
       return;
     }
+    // point "object" (P): a triple given in that space.
+    if (is_triple(target) && is_triple(from) && e->has_space &&
+        conversion_cost(from, target) >= 0) {
+      if (from != target) wrap_convert(operand, target);
+      e->kind = ExprKind::kConstruct;
+      e->type = target;
+      return;
+    }
     if (e->has_space) {
-      error(e->loc, "a space name needs (x, y, z) or a float, not " + tname(from));
+      error(e->loc, "a space name needs (x, y, z), a float or a triple, not " + tname(from));
       e->type = Type::kError;
       return;
     }

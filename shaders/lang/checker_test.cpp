@@ -584,8 +584,10 @@ TEST(CheckerError, UnknownSpaces) {
   EXPECT_EQ(errors("displacement d() { float f = float \"world\" 1; }"),
             one("1:30: a space name is only allowed when constructing a point, vector, normal or "
                 "color"));
-  EXPECT_EQ(errors("displacement d() { P = point \"world\" N; }"),
-            one("1:24: a space name needs (x, y, z) or a float, not 'normal'"));
+  EXPECT_EQ(errors("displacement d() { P = point \"world\" \"abc\"; }"),
+            one("1:24: a space name needs (x, y, z), a float or a triple, not 'string'"));
+  EXPECT_EQ(errors("displacement d() { P = point \"world\" (P) + vector \"object\" N; }"),
+            std::vector<std::string>{});
 }
 
 TEST(CheckerError, UnknownSplineBasis) {

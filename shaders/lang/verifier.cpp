@@ -217,6 +217,11 @@ class Verifier {
   void construct(const Expr& e) {
     if (!is_triple(e.type) || e.target != e.type) fail("construct of a non-triple");
     if (e.operands.size() != 1 && e.operands.size() != 3) fail("construct operand count");
+    // point "space" (Q): one triple of the target type, taken as given in the space.
+    if (e.operands.size() == 1 && is_triple(e.operands[0]->type) && !e.space.empty()) {
+      same(e.operands[0]->type, e.type, "construct from a triple");
+      return;
+    }
     for (const ExprPtr& o : e.operands) same(o->type, Type::kFloat, "construct component");
   }
 
