@@ -42,6 +42,7 @@ add_library(relief_shaders
   tape/eval.cpp
   compile/compile.cpp
   compile/lower_builtins.cpp
+  compile/lower_derivative.cpp
   compile/lower_lighting.cpp
   compile/lower_noise.cpp
   compile/lower_texture.cpp
@@ -96,7 +97,8 @@ if(RELIEF_FUZZ)
   # The whole compiler and evaluator, with a soundness oracle.
   add_executable(compile_fuzz compile/compile_fuzz.cpp range/interval.cpp range/linear_approx.cpp
                  range/noise_core.cpp range/transform.cpp range/texture_bounds.cpp tape/tape.cpp tape/eval.cpp
-                 compile/compile.cpp compile/lower_builtins.cpp compile/lower_lighting.cpp
+                 compile/compile.cpp compile/lower_builtins.cpp compile/lower_derivative.cpp
+                 compile/lower_lighting.cpp
                  compile/lower_noise.cpp compile/lower_texture.cpp
                  ${RELIEF_LANG_SOURCES} ${RELIEF_STOCK_CPP})
   target_include_directories(compile_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)

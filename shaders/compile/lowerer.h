@@ -370,9 +370,10 @@ class Lowerer {
   Value transform_call(const Expr& e, const std::vector<Value>& a);
   Value du_dv(const Expr& e, const std::vector<Value>& a);
   Value deriv(const Expr& e, const std::vector<Value>& a);
+  // ---- symbolic derivatives (lower_derivative.cpp) ----
+  struct DerivativeRules;
   Reg derivative(Reg x, int axis);
   Reg derivative(Reg x, int axis, std::unordered_map<Reg, Reg>& memo, int depth);
-  Reg derivative_rule(Reg x, int axis, std::unordered_map<Reg, Reg>& memo, int depth);
   Value calculatenormal(const Expr& e, const std::vector<Value>& a);
   Value area(const Expr& e, const std::vector<Value>& a);
 
