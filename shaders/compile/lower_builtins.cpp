@@ -40,8 +40,6 @@ constexpr std::array kOneToOne = {
     OneToOne{BuiltinId::kSmoothstep, Op::kSmoothstep, false},
     OneToOne{BuiltinId::kClamp, Op::kClamp, false},
     OneToOne{BuiltinId::kMix, Op::kMix, false},
-    OneToOne{BuiltinId::kDu, Op::kDu, true},
-    OneToOne{BuiltinId::kDv, Op::kDv, true},
 };
 
 const OneToOne* one_to_one_of(BuiltinId id) {
@@ -98,6 +96,8 @@ Lowerer::BuiltinLowering Lowerer::special_lowering(BuiltinId id) {
       Special{BuiltinId::kTransform, &Lowerer::transform_call},
       Special{BuiltinId::kVtransform, &Lowerer::transform_call},
       Special{BuiltinId::kNtransform, &Lowerer::transform_call},
+      Special{BuiltinId::kDu, &Lowerer::du_dv},
+      Special{BuiltinId::kDv, &Lowerer::du_dv},
       Special{BuiltinId::kDeriv, &Lowerer::deriv},
       Special{BuiltinId::kCalculatenormal, &Lowerer::calculatenormal},
       Special{BuiltinId::kArea, &Lowerer::area},
@@ -164,8 +164,8 @@ Value Lowerer::filterstep(const Expr& e, const std::vector<Value>& a) {
   } else {
     derivs_ = true;
     Reg du = read(global(GlobalId::kDu), e.loc)[0], dv = read(global(GlobalId::kDv), e.loc)[0];
-    w = op(Op::kAdd, op(Op::kAbs, op(Op::kMul, op(Op::kDu, a[1][0]), du)),
-           op(Op::kAbs, op(Op::kMul, op(Op::kDv, a[1][0]), dv)));
+    w = op(Op::kAdd, op(Op::kAbs, op(Op::kMul, derivative(a[1][0], 0), du)),
+           op(Op::kAbs, op(Op::kMul, derivative(a[1][0], 1), dv)));
   }
   Reg t = op(Op::kAdd, op(Op::kDiv, op(Op::kSub, a[1][0], a[0][0]), w), k(0.5));
   return scalar(op(Op::kClamp, t, k(0.0), k(1.0)));
@@ -508,14 +508,29 @@ Value Lowerer::rgb_to_hsv(const Value& c, bool hsl) {
 
 // ---- derivatives ----
 
-/// d num / d den along u and v, summed.
+/// Du(x) and Dv(x), component by component.
+Value Lowerer::du_dv(const Expr& e, const std::vector<Value>& a) {
+  derivs_ = true;
+  Value r;
+  for (Reg x : a[0].r) r.r.push_back(derivative(x, e.builtin == BuiltinId::kDu ? 0 : 1));
+  return r;
+}
+
+/// d num / d den: Du(num) / Du(den) + Dv(num) / Dv(den), each term only
+/// where den varies along its axis (so Deriv(P, s) on a patch, where s does
+/// not vary along v, is dP/du rather than infinite).
 Value Lowerer::deriv(const Expr&, const std::vector<Value>& a) {
   derivs_ = true;
   Value r;
+  Reg den[2] = {derivative(a[1][0], 0), derivative(a[1][0], 1)};
   for (std::size_t c = 0; c < a[0].r.size(); ++c) {
-    Reg du = op(Op::kDiv, op(Op::kDu, a[0][c]), op(Op::kDu, a[1][0]));
-    Reg dv = op(Op::kDiv, op(Op::kDv, a[0][c]), op(Op::kDv, a[1][0]));
-    r.r.push_back(op(Op::kAdd, du, dv));
+    Reg sum = k(0.0);
+    for (int axis = 0; axis < 2; ++axis) {
+      if (b_.is_constant(den[axis]) && b_.constant_value(den[axis]) == 0.0) continue;
+      Reg term = op(Op::kDiv, derivative(a[0][c], axis), den[axis]);
+      sum = op(Op::kAdd, sum, op(Op::kSelect, op(Op::kNe, den[axis], k(0.0)), term, k(0.0)));
+    }
+    r.r.push_back(sum);
   }
   return r;
 }
@@ -529,7 +544,12 @@ Value Lowerer::calculatenormal(const Expr&, const std::vector<Value>& a) {
 Value Lowerer::area(const Expr& e, const std::vector<Value>& a) {
   derivs_ = true;
   Reg du = read(global(GlobalId::kDu), e.loc)[0], dv = read(global(GlobalId::kDv), e.loc)[0];
-  Value c = cross(scale(map1(Op::kDu, a[0]), du), scale(map1(Op::kDv, a[0]), dv));
+  Value pu, pv;
+  for (Reg x : a[0].r) {
+    pu.r.push_back(derivative(x, 0));
+    pv.r.push_back(derivative(x, 1));
+  }
+  Value c = cross(scale(pu, du), scale(pv, dv));
   return scalar(op(Op::kSqrt, length_sq(c)));
 }
 

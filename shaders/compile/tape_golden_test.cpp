@@ -249,7 +249,7 @@ std::string read_file(const std::filesystem::path& p) {
 
 // Every built-in and every statement and expression kind, in each form the
 // lowering treats apart (1 and 2 argument log/atan, 2 and 3 argument
-// filterstep, both spline bases, constant and varying comp, noise over 1-3
+// filterstep, both spline bases, constant and varying comp, noise over 1-4
 // dimensions with float and triple results, transforms between spaces).
 const char* kEveryBuiltin = R"(
 float helper(float x; output float y) { y = x * 2; if (x > 0.5) return x; return -x; }
@@ -282,6 +282,8 @@ displacement everything(float amp = 0.1; point centre = point(0.5, 0.5, 0); stri
   a += noise(u) + noise(u, v) + noise(P) + snoise(u, v) + snoise(u) + snoise(P) + cellnoise(P);
   a += pnoise(u, 4) + pnoise(u, v, 2, 3) + pnoise(P, point(2, 2, 2)) + cellnoise(u, v);
   point np = noise(P) + snoise(P) + cellnoise(u) + point pnoise(u, 8);
+  a += noise(P, u) + snoise(P, v) + cellnoise(P, u * 3) + pnoise(P, u, point(2, 2, 2), 3);
+  np += point noise(P, v) + vector snoise(P, u) + point cellnoise(P, v) + point pnoise(P, u, point(3, 4, 5), 2);
   float y = 0;
   a += helper(a, y) + y;
   nothing(q);
@@ -327,7 +329,7 @@ const char* kLoweringErrors[] = {
     "displacement d() { P += 0.1 * noise(P * 3) * normalize(N); }",
     "surface s() { Ci = ctransform(\"xyz\", Cs); }",
     "displacement d(point c = 0) { P += c; }",
-    "displacement d() { P += noise(P, u); }",
+    "displacement d() { P += pnoise(P, u, point(2, 2, 2), v); }",
 };
 
 std::map<std::string, std::uint64_t> all_hashes() {
@@ -391,8 +393,8 @@ std::map<std::string, std::uint64_t> all_hashes() {
 // Recorded from the compiler before the lowering was split (see the file
 // comment).
 const std::map<std::string, std::uint64_t> kGolden = {
-    {"every-builtin", 0xde163db06175eb07ull},
-    {"every-builtin+rich", 0x1029c33b089daad9ull},
+    {"every-builtin", 0xe60798ceb7138dfaull},
+    {"every-builtin+rich", 0x12072a3cbacc3466ull},
     {"every-light", 0x70a885de7d94188full},
     {"every-light+rich", 0x70a885de7d94188full},
     {"every-lighting", 0xb888a1b972cdb840ull},
@@ -465,8 +467,8 @@ const std::map<std::string, std::uint64_t> kGolden = {
     {"lowering-error-3+rich", 0x5cdc81267be84434ull},
     {"lowering-error-4", 0x5521f616501b65acull},
     {"lowering-error-4+rich", 0x5521f616501b65acull},
-    {"lowering-error-5", 0xae02f637b739a996ull},
-    {"lowering-error-5+rich", 0xae02f637b739a996ull},
+    {"lowering-error-5", 0xe510de16306f3754ull},
+    {"lowering-error-5+rich", 0xe510de16306f3754ull},
     {"lowering-error-budget", 0xed3fdb972c7400cdull},
     {"lowering-error-params", 0x7883a36270b1e198ull},
     {"scenes/mesh.json/0/matte", 0x2d8976a81fb0a336ull},
@@ -548,7 +550,7 @@ TEST(TapeGolden, TheErrorCasesFailInTheLowering) {
                          "",
                          "colour space 'xyz' is not supported",
                          "",
-                         "4-D noise is not supported yet"};
+                         "pnoise periods must be constants"};
   static_assert(std::size(kWant) == std::size(kLoweringErrors));
   for (std::size_t i = 0; i < std::size(kLoweringErrors); ++i) {
     lang::Diagnostics d;
