@@ -531,7 +531,7 @@ std::optional<std::pair<Vec3<double>, Vec3<double>>> Intersector::wall_plane(dou
 }
 
 bool Intersector::nan_at(double u0, double u1, double v0, double v1) {
-  // At the centre, with the cell's widths as du and dv, as Newton binds them.
+  // At the centre, bound as Newton binds a point.
   auto p = try_point(0.5 * (u0 + u1), 0.5 * (v0 + v1));
   if (!p) return false;  // a budget overrun says nothing of NaN: keep the hit
   return std::isnan(p->x) || std::isnan(p->y) || std::isnan(p->z);

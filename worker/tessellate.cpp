@@ -26,14 +26,14 @@ constexpr double kCreaseCosine = 0.5;
 /// construction, small enough to balance the threads.
 constexpr int kRowsPerTask = 8;
 
-/// The hit tape's P and N (object space) at (u, v) of `shape`, with the
-/// filter widths du = dv = 1 / n.
+/// The hit tape's P and N (object space) at (u, v) of `shape` (du and dv are
+/// geo::kFilterWidth, as in the direct render, whatever n).
 struct Sample {
   Vec3<double> P, N;
 };
 Sample sample(tape::Evaluator<Dual>& ev, const geo::GlobalInputs& inputs,
               const geo::ShapeParams& shape, const std::vector<tape::Reg>& P,
-              const std::vector<tape::Reg>& N, double u, double v, int n) {
+              const std::vector<tape::Reg>& N, double u, double v) {
   Dual du = Dual::variable(u, 0), dv = Dual::variable(v, 1);
   auto sp = geo::evaluate(shape, du, dv);
   geo::bind_globals(ev, inputs, sp, du, dv, {0, 0, 0});
@@ -77,7 +77,7 @@ void sample_vertices(const geo::ShapeParams& shape, const shading::CompiledShade
       for (int k = 0; k <= n; ++k) {
         const std::size_t i = static_cast<std::size_t>(j) * (n + 1) + k;
         double u = double(k) / n, v = double(j) / n;
-        Sample p = sample(ev, inputs, shape, P, N, u, v, n);
+        Sample p = sample(ev, inputs, shape, P, N, u, v);
         store_vertex(out, i, to_world, p.P, p.N, u, v);
       }
   };
@@ -135,10 +135,9 @@ TessellatedSurface tessellate_mesh(const TriangleMesh& mesh,
           const std::size_t vi = t * per + lattice_index(n, i, j);
           double b1 = double(i) / n, b2 = double(j) / n, u = b1 + b2;
           double v = u > 0 ? b2 / u : 0.0;
-          Sample p = sample(ev, inputs, shape, P, N, u, v, n);
+          Sample p = sample(ev, inputs, shape, P, N, u, v);
           // At the corner A the fold's dP/dv vanishes: the normal a hair inside.
-          if (u < geo::kFoldCornerU)
-            p.N = sample(ev, inputs, shape, P, N, geo::kFoldCornerU, v, n).N;
+          if (u < geo::kFoldCornerU) p.N = sample(ev, inputs, shape, P, N, geo::kFoldCornerU, v).N;
           store_vertex(out, vi, to_world, p.P, p.N, b1, b2);
         }
     }
