@@ -856,6 +856,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       FlatSolution fs;
       FlatCell verdict =
           model.valid ? flat_cell(r, dir_length, model, s_.tolerance_px, fs) : FlatCell::kUnknown;
+      if (verdict != FlatCell::kUnknown) stats.count_leaf(c.depth, s_.max_depth);
       if (verdict == FlatCell::kMiss) {
         ++stats.flat_misses;
         continue;
@@ -940,6 +941,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
                          !c.box.discontinuous && c.depth < s_.max_depth &&
                          size > s_.tolerance_px * footprint / kFinerLeaves;
       if (!finer) {
+        stats.count_leaf(c.depth, s_.max_depth);
         // A wall's hit is where the ray crosses the surface in its box (the
         // box's bound stays its error); a crossing is a point of the surface,
         // as a refined hit is. A wall box the ray passes through on one side

@@ -83,6 +83,17 @@ struct IntersectStats {
   /// no hit, and cells evaluated again for their model (cached nodes keep
   /// only the box).
   std::uint64_t flat_hits = 0, flat_misses = 0, flat_evals = 0;
+  /// Where subdivision stopped: cells ended by the flat-cell rule or as
+  /// leaves (hit, dropped or crossed), their depths' sum and maximum, and
+  /// those that reached the depth limit (DisplacedSurface::max_depth).
+  std::uint64_t leaves = 0, leaf_depth_sum = 0, max_depth_leaves = 0;
+  int leaf_depth_max = 0;
+  void count_leaf(int depth, int max_depth) {
+    ++leaves;
+    leaf_depth_sum += static_cast<std::uint64_t>(depth);
+    leaf_depth_max = std::max(leaf_depth_max, depth);
+    if (depth >= max_depth) ++max_depth_leaves;
+  }
 };
 
 struct DisplacedSurface {

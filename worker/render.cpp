@@ -241,6 +241,10 @@ void ThreadState::merge_into(RenderStats& stats) {
   stats.range_evals += intersect_stats.range_evals;
   stats.boxes_tested += intersect_stats.boxes_tested;
   stats.unresolved_cells += intersect_stats.unresolved;
+  stats.leaves += intersect_stats.leaves;
+  stats.leaf_depth_sum += intersect_stats.leaf_depth_sum;
+  stats.max_depth_leaves += intersect_stats.max_depth_leaves;
+  stats.leaf_depth_max = std::max(stats.leaf_depth_max, intersect_stats.leaf_depth_max);
   stats.cache_hits += intersect_stats.cache_hits;
   stats.cache_misses += intersect_stats.cache_misses;
   stats.cache_evals_saved += intersect_stats.cache_hits;

@@ -67,6 +67,11 @@ struct RenderStats {
   /// Cells whose bound stayed unbounded or NaN however far they were split
   /// (a shader that overflows or divides by zero): left out, never hits.
   std::uint64_t unresolved_cells = 0;
+  /// Where the traversal stopped subdividing (IntersectStats): the cells
+  /// ended as leaves or by the flat-cell rule, their mean and largest depth,
+  /// and how many reached the depth limit.
+  std::uint64_t leaves = 0, leaf_depth_sum = 0, max_depth_leaves = 0;
+  int leaf_depth_max = 0;
   /// The certified error (the err channel, docs/render.md) over this call's
   /// pixels whose first camera ray hit: the bound on the distance from the
   /// reported hit to the true surface, in pixel footprints, its maximum and
