@@ -893,16 +893,9 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     // extent fixed; the others shrink as the cell does, and until they are
     // small the box's entry can lie far in front of the wall (with interval
     // bounds the nail's shaft came out as the square prism of coarse boxes).
-    // Near the tolerance a box may converge to a jump just below it more
-    // slowly than the ratio sees (ufo's dome edge: 0.84 per two splits):
-    // its continuous part at least halves in two splits, so once those took
-    // no more than the tolerance off a box within twice the tolerance, what
-    // is left besides the jump is within the tolerance too.
-    const double tol_here = s_.tolerance_px * footprint;
     bool wall = c.box.discontinuous && c.parent_flagged &&
-                (size > kStillShrinkRatio * c.grand_size ||
-                 (size <= 2.0 * tol_here && c.grand_size - size <= tol_here)) &&
-                c.box.thickness() <= tol_here;
+                size > kStillShrinkRatio * c.grand_size &&
+                c.box.thickness() <= s_.tolerance_px * footprint;
     // A flag can be spurious: mod() jumps at every period, yet a function of
     // it may be continuous (the spike field's radius), and its bound then
     // stays far wider than the surface however small the cell. A wall is

@@ -544,25 +544,6 @@ TEST(Render, UfoDomesFootIsHitWhereTheRayFirstMeetsIt) {
   }
 }
 
-TEST(Render, UfoDomesEdgeStopsShortOfTheDepthLimit) {
-  // At v = 0.82 ufo.sl switches from the grooved saucer to the dome, and
-  // the groove term exists on one side only: a true jump of about 0.004,
-  // just under the tolerance at 256 x 256. Its boxes converge to the jump's
-  // height (a ratio of 0.84 per two splits, under the wall rule's 0.9), and
-  // until the rule for boxes near the tolerance 292 cells went on to the
-  // depth limit of 40, each u split doubling the cells along the ray.
-  std::vector<scene::Error> errs;
-  auto s = scene::load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/ufo.json", errs);
-  ASSERT_TRUE(s);
-  s->camera.width = s->camera.height = 256;
-  s->render.shadows = false;
-  RenderStats st;
-  render(*s, RenderOptions{}, st);
-  EXPECT_GT(st.leaves, 10000u);
-  EXPECT_EQ(st.max_depth_leaves, 0u);
-  EXPECT_LT(st.leaf_depth_max, 40);
-}
-
 TEST(Render, ExrHasTheContractChannels) {
   scene::Scene s = small_scene("displacement d() { }");
   RenderStats st;
