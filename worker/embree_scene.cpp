@@ -262,9 +262,8 @@ std::optional<BvhHit> EmbreeScene::intersect(const Vec3<double>& o, const Vec3<d
   for (auto [i, prim] : impl_->always) {
     // Up to the closest hit so far: the BVH's (a triangle's float t, widened)
     // or a user geometry's double t.
-    double limit = mesh_hit      ? std::min(ctx.best_t, static_cast<double>(rh.ray.tfar))
-                   : ctx.windows ? window_end(ctx)
-                                 : ctx.best_t;
+    double limit =
+        mesh_hit ? std::min(ctx.best_t, static_cast<double>(rh.ray.tfar)) : window_end(ctx);
     auto h = q.intersect(i, prim, limit);
     if (h && wins(ctx, *h, limit)) {
       record(ctx, *h, i, prim);

@@ -937,8 +937,9 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       // the surface by more than that finds no box, one that meets it finds
       // Newton's point in a smaller cell, and what remains is a box that
       // much smaller (docs/render.md, "Traversal and stopping rules").
-      const bool finer = small && !h.wall && !h.refined && !spurious && !wall &&
-                         !c.box.discontinuous && c.depth < s_.max_depth &&
+      // (A small cell is neither a wall's nor a spurious one's; a flagged
+      // one keeps the wall rules.)
+      const bool finer = small && !h.refined && !c.box.discontinuous && c.depth < s_.max_depth &&
                          size > s_.tolerance_px * footprint / kFinerLeaves;
       if (!finer) {
         stats.count_leaf(c.depth, s_.max_depth);

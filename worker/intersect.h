@@ -169,9 +169,8 @@ class Intersector {
   std::optional<Hit> closest(const Ray& ray, IntersectStats& stats);
   /// Any hit in (tmin, tmax): for shadow rays.
   bool occluded(const Ray& ray, IntersectStats& stats);
-  /// The displaced point at (u, v): the bounding tape in Dual (du and dv,
-  /// the shader's filter widths, are geo::kFilterWidth as everywhere);
-  /// nullopt when the shader ran past its instruction budget.
+  /// The displaced point at (u, v): the bounding tape in Dual; nullopt when
+  /// the shader ran past its instruction budget.
   std::optional<Vec3<double>> try_point(double u, double v);
   /// Whether the displaced point at the cell's centre is NaN.
   bool nan_at(double u0, double u1, double v0, double v1);

@@ -69,12 +69,6 @@ struct SurfaceNeeds {
 /// shader's calculatenormal) is taken at u >= this instead.
 inline constexpr double kFoldCornerU = 1e-7;
 
-/// The shader globals du and dv (the filter widths that filterwidth(),
-/// filterstep() and area() scale derivatives by): one constant for every
-/// evaluation, range or point, direct or tessellated, so that a shader that
-/// reads them still defines one surface, which its cells' boxes bound.
-inline constexpr double kFilterWidth = 1e-3;
-
 /// A mesh triangle (ShapeParams::Type::kTriangle) at (u, v) of its folded
 /// square: P = A + (B - A) u + (C - B) u v; N the corners' normals
 /// interpolated the same way, normalized (the direction a shader displaces
@@ -286,7 +280,7 @@ namespace relief::geo {
 /// hit point costs no string work: this sits in the intersector's hot path.
 struct GlobalInputs {
   enum Triple { kP, kN, kNg, kDPdu, kDPdv, kE, kI, kTriples };
-  enum Scalar { kU, kV, kS, kT, kDu, kDv, kDsdu, kDsdv, kDtdu, kDtdv, kScalars };
+  enum Scalar { kU, kV, kS, kT, kDsdu, kDsdv, kDtdu, kDtdv, kScalars };
   std::array<std::array<tape::Reg, 3>, kTriples> triple;
   std::array<tape::Reg, kScalars> scalar;
 
@@ -294,8 +288,7 @@ struct GlobalInputs {
   /// leaves the declarations) resolves to kNoReg too: nothing binds it.
   explicit GlobalInputs(const tape::Tape& t) {
     static const char* kTripleNames[] = {"P", "N", "Ng", "dPdu", "dPdv", "E", "I"};
-    static const char* kScalarNames[] = {"u",  "v",    "s",    "t",    "du",
-                                         "dv", "dsdu", "dsdv", "dtdu", "dtdv"};
+    static const char* kScalarNames[] = {"u", "v", "s", "t", "dsdu", "dsdv", "dtdu", "dtdv"};
     static const char* kAxes[] = {".x", ".y", ".z"};
     std::vector<bool> read(t.num_regs, false);
     auto mark = [&](tape::Reg r) {
@@ -319,8 +312,9 @@ struct GlobalInputs {
 };
 
 /// Binds a displacement shader's globals for one surface point (or cell):
-/// P, N, Ng = N, dPdu, dPdv, u, v, s = u, t = v, du, dv, E (the eye) and
-/// I = P - E; a mesh triangle's u, v, s, t and Ng are its own (SurfacePoint).
+/// P, N, Ng = N, dPdu, dPdv, u, v, s = u, t = v, the derivatives of s and t,
+/// E (the eye) and I = P - E; a mesh triangle's u, v, s, t and Ng are its own
+/// (SurfacePoint). du and dv are constants of the tape (shading::kFilterWidth).
 template <class T>
 void bind_globals(tape::Evaluator<T>& ev, const GlobalInputs& in, const SurfacePoint<T>& sp,
                   const T& u, const T& v, const Vec3<double>& eye) {
@@ -350,8 +344,6 @@ void bind_globals(tape::Evaluator<T>& ev, const GlobalInputs& in, const SurfaceP
     set(in.scalar[GlobalInputs::kS], u);
     set(in.scalar[GlobalInputs::kT], v);
   }
-  set(in.scalar[GlobalInputs::kDu], T(kFilterWidth));
-  set(in.scalar[GlobalInputs::kDv], T(kFilterWidth));
   for (int i = 0; i < 4; ++i) set(in.scalar[GlobalInputs::kDsdu + i], T(sp.st_derivatives[i]));
 }
 

@@ -27,7 +27,8 @@ constexpr double kCreaseCosine = 0.5;
 constexpr int kRowsPerTask = 8;
 
 /// The hit tape's P and N (object space) at (u, v) of `shape` (du and dv are
-/// geo::kFilterWidth, as in the direct render, whatever n).
+/// the tape's constant shading::kFilterWidth, as in the direct render,
+/// whatever n).
 struct Sample {
   Vec3<double> P, N;
 };

@@ -25,6 +25,13 @@
 
 namespace relief::shading {
 
+/// The shader globals du and dv (the filter widths that filterwidth(),
+/// filterstep() and area() scale derivatives by): one constant, folded into
+/// every tape, so that a shader that reads them defines one surface in every
+/// evaluation, range or point, direct or tessellated, which its cells' boxes
+/// bound.
+inline constexpr double kFilterWidth = 1e-3;
+
 using relief::identity4;
 using relief::inverse4;
 using relief::Matrix4;

@@ -32,16 +32,14 @@ struct Lowerer::DerivativeRules {
 };
 
 /// A global's derivative: P and I read dPdu/dPdv, s and t the shape's
-/// dsdu .. dtdv, u and v are 1 or 0, the uniform ones 0; kNoReg for the
-/// others (N, Ng, dPdu, ...).
+/// dsdu .. dtdv, u and v are 1 or 0, E and dsdu .. dtdv 0 (du, dv and time
+/// are constants); kNoReg for the others (N, Ng, dPdu, ...).
 Reg Lowerer::DerivativeRules::input(const std::string& n) {
   if (n == "u") return l.k(axis == 0 ? 1.0 : 0.0);
   if (n == "v") return l.k(axis == 1 ? 1.0 : 0.0);
   if (n == "s") return l.input1(axis == 0 ? "dsdu" : "dsdv");
   if (n == "t") return l.input1(axis == 0 ? "dtdu" : "dtdv");
-  if (n == "du" || n == "dv" || n.rfind("E.", 0) == 0 || n.rfind("ds", 0) == 0 ||
-      n.rfind("dt", 0) == 0)
-    return zero();
+  if (n.rfind("E.", 0) == 0 || n.rfind("ds", 0) == 0 || n.rfind("dt", 0) == 0) return zero();
   if (n.size() == 3 && (n[0] == 'P' || n[0] == 'I') && n[1] == '.')
     return l.input1((axis == 0 ? "dPdu" : "dPdv") + n.substr(1));
   return tape::kNoReg;

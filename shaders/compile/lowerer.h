@@ -417,6 +417,7 @@ class Lowerer {
   Value global_input(const lang::GlobalInfo& g) {
     std::string name(g.name);
     if (g.id == GlobalId::kTime) return scalar(k(opt_.time));
+    if (g.id == GlobalId::kDu || g.id == GlobalId::kDv) return scalar(k(kFilterWidth));
     if (!lang::is_triple(g.type)) return scalar(input1(name));
     if (g.id == GlobalId::kCi) return broadcast(k(0.0));
     if (prog_.info.kind == lang::ShaderKind::kLight &&

@@ -54,9 +54,8 @@ void Evaluator<T>::set_input(std::string_view name, const T& value) {
 }
 
 template <class T>
-[[gnu::noinline, gnu::cold]] void Evaluator<T>::throw_over_budget() const {
-  throw EvalError(opt_.shader_name + ": instruction budget of " +
-                  std::to_string(opt_.instruction_budget) + " exceeded (a runaway loop?)");
+[[gnu::noinline, gnu::cold]] void Evaluator<T>::throw_stop() const {
+  throw EvalError(stop_message());
 }
 
 template <class T>
@@ -114,11 +113,8 @@ EvalStatus Evaluator<T>::try_run() {
 
 template <class T>
 void Evaluator<T>::run() {
-  EvalStatus s = try_run();
-  if (s == EvalStatus::kOverBudget) [[unlikely]]
-    throw_over_budget();
-  if (s != EvalStatus::kOk) [[unlikely]]
-    throw EvalError(stop_message());
+  if (try_run() != EvalStatus::kOk) [[unlikely]]
+    throw_stop();
 }
 
 template <class T>

@@ -77,7 +77,8 @@ class Evaluator {
     ops_ += n;
     return ops_ <= opt_.instruction_budget;
   }
-  [[noreturn]] void throw_over_budget() const;
+  /// Throws an EvalError with stop_message().
+  [[noreturn]] void throw_stop() const;
   /// dst = b; false (the run stops) when a point-domain index a is out of
   /// its array.
   bool check_index(const Instr& in);
