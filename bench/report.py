@@ -1100,6 +1100,9 @@ def main():
     ap.add_argument("--tess", help="comma-separated tessellation sizes for section 1 "
                                    "(e.g. 64,128,256,512,1024,2048) or the mesh study "
                                    "(N per triangle edge, default 1,2,4,8,16,32,64)")
+    ap.add_argument("--summary-tess",
+                    help="comma-separated tessellation sizes for section 5's side-by-side part "
+                         "(full: 64,128,256,512,1024,2048,4096)")
     ap.add_argument("--tols", help="comma-separated direct tolerances for the mesh study "
                                    "(default 2,1,0.5,0.25)")
     ap.add_argument("--ref-bounds", choices=["affine", "reduced-affine", "interval"],
@@ -1130,7 +1133,7 @@ def main():
                    tess=[64, 128, 256, 512, 1024, 2048, 4096], stress_tess=1024,
                    stress_ref_tol=0.05, dce_iters=50000, timeout=600,
                    summary_size=512, summary_ref_tol=0.05,
-                   summary_tess=[64, 128, 256, 512, 1024, 2048])
+                   summary_tess=[64, 128, 256, 512, 1024, 2048, 4096])
     cfg["summary_scenes"] = ["wave", "nail", "smooth", "ufo", "multi", "spikes"]
     if a.section == "mesh":
         # Model triangles, not patches: N is per triangle edge, so the
@@ -1151,6 +1154,8 @@ def main():
         cfg["summary_scenes"] = a.scenes.split(",")
     if a.summary_size:
         cfg["summary_size"] = a.summary_size
+    if a.summary_tess:
+        cfg["summary_tess"] = [int(x) for x in a.summary_tess.split(",")]
     if a.size:
         cfg["size"] = a.size
     if a.tess:

@@ -51,6 +51,34 @@ TEST(ReducedAffine, ErrorTermDoesNotCancel) {
   EXPECT_GT(x.err, 0.0);
 }
 
+TEST(ReducedAffine, SquareOfItsErrorTermIsNonnegative) {
+  // mod() over a jump is all error: 0 +- 0.5. A product of two such values
+  // spans [-0.25, 0.25]; the square of one value is [0, 0.25] (less the
+  // rounding's few ulps).
+  ReducedAffine e = ReducedAffine::from_interval(Interval(-0.5, 0.5));
+  Interval prod = range_of(e * ReducedAffine::from_interval(Interval(-0.5, 0.5)));
+  Interval sq = range_of(sqr(e));
+  EXPECT_LT(prod.lo, 0.0);
+  EXPECT_GT(sq.lo, -1e-12);
+  EXPECT_GE(sq.hi, 0.25);
+  EXPECT_LE(sq.hi, 0.25 * (1 + 1e-12));
+  // Containment with every part present: x = x0 + xu e_u + xv e_v + d over
+  // a grid of (e_u, e_v) in [-1, 1]^2 and d in [-err, err], ends included.
+  ReducedAffine x = ReducedAffine::variable(-0.2, 0.7, 0) * 1.3 +
+                    ReducedAffine::variable(0.1, 0.4, 1) * -0.6 +
+                    ReducedAffine::from_interval(Interval(-0.05, 0.15));
+  ASSERT_GT(x.err, 0.0);
+  Interval r = range_of(sqr(x));
+  EXPECT_LT(r.width(), range_of(x * (x + 0.0)).width());
+  for (int i = 0; i <= 20; ++i)
+    for (int j = 0; j <= 20; ++j)
+      for (int k = 0; k <= 20; ++k) {
+        double eu = (i - 10) / 10.0, ev = (j - 10) / 10.0, d = x.err * ((k - 10) / 10.0);
+        double p = x.x0 + x.xu * eu + x.xv * ev + d;
+        EXPECT_TRUE(r.lo <= p * p && p * p <= r.hi) << eu << " " << ev << " " << d;
+      }
+}
+
 TEST(Affine, XMinusXIsZeroEvenAfterNonlinearOps) {
   AffineSymbols::reset();
   Affine lin =

@@ -146,8 +146,31 @@ inline ReducedAffine operator*(const ReducedAffine& a, const ReducedAffine& b) {
   return z.normalize();
 }
 
-/// x^2 (for one operand, x*x already is; this spares the duplicate work).
-inline ReducedAffine sqr(const ReducedAffine& a) { return a * a; }
+/// x^2. Unlike a product of two values, both factors share the error term
+/// too: x = L + d with L = x0 + xu e_u + xv e_v and |d| <= err the same at
+/// every point, so x^2 = L^2 + 2 L d + d^2 with d^2 in [0, err^2], where a
+/// product of independent errors gives [-err^2, err^2]. The square of a value
+/// that is all error (mod over a jump, a clamp's interval) thus keeps its
+/// lower bound 0 instead of -err^2.
+inline ReducedAffine sqr(const ReducedAffine& a) {
+  if (!a.bounded()) return ReducedAffine::unbounded(a.flags);
+  if (a.xu == 0.0 && a.xv == 0.0 && a.err == 0.0) return a * a.x0;
+  double p0 = a.x0 * a.x0;
+  double pu = 2.0 * (a.x0 * a.xu), pv = 2.0 * (a.x0 * a.xv);  // times 2 is exact
+  double duu = a.xu * a.xu, dvv = a.xv * a.xv, dee = a.err * a.err;
+  double c = 2.0 * std::fabs(a.xu * a.xv);
+  double shift = 0.5 * (duu + dvv + dee);
+  ReducedAffine z(p0 + shift, pu, pv, 0.0, a.flags);
+  // Squares: e^2 in [0, 1] is shift +- shift; cross terms +- c; 2 L d.
+  double nonlin = shift + c + 2.0 * (std::fabs(a.x0) + std::fabs(a.xu) + std::fabs(a.xv)) * a.err;
+  // Rounding: each product and sum above errs by at most 2^-52 of its size.
+  double rnd = (std::fabs(p0) + std::fabs(shift) + std::fabs(z.x0) + std::fabs(pu) + std::fabs(pv) +
+                duu + dvv + dee + c) *
+                   fp::kStep +
+               16 * fp::kTiny;
+  z.err = fp::sum_up(nonlin * (1.0 + 4 * fp::kStep) + rnd);
+  return z.normalize();
+}
 
 /// alpha*x + zeta +- delta, or the interval when the line is not worth it.
 inline ReducedAffine apply(const ReducedAffine& x, const LinearApprox& la) {

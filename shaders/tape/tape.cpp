@@ -193,6 +193,10 @@ Builder::Definition Builder::definition(Reg r) const {
 
 Reg Builder::emit(Op op, Reg a, Reg b, Reg c, std::uint32_t imm) {
   Impl& m = *impl_;
+  // x*x is the square: the same value at every point, which a range domain
+  // bounds from below by 0 (a product of two values cannot know they are
+  // one). The point and Dual results are those of the product.
+  if (op == Op::kMul && a == b) return emit(Op::kSqr, a, kNoReg, kNoReg, imm);
   int n = arity(op);
   const Constant* ca = n > 0 ? m.constant_of(a) : nullptr;
   const Constant* cb = n > 1 ? m.constant_of(b) : nullptr;
