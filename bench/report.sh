@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The error-against-time report: docs/results/error-vs-time.md, its CSV and
 # plots, regenerated in one run (bench/report.py holds the study).
-#   bench/report.sh [--quick] [--size N] [--mem-limit-gib G]
+#   bench/report.sh [--quick] [--size N] [--mem-limit-gib G] [--summary-tess N,N..]
 #                   [--section all|summary|errors|mesh] [--summary-size N] [--scenes a,b]
 #     full: 256x256, median of 3, every setting (about 55 minutes on 2 cores),
 #       and section 5's summary at 512x512

@@ -968,6 +968,23 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
           }
           h.refined = true;
         }
+        // A leaf where Newton failed, neither a wall's nor a flagged box's: a
+        // box the ray enters, where the surface may lie or only pass near the
+        // ray (a ray over a bump's crest or beside a silhouette, within the
+        // leaf's size). The ray is sampled across the box as a wall's is: its
+        // crossing of the surface, when one is seen, is the hit; a ray on one
+        // side of the surface all along (steps within the tolerance) is a
+        // near miss, and goes on to where it does meet the surface. When the
+        // sampling cannot tell, the box's entry stays the hit.
+        if (!h.refined && !h.wall && !spurious && !c.box.discontinuous) {
+          h.cell = {c.u0, c.u1, c.v0, c.v1};
+          WallCrossing crossing = wall_crossing(r, h, std::min(c.t1, r.tmax));
+          if (crossing == WallCrossing::kNone) {
+            ++stats.near_misses;
+            continue;
+          }
+          if (crossing == WallCrossing::kCrossed) h.refined = true;
+        }
         // Where the shader is NaN there is no surface: a leaf that may be NaN,
         // where Newton failed and the surface at its centre is NaN, is a hole,
         // as the tessellation's dropped triangles are (the bound of sqrt of a

@@ -73,6 +73,9 @@ struct IntersectStats {
   std::uint64_t spurious_walls = 0;
   /// Wall leaves the ray passes on one side of the surface: dropped.
   std::uint64_t uncrossed_walls = 0;
+  /// Leaves where Newton failed whose box the ray passes on one side of the
+  /// surface all along (sampled): near misses, no hit.
+  std::uint64_t near_misses = 0;
   /// Leaves where Newton failed, split on below the tolerance.
   std::uint64_t finer_leaves = 0;
   /// Leaves dropped because the shader is NaN there (holes, see traverse).
