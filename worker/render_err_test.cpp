@@ -163,31 +163,38 @@ TEST(RenderErr, BoundsTheDistanceToTheTrueSurfaceUnderAScaledTransform) {
 }
 
 TEST(RenderErr, ANearMissIsNoHitAndTheBoundHoldsToTheFirstTrueHit) {
-  // scenes/multi.json at 128 x 128, pixel (32, 68): its ray passes within a
-  // leaf's size over a bump of the dented sphere, where Newton finds no root,
-  // and meets the surface a little further on. Reported as the box's entry,
-  // its depth lay 0.59 footprints in front of the reference's hit, with a
-  // bound of 0.08: the bound held to the surface, not to the ray's first
-  // true hit. The leaf's crossing test finds no crossing (a near miss), and
-  // the ray goes on to where it meets the surface.
-  std::vector<scene::Error> errs;
-  auto s = scene::load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/multi.json", errs);
-  ASSERT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
-  s->camera.width = s->camera.height = 128;
-  s->outputs = {"rgba", "z", "n", "cost", "err"};
-  scene::Scene ref = *s;
-  ref.render.bounds = "affine";
-  ref.render.tolerance_px = 0.02;
-  const Region pixel{32, 68, 33, 69};
-  RenderStats st, rst;
-  Image a = render(*s, RenderOptions{}, st, pixel), b = render(ref, RenderOptions{}, rst, pixel);
-  ASSERT_GT(a.at(0, 0)[3], 0.0f);
-  ASSERT_GT(b.at(0, 0)[3], 0.0f);
-  const double z = a.at(0, 0)[Image::kDepth], zr = b.at(0, 0)[Image::kDepth];
-  const double footprint = 2 * std::tan(s->camera.fov_deg * M_PI / 360) / 128 * zr;
-  // Along the ray, not only along the normal: the two hits are one point.
-  EXPECT_LE(std::fabs(z - zr), (double(a.err[0]) + double(b.err[0])) * footprint + 1e-6 * zr)
-      << "test Z " << z << " err " << a.err[0] << ", reference Z " << zr << " err " << b.err[0];
+  // scenes/multi.json, two pixels whose rays pass within a leaf's size of
+  // the dented sphere where Newton finds no root, and meet a surface a
+  // little further on: at 128 x 128, pixel (32, 68), over a bump (its box
+  // hit lay 0.59 footprints in front of the reference's, with a bound of
+  // 0.08); at 512 x 512, pixel (480, 399), beside a silhouette, in a flagged
+  // box (0.11 units in front). Their bounds held to the surface the rays
+  // passed, not to their first true hits. The leaf's crossing test finds no
+  // crossing (a near miss), and each ray goes on to where it meets a surface.
+  struct Case {
+    int size, x, y;
+  };
+  for (Case c : {Case{128, 32, 68}, Case{512, 480, 399}}) {
+    std::vector<scene::Error> errs;
+    auto s = scene::load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/multi.json", errs);
+    ASSERT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
+    s->camera.width = s->camera.height = c.size;
+    s->outputs = {"rgba", "z", "n", "cost", "err"};
+    scene::Scene ref = *s;
+    ref.render.bounds = "affine";
+    ref.render.tolerance_px = 0.02;
+    const Region pixel{c.x, c.y, c.x + 1, c.y + 1};
+    RenderStats st, rst;
+    Image a = render(*s, RenderOptions{}, st, pixel), b = render(ref, RenderOptions{}, rst, pixel);
+    ASSERT_GT(a.at(0, 0)[3], 0.0f);
+    ASSERT_GT(b.at(0, 0)[3], 0.0f);
+    const double z = a.at(0, 0)[Image::kDepth], zr = b.at(0, 0)[Image::kDepth];
+    const double footprint = 2 * std::tan(s->camera.fov_deg * M_PI / 360) / c.size * zr;
+    // Along the ray, not only along the normal: the two hits are one point.
+    EXPECT_LE(std::fabs(z - zr), (double(a.err[0]) + double(b.err[0])) * footprint + 1e-6 * zr)
+        << c.size << ": test Z " << z << " err " << a.err[0] << ", reference Z " << zr << " err "
+        << b.err[0];
+  }
 }
 
 TEST(RenderErr, TessellatedHitsHaveNoCertifiedBound) {
