@@ -968,15 +968,15 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
           }
           h.refined = true;
         }
-        // A leaf where Newton failed and that is not a wall's (a flagged box's
-        // too, once small): a
-        // box the ray enters, where the surface may lie or only pass near the
-        // ray (a ray over a bump's crest or beside a silhouette, within the
-        // leaf's size). The ray is sampled across the box as a wall's is: its
-        // crossing of the surface, when one is seen, is the hit; a ray on one
-        // side of the surface all along (steps within the tolerance) is a
-        // near miss, and goes on to where it does meet the surface. When the
-        // sampling cannot tell, the box's entry stays the hit.
+        // A leaf where Newton failed that is not a wall's (a flagged box's
+        // too, once small): a box the ray enters, where the surface may lie
+        // or only pass near the ray (a ray over a bump's crest or beside a
+        // silhouette, within the leaf's size). The ray is sampled across the
+        // box as a wall's is: its crossing of the surface, when one is seen,
+        // is the hit; a ray on one side of the surface all along (steps
+        // within the tolerance) is a near miss, and goes on to where it does
+        // meet the surface. When the sampling cannot tell, the box's entry
+        // stays the hit.
         if (!h.refined && !h.wall && !spurious) {
           h.cell = {c.u0, c.u1, c.v0, c.v1};
           WallCrossing crossing = wall_crossing(r, h, std::min(c.t1, r.tmax));

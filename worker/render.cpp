@@ -244,6 +244,10 @@ void ThreadState::merge_into(RenderStats& stats) {
   stats.leaves += intersect_stats.leaves;
   stats.leaf_depth_sum += intersect_stats.leaf_depth_sum;
   stats.max_depth_leaves += intersect_stats.max_depth_leaves;
+  stats.finer_leaves += intersect_stats.finer_leaves;
+  stats.near_misses += intersect_stats.near_misses;
+  stats.uncrossed_walls += intersect_stats.uncrossed_walls;
+  stats.spurious_walls += intersect_stats.spurious_walls;
   stats.leaf_depth_max = std::max(stats.leaf_depth_max, intersect_stats.leaf_depth_max);
   stats.cache_hits += intersect_stats.cache_hits;
   stats.cache_misses += intersect_stats.cache_misses;

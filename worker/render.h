@@ -72,6 +72,10 @@ struct RenderStats {
   /// and how many reached the depth limit.
   std::uint64_t leaves = 0, leaf_depth_sum = 0, max_depth_leaves = 0;
   int leaf_depth_max = 0;
+  /// What became of leaves where Newton failed (IntersectStats, the rules of
+  /// docs/render.md): split on below the tolerance, found to be near misses,
+  /// wall leaves the ray passes on one side, spurious flags dropped.
+  std::uint64_t finer_leaves = 0, near_misses = 0, uncrossed_walls = 0, spurious_walls = 0;
   /// The certified error (the err channel, docs/render.md) over this call's
   /// pixels whose first camera ray hit: the bound on the distance from the
   /// reported hit to the true surface, in pixel footprints, its maximum and
