@@ -914,7 +914,6 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       h.u = 0.5 * (c.u0 + c.u1);
       h.v = 0.5 * (c.v0 + c.v1);
       h.wall = wall && !small;
-      if (h.wall) h.cell = {c.u0, c.u1, c.v0, c.v1};
       h.error = kBoxDiagonalPerSide * size;  // until Newton refines it
       h.first_error = h.error;
       double entry = h.t;
@@ -943,48 +942,29 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
                          size > s_.tolerance_px * footprint / kFinerLeaves;
       if (!finer) {
         stats.count_leaf(c.depth, s_.max_depth);
-        // A wall's hit is where the ray crosses the surface in its box (the
-        // box's bound stays its error); a crossing is a point of the surface,
-        // as a refined hit is. A wall box the ray passes through on one side
-        // of the surface all along (sampled at steps within the tolerance)
-        // holds no hit: a grazing ray goes on to the cell where it does cross.
-        if (h.wall) {
-          WallCrossing crossing = wall_crossing(r, h, std::min(c.t1, r.tmax));
-          if (crossing == WallCrossing::kNone) {
-            ++stats.uncrossed_walls;
-            continue;
-          }
-          if (crossing == WallCrossing::kCrossed) h.refined = true;
-        }
-        // A spurious wall's cell where Newton failed may still hold the
-        // surface (a steep one, as at the foot of ufo's dome, where sqrt's
-        // slope is unbounded): the ray's crossing of it, when sampling finds
-        // one, is the hit; otherwise the cell is dropped.
-        if (spurious && !h.refined) {
+        // A leaf without Newton's root (a wall's never has one) is sampled
+        // across its box: the ray's crossing of the surface there, when one
+        // is seen, is the hit, a point of the surface as a refined hit is
+        // (the box's bound stays its error). A ray on one side of the surface
+        // all along (steps within the tolerance) holds no hit in the box and
+        // goes on to where it does meet a surface: past a wall's box, or the
+        // near miss of a leaf over a bump's crest or beside a silhouette. A
+        // spurious wall's cell may still hold the surface (a steep one, as
+        // at the foot of ufo's dome, where sqrt's slope is unbounded), but
+        // only a crossing seen keeps it. Elsewhere, where the sampling cannot
+        // tell, the box's entry stays the hit.
+        if (!h.refined) {
           h.cell = {c.u0, c.u1, c.v0, c.v1};
-          if (wall_crossing(r, h, std::min(c.t1, r.tmax)) != WallCrossing::kCrossed) {
+          WallCrossing crossing = wall_crossing(r, h, std::min(c.t1, r.tmax));
+          if (crossing == WallCrossing::kCrossed) {
+            h.refined = true;
+          } else if (spurious) {
             ++stats.spurious_walls;
             continue;
-          }
-          h.refined = true;
-        }
-        // A leaf where Newton failed that is not a wall's (a flagged box's
-        // too, once small): a box the ray enters, where the surface may lie
-        // or only pass near the ray (a ray over a bump's crest or beside a
-        // silhouette, within the leaf's size). The ray is sampled across the
-        // box as a wall's is: its crossing of the surface, when one is seen,
-        // is the hit; a ray on one side of the surface all along (steps
-        // within the tolerance) is a near miss, and goes on to where it does
-        // meet the surface. When the sampling cannot tell, the box's entry
-        // stays the hit.
-        if (!h.refined && !h.wall && !spurious) {
-          h.cell = {c.u0, c.u1, c.v0, c.v1};
-          WallCrossing crossing = wall_crossing(r, h, std::min(c.t1, r.tmax));
-          if (crossing == WallCrossing::kNone) {
-            ++stats.near_misses;
+          } else if (crossing == WallCrossing::kNone) {
+            ++(h.wall ? stats.uncrossed_walls : stats.near_misses);
             continue;
           }
-          if (crossing == WallCrossing::kCrossed) h.refined = true;
         }
         // Where the shader is NaN there is no surface: a leaf that may be NaN,
         // where Newton failed and the surface at its centre is NaN, is a hole,
