@@ -186,6 +186,7 @@ nlohmann::json stats_json(const render::RenderStats& st, const scene::RenderSett
           {"finer_leaves", st.finer_leaves},
           {"near_misses", st.near_misses},
           {"uncrossed_walls", st.uncrossed_walls},
+          {"sampled_flagged", st.sampled_flagged},
           {"spurious_walls", st.spurious_walls},
           {"err_max_px", st.err_max_px},
           {"err_mean_px", st.err_mean_px},

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <numbers>
 #include <unordered_map>
@@ -908,6 +909,29 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       spurious = true;
       wall = false;
     }
+    // A flagged cell whose box stopped shrinking but for a true jump (its
+    // last two splits took at most the tolerance off it, and samples of the
+    // surface lie on both sides) is decided by sampling the ray across it:
+    // its children would only repeat the question. Along a jump the
+    // axis-aligned boxes stay as tall as the jump however thin the cells,
+    // and a ray passing near one (ufo's dome edge) met hundreds of them at
+    // the depth limit. Where the sampling cannot tell, the cell is split.
+    const double tolerance = s_.tolerance_px * footprint;
+    if (!small && !wall && !spurious && c.box.discontinuous && c.parent_flagged &&
+        c.depth < s_.max_depth && c.grand_size - size <= tolerance &&
+        jump_seen(c.u0, c.u1, c.v0, c.v1, size, tolerance)) {
+      Hit h;
+      WallCrossing crossing = sample_jump_cell(r, {c.u0, c.u1, c.v0, c.v1}, c.t0,
+                                               std::min(c.t1, r.tmax), size, tolerance, h);
+      if (crossing != WallCrossing::kUnknown) ++stats.sampled_flagged;
+      if (crossing == WallCrossing::kNone) continue;
+      if (crossing == WallCrossing::kCrossed) {
+        stats.count_leaf(c.depth, s_.max_depth);
+        take_hit(h, h.t);
+        if (any && best) return best;
+        continue;
+      }
+    }
     if (small || wall || spurious || c.depth >= s_.max_depth) {
       Hit h;
       h.t = std::max(c.t0, r.tmin);
@@ -1073,7 +1097,8 @@ constexpr double kWallPrecision = 1e-3;
 constexpr int kWallMaxBisections = 60;
 }  // namespace
 
-WallCrossing Intersector::wall_crossing(const Ray& r, Hit& h, double limit) {
+WallCrossing Intersector::wall_crossing(const Ray& r, Hit& h, double limit, bool fine_only,
+                                        bool* through_jump, std::array<double, 3>* nearest) {
   const std::array<double, 4>& c = h.cell;
   const std::array<double, 2> guess = {0.5 * (c[0] + c[1]), 0.5 * (c[2] + c[3])};
   const double dir_length = length(r.d);
@@ -1084,6 +1109,8 @@ WallCrossing Intersector::wall_crossing(const Ray& r, Hit& h, double limit) {
   // is where the ray passes through the wall. 0: cannot tell (off the
   // domain, over budget, not finite, or a displacement with a tangential
   // part beyond the tolerance, for which the foot's height says nothing).
+  double height_at = 0.0;       // the displaced surface's height at side()'s foot
+  double nearest_g = fp::kInf;  // the sample nearest the surface, for `nearest`
   auto side = [&](double t, std::array<double, 3>& uvl) {
     if (!geo::base_foot(impl_->shape, r.o + r.d * t, uvl, guess)) return 0;
     if (!(uvl[0] >= 0.0 && uvl[0] <= 1.0 && uvl[1] >= 0.0 && uvl[1] <= 1.0)) return 0;
@@ -1096,15 +1123,22 @@ WallCrossing Intersector::wall_crossing(const Ray& r, Hit& h, double limit) {
     if (!(length(disp - sp.N * height) <= s_.tolerance_px * footprint_at(t))) return 0;
     double g = uvl[2] - height;
     if (!std::isfinite(g)) return 0;
+    height_at = height;
+    if (nearest && std::fabs(g) < nearest_g) {
+      nearest_g = std::fabs(g);
+      *nearest = {t, uvl[0], uvl[1]};
+    }
     return g > 0.0 ? 1 : -1;
   };
   double lo = h.t, hi = limit;
   if (!std::isfinite(lo) || !std::isfinite(hi) || !(hi > lo)) return WallCrossing::kUnknown;
   double steps = std::ceil((hi - lo) * dir_length / (s_.tolerance_px * footprint_at(lo)));
+  if (fine_only && !(steps <= kWallMaxSamples)) return WallCrossing::kUnknown;
   const int samples = int(std::clamp(steps, double(kWallMinSamples), double(kWallMaxSamples)));
   std::array<double, 3> uvl_lo, uvl_hi;
   const int start = side(lo, uvl_lo);
   if (start == 0) return WallCrossing::kUnknown;
+  double height_lo = height_at, height_hi = height_at;
   bool found = false;
   const double entry = lo, step = (hi - lo) / samples;
   for (int k = 1; k <= samples && !found; ++k) {
@@ -1113,9 +1147,11 @@ WallCrossing Intersector::wall_crossing(const Ray& r, Hit& h, double limit) {
     if (s == 0) return WallCrossing::kUnknown;
     if (s != start) {
       hi = t;
+      height_hi = height_at;
       found = true;
     } else {
       lo = t;
+      height_lo = height_at;
     }
   }
   // No crossing seen: no hit in the box, when the steps were within the
@@ -1131,17 +1167,83 @@ WallCrossing Intersector::wall_crossing(const Ray& r, Hit& h, double limit) {
     if (s == 0) return WallCrossing::kUnknown;
     if (s == start) {
       lo = mid;
+      height_lo = height_at;
     } else {
       hi = mid;
+      height_hi = height_at;
       uvl_hi = uvl;
     }
   }
+  // The surface's height across the bracket, a thousandth of a footprint
+  // long, changes by more than the tolerance only at a jump: the ray passed
+  // through the wall there, not the surface on either side.
+  if (through_jump)
+    *through_jump = !(std::fabs(height_hi - height_lo) <= s_.tolerance_px * footprint_at(lo));
   // The first point found past the crossing: on the surface's far side by
   // less than the precision, within the box along the ray.
   h.t = hi;
   h.u = uvl_hi[0];
   h.v = uvl_hi[1];
   return WallCrossing::kCrossed;
+}
+
+WallCrossing Intersector::sample_jump_cell(const Ray& r, const std::array<double, 4>& cell,
+                                           double t0, double t1, double box_size, double tolerance,
+                                           Hit& h) {
+  const double dir_length = length(r.d);
+  h = Hit{};
+  h.t = std::max(t0, r.tmin);
+  h.u = 0.5 * (cell[0] + cell[1]);
+  h.v = 0.5 * (cell[2] + cell[3]);
+  h.error = kBoxDiagonalPerSide * box_size;
+  h.first_error = h.error;
+  h.cell = cell;
+  const double entry = h.t;
+  bool through_jump = true;
+  std::array<double, 3> nearest{};
+  WallCrossing crossing = wall_crossing(r, h, t1, true, &through_jump, &nearest);
+  if (crossing == WallCrossing::kNone) {
+    // The ray may clip a corner of the surface between two samples (the
+    // edge of a jump's high side, a sliver under a step long): Newton from
+    // the sample nearest the surface finds such a root within the box.
+    Hit n = h;
+    n.t = nearest[0];
+    if (!refine(r, cell[0], cell[1], cell[2], cell[3], n, nearest[1], nearest[2]) || n.t > t1)
+      return crossing;
+    n.wall = false;
+    n.first_error = n.error + std::max(0.0, n.t - entry) * dir_length;
+    h = n;
+    return WallCrossing::kCrossed;
+  }
+  if (crossing != WallCrossing::kCrossed) return crossing;
+  h.refined = true;
+  h.wall = through_jump;
+  if (!through_jump) {
+    // Past a crossing of the surface itself, Newton from the crossing puts
+    // the hit on the surface rather than up to the bracket's thousandth of a
+    // footprint behind it; a root more than a step away is another one, and
+    // the crossing stays. Either way the first point where the ray meets the
+    // surface may lie anywhere from the box's entry (a sliver thinner than a
+    // step), as for a leaf's Newton root.
+    Hit n = h;
+    if (refine(r, cell[0], cell[1], cell[2], cell[3], n, h.u, h.v) &&
+        std::fabs(n.t - h.t) * dir_length <= tolerance) {
+      n.first_error = n.error + std::max(0.0, n.t - entry) * dir_length;
+      h = n;
+    }
+    return crossing;
+  }
+  // Through the wall: its normal (wall_normal) is fitted over a cell about
+  // the tolerance across around the crossing, where the jump is the only
+  // feature, as the wall rule's thin cells are; this one may be far larger.
+  auto sp = geo::evaluate(impl_->shape, h.u, h.v);
+  double lu = length(sp.dPdu), lv = length(sp.dPdv);
+  double hu = 0.5 * (cell[1] - cell[0]), hv = 0.5 * (cell[3] - cell[2]);
+  if (lu > 0) hu = std::min(hu, 0.5 * tolerance / lu);
+  if (lv > 0) hv = std::min(hv, 0.5 * tolerance / lv);
+  double cu = std::clamp(h.u, hu, 1.0 - hu), cv = std::clamp(h.v, hv, 1.0 - hv);
+  h.cell = {cu - hu, cu + hu, cv - hv, cv + hv};
+  return crossing;
 }
 
 std::optional<Hit> Intersector::closest(const Ray& ray, IntersectStats& stats) {

@@ -78,6 +78,9 @@ struct IntersectStats {
   std::uint64_t near_misses = 0;
   /// Leaves where Newton failed, split on below the tolerance.
   std::uint64_t finer_leaves = 0;
+  /// Flagged cells above the leaves decided by sampling the ray across
+  /// their box (crossed: the hit; not crossed: dropped), not split on.
+  std::uint64_t sampled_flagged = 0;
   /// Leaves dropped because the shader is NaN there (holes, see traverse).
   std::uint64_t nan_cells = 0;
   std::uint64_t cache_hits = 0;    ///< cell boxes read from the box cache
@@ -209,7 +212,20 @@ class Intersector {
   /// sample, at steps within the tolerance, lies on one side; kUnknown when
   /// a sample cannot tell or the steps had to be coarser (h unchanged in
   /// both).
-  WallCrossing wall_crossing(const Ray& ray, Hit& h, double limit);
+  /// With `fine_only`, a chord of more than kWallMaxSamples tolerance steps
+  /// is not sampled (kUnknown). `through_jump`, when given, says whether a
+  /// crossing found passed through a jump of the surface (a wall);
+  /// `nearest`, when given, gets (t, u, v) of the sample nearest the surface.
+  WallCrossing wall_crossing(const Ray& ray, Hit& h, double limit, bool fine_only = false,
+                             bool* through_jump = nullptr,
+                             std::array<double, 3>* nearest = nullptr);
+  /// A flagged cell whose box stopped shrinking but for a jump, decided by
+  /// sampling the ray over [t0, t1] (traverse): kCrossed with `h` the hit (a
+  /// wall's when the ray crossed the jump, else Newton's point from the
+  /// crossing), kNone when the ray stays on one side, kUnknown when the
+  /// sampling cannot tell or the chord is over kWallMaxSamples steps.
+  WallCrossing sample_jump_cell(const Ray& ray, const std::array<double, 4>& cell, double t0,
+                                double t1, double box_size, double tolerance, Hit& h);
   /// Newton from (start_u, start_v) and h.t, the cell's centre when NaN.
   bool refine(const Ray& ray, double u0, double u1, double v0, double v1, Hit& h,
               double start_u = std::numeric_limits<double>::quiet_NaN(),

@@ -247,6 +247,7 @@ void ThreadState::merge_into(RenderStats& stats) {
   stats.finer_leaves += intersect_stats.finer_leaves;
   stats.near_misses += intersect_stats.near_misses;
   stats.uncrossed_walls += intersect_stats.uncrossed_walls;
+  stats.sampled_flagged += intersect_stats.sampled_flagged;
   stats.spurious_walls += intersect_stats.spurious_walls;
   stats.leaf_depth_max = std::max(stats.leaf_depth_max, intersect_stats.leaf_depth_max);
   stats.cache_hits += intersect_stats.cache_hits;

@@ -74,8 +74,10 @@ struct RenderStats {
   int leaf_depth_max = 0;
   /// What became of leaves where Newton failed (IntersectStats, the rules of
   /// docs/render.md): split on below the tolerance, found to be near misses,
-  /// wall leaves the ray passes on one side, spurious flags dropped.
-  std::uint64_t finer_leaves = 0, near_misses = 0, uncrossed_walls = 0, spurious_walls = 0;
+  /// wall leaves the ray passes on one side, spurious flags dropped, and
+  /// flagged cells decided by sampling above the leaves.
+  std::uint64_t finer_leaves = 0, near_misses = 0, uncrossed_walls = 0, spurious_walls = 0,
+                sampled_flagged = 0;
   /// The certified error (the err channel, docs/render.md) over this call's
   /// pixels whose first camera ray hit: the bound on the distance from the
   /// reported hit to the true surface, in pixel footprints, its maximum and

@@ -197,6 +197,45 @@ TEST(RenderErr, ANearMissIsNoHitAndTheBoundHoldsToTheFirstTrueHit) {
   }
 }
 
+TEST(RenderErr, AJumpsCellsEndBeforeTheDepthLimitAndTheBoundHolds) {
+  // scenes/ufo.json at 256 x 256, the 4 x 4 pixels from (96, 76): rays that
+  // pass near the dome's edge (v = 0.82), where the surface jumps by about
+  // the tolerance. The cells straddling the jump kept boxes as tall as the
+  // jump however thin they became, so every u split doubled the cells along
+  // the ray, and these 16 rays ended 1,537 cells at the depth limit. A
+  // flagged cell whose box stopped shrinking but for a true jump is now
+  // decided by sampling the ray across it.
+  std::vector<scene::Error> errs;
+  auto s = scene::load_scene(std::string(RELIEF_SOURCE_DIR) + "/scenes/ufo.json", errs);
+  ASSERT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
+  s->camera.width = s->camera.height = 256;
+  s->outputs = {"rgba", "z", "n", "cost", "err"};
+  scene::Scene ref = *s;
+  ref.render.bounds = "affine";
+  ref.render.tolerance_px = 0.05;
+  const Region crop{96, 76, 100, 80};
+  RenderStats st, rst;
+  Image a = render(*s, RenderOptions{}, st, crop), b = render(ref, RenderOptions{}, rst, crop);
+  EXPECT_EQ(st.max_depth_leaves, 0u);
+  EXPECT_GT(st.sampled_flagged, 0u);
+  int both = 0;
+  for (int y = 0; y < 4; ++y) {
+    for (int x = 0; x < 4; ++x) {
+      const bool ha = a.at(x, y)[3] > 0.0f, hb = b.at(x, y)[3] > 0.0f;
+      EXPECT_EQ(ha, hb) << x << "," << y;
+      if (!ha || !hb) continue;
+      ++both;
+      const std::size_t i = std::size_t(y) * 4 + std::size_t(x);
+      const double z = a.at(x, y)[Image::kDepth], zr = b.at(x, y)[Image::kDepth];
+      const double footprint = 2 * std::tan(s->camera.fov_deg * M_PI / 360) / 256 * zr;
+      EXPECT_LE(std::fabs(z - zr), (double(a.err[i]) + double(b.err[i])) * footprint + 1e-6 * zr)
+          << x << "," << y << ": Z " << z << " err " << a.err[i] << ", reference Z " << zr
+          << " err " << b.err[i];
+    }
+  }
+  EXPECT_GT(both, 8);
+}
+
 TEST(RenderErr, TessellatedHitsHaveNoCertifiedBound) {
   scene::Scene s = with_err(small_scene(kNoise));
   s.render.geometry = "tessellate";
