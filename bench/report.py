@@ -779,7 +779,8 @@ def summary_side_by_side(runner, cfg, out):
             "tess_depth_mean_px", "time_ratio", "geometry_ratio", "err_max_px", "err_mean_px",
             "err_checked", "err_violations", "err_max_ratio", "extrapolated_n",
             "extrapolated_time_ratio"]
-    with open(os.path.join(RESULTS, "error-vs-time-summary.csv"), "w", newline="") as f:
+    with open(os.path.join(RESULTS, cfg.get("summary_csv", "error-vs-time-summary.csv")), "w",
+              newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
         for r in rows:
@@ -1177,6 +1178,8 @@ def main():
            "by side are what count.\n"]
     if a.section == "summary":
         out[0] = "# Direct against the matching tessellation (the report's section 5)\n"
+        if a.scenes:  # a partial run keeps the full report's CSV
+            cfg["summary_csv"] = "error-vs-time-summary-" + "-".join(cfg["summary_scenes"]) + ".csv"
         summary(runner, cfg, out)
         target = ("error-vs-time-summary-" + "-".join(cfg["summary_scenes"]) + ".md"
                   if a.scenes else "error-vs-time-summary.md")
