@@ -276,9 +276,11 @@ Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const geo::Cel
              const std::vector<tape::Reg>& P, double u0, double u1, double v0, double v1,
              std::array<double, 2>* split, LinearModel* model = nullptr) {
   if (model) model->valid = false;
+  AffineSymbols::Evaluation symbols;  // the surface's symbols stay its own
   T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
   auto sp = surface.at(u, v);
   geo::bind_globals(ev, in, sp, u, v, {0, 0, 0});
+  symbols.inputs_ready();
   if (ev.try_run() != tape::EvalStatus::kOk) return unbounded_box(u0, u1, v0, v1, split);
   Box b;
   double wu = 0.0, wv = 0.0;

@@ -56,6 +56,40 @@ TEST(Intersect, UndisplacedTiltedPatchMatchesAnalyticDepth) {
   EXPECT_GT(hits, 80);
 }
 
+TEST(Intersect, ACellsBoundDoesNotDependOnWhatTheThreadEvaluatedBefore) {
+  // Affine arithmetic names each rounding error by a fresh symbol from a
+  // per-thread counter. The sphere's cell surface makes some before the
+  // bounding tape runs, and the tape reset the counter at its start: its
+  // symbols could then take the numbers of the surface's, which depend on the
+  // evaluations before, and two independent errors would cancel as one. A
+  // cell's box and model must come out the same whatever came before.
+  auto sh = compile(
+      "displacement d() { P += N * 0.05 * sin(9 * u) * cos(7 * v) + 0.02 * noise(P * 4); }");
+  for (BoundsDomain dom : {BoundsDomain::kAffine, BoundsDomain::kReducedAffine}) {
+    DisplacedSurface s;
+    s.shader = &sh;
+    s.shape.type = geo::ShapeParams::Type::kSphere;
+    s.domain = dom;
+    Intersector it(s);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> pick(0.0, 0.9);
+    for (int i = 0; i < 50; ++i) {
+      const double u0 = pick(rng), v0 = pick(rng), w = 0.1 / (1 + i % 7);
+      LinearModel a, b;
+      AffineSymbols::reset();  // as on a thread's first evaluation
+      const CacheNode first = it.node(u0, u0 + w, v0, v0 + w, &a);
+      // Other cells, larger and smaller, in between.
+      for (int j = 1; j <= 3; ++j) it.node(0.05 * j, 0.05 * j + w * j, 0.1, 0.1 + w, nullptr);
+      const CacheNode again = it.node(u0, u0 + w, v0, v0 + w, &b);
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_EQ(first.lo[k], again.lo[k]) << int(dom) << " cell " << i << " axis " << k;
+        EXPECT_EQ(first.hi[k], again.hi[k]) << int(dom) << " cell " << i << " axis " << k;
+        EXPECT_EQ(a.err[k], b.err[k]) << int(dom) << " cell " << i << " axis " << k;
+      }
+    }
+  }
+}
+
 TEST(Intersect, UndisplacedSphereAndDiskMatchAnalyticDepth) {
   auto sh = compile("displacement flat() { }");
   for (auto type : {geo::ShapeParams::Type::kSphere, geo::ShapeParams::Type::kDisk}) {

@@ -6,9 +6,11 @@
 // fresh symbol. Fixed size, no allocation.
 //
 // Symbols: ids below kFirstFreshSymbol name inputs (0 = e_u, 1 = e_v); fresh
-// ids come from a per-thread counter, which an evaluation resets at its start
-// (AffineSymbols::reset) so that results do not depend on what the thread did
-// before.
+// ids come from a per-thread counter. An evaluation starts it again so that
+// results do not depend on what the thread did before: at kFirstFreshSymbol,
+// or, when its inputs made fresh symbols of their own (a sphere's cell
+// surface), just past those (AffineSymbols::Evaluation), which must never be
+// named again by the tape's roundings.
 #pragma once
 
 #include <algorithm>
@@ -29,8 +31,26 @@ struct AffineSymbols {
     thread_local std::uint32_t n = kFirstFreshSymbol;
     return n;
   }
+  /// Where a tape's run starts the counter (restart): past its inputs'.
+  static std::uint32_t& first() {
+    thread_local std::uint32_t n = kFirstFreshSymbol;
+    return n;
+  }
   static std::uint32_t fresh() { return next()++; }
-  static void reset() { next() = kFirstFreshSymbol; }
+  /// A new evaluation, whose inputs make no fresh symbols.
+  static void reset() { next() = first() = kFirstFreshSymbol; }
+  /// A tape's run starts here (tape::Evaluator): past the inputs' symbols.
+  static void restart() { next() = first(); }
+  /// One evaluation whose inputs are built with fresh symbols: the scope
+  /// starts the counter, inputs_ready() keeps what the inputs took, and the
+  /// run's own symbols come after; the end of the scope resets.
+  struct Evaluation {
+    Evaluation() { reset(); }
+    ~Evaluation() { reset(); }
+    Evaluation(const Evaluation&) = delete;
+    Evaluation& operator=(const Evaluation&) = delete;
+    void inputs_ready() const { first() = next(); }
+  };
 };
 
 template <int K>

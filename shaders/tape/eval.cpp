@@ -120,8 +120,8 @@ void Evaluator<T>::run() {
 template <class T>
 EvalStatus Evaluator<T>::run_all() {
   if constexpr (is_affine_form<T>::value && !std::is_same_v<T, ReducedAffine>) {
-    AffineSymbols::reset();
-    load_constants();  // non-point constants carry fresh symbols
+    AffineSymbols::restart();  // after the inputs' own (AffineSymbols::Evaluation)
+    load_constants();          // non-point constants carry fresh symbols
   }
   ops_ = 0;
   acc_top_ = 0;
