@@ -576,11 +576,32 @@ Object read_object(const json& j, const std::string& path, const Scene& s,
   if (const json* tj = r.get("transform")) {
     read_transform(*tj, path + ".transform", o.transform, errors);
   }
+  if (const json* aj = r.get("attributes")) {
+    if (!aj->is_object()) {
+      r.error("attributes", "must be an object");
+    } else if (aj->size() > kMaxAttributes) {
+      r.error("attributes", "at most " + std::to_string(kMaxAttributes) + " attributes");
+    } else {
+      for (auto it = aj->begin(); it != aj->end(); ++it) {
+        const std::string at = r.at("attributes") + "." + it.key();
+        const std::size_t colon = it.key().find(':');
+        if (it.key().size() > kMaxAttributeName || colon == 0 || colon == std::string::npos ||
+            colon + 1 == it.key().size()) {
+          r.error_at(at, "an attribute is named category:name (\"user:layer\"), at most " +
+                             std::to_string(kMaxAttributeName) + " characters");
+          continue;
+        }
+        Param v;
+        if (read_param(r, *it, at, v)) o.attributes[it.key()] = v;
+      }
+    }
+  }
   for (const char* kind : {"displacement", "surface"}) {
     const json* dj = r.get(kind);
     if (!dj) continue;
     ShaderRef& ref = std::string(kind) == "surface" ? o.surface : o.displacement;
     read_shader_ref(*dj, path + "." + kind, ref, errors);
+    ref.attributes = o.attributes;
     if (!ref.shader.empty() && !s.shaders.count(ref.shader)) {
       r.error_at(path + "." + kind + ".shader",
                  "unknown shader '" + ref.shader + "' (not in \"shaders\")");

@@ -91,7 +91,13 @@ struct Param {
 struct ShaderRef {
   std::string shader;  ///< key into Scene::shaders; empty: none
   std::map<std::string, Param> params;
+  /// What the shader's attribute() calls find: its object's "attributes",
+  /// set by the scene reader.
+  std::map<std::string, Param> attributes;
 };
+/// The most attributes an object may carry, and the longest name.
+constexpr std::size_t kMaxAttributes = 256;
+constexpr std::size_t kMaxAttributeName = 256;
 
 struct Transform {
   Vec3 translate{0, 0, 0};
@@ -117,6 +123,9 @@ constexpr std::size_t kMaxMeshFileName = 1024;
 
 struct Object {
   std::string name;
+  /// User attributes ("attributes": {"user:layer": 2}), as RIB Attribute
+  /// gives them: attribute("user:layer", x) in the object's shaders.
+  std::map<std::string, Param> attributes;
   Shape shape;
   Transform transform;
   ShaderRef displacement, surface;

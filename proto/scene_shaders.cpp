@@ -229,14 +229,17 @@ constexpr std::size_t kHexDoubleChars = 40;
 std::string probe_key(const std::string& source, const ShaderRef& ref, lang::ShaderKind slot,
                       int lights) {
   std::string key = std::string(lang::shader_kind_name(slot)) + "|" + std::to_string(lights) + "|";
-  for (const auto& [k, v] : ref.params) {
-    key += k + "=" + v.text + ":";
-    for (double x : v.v) {
-      char exact[kHexDoubleChars];  // every bit: close values must not share a key
-      std::snprintf(exact, sizeof exact, "%a,", x);
-      key += exact;
+  for (const auto* values : {&ref.params, &ref.attributes}) {
+    for (const auto& [k, v] : *values) {
+      key += k + "=" + v.text + ":";
+      for (double x : v.v) {
+        char exact[kHexDoubleChars];  // every bit: close values must not share a key
+        std::snprintf(exact, sizeof exact, "%a,", x);
+        key += exact;
+      }
+      key += ";";
     }
-    key += ";";
+    key += "|";
   }
   return key + "|" + source;
 }
@@ -257,6 +260,7 @@ shading::CompiledShader compile_ref(const Scene& s, const ShaderRef& ref, const 
   co.unit_normal = true;  // every base shape binds a unit N
   co.time = s.time;
   for (const auto& [k, v] : ref.params) co.params[k] = shading::ParamValue{v.v, v.text};
+  for (const auto& [k, v] : ref.attributes) co.attributes[k] = shading::ParamValue{v.v, v.text};
   co.to_space["object"] = to_object;
   co.to_space["shader"] = to_object;
   co.textures = s.texture_resolver;

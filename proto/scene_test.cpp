@@ -117,6 +117,45 @@ TEST(Scene, ValidationErrorsNameTheirPath) {
   expect_error([](J& j) { j["outputs"] = {"rgba", "alpha"}; }, "outputs[1]: must be one of");
 }
 
+TEST(Scene, ObjectAttributesReachItsShaderReferences) {
+  nlohmann::json scene = nlohmann::json::parse(kMinimal);
+  scene["objects"][0]["attributes"] = {
+      {"user:layer", 2}, {"user:tag", "rock"}, {"user:tint", {1, 0.5, 0}}};
+  std::vector<Error> errs;
+  auto s = parse_scene(scene.dump(), "", errs);
+  ASSERT_TRUE(s) << (errs.empty() ? "" : errs[0].to_string());
+  const Object& o = s->objects[0];
+  EXPECT_EQ(o.attributes.at("user:layer").v, std::vector<double>{2});
+  EXPECT_EQ(o.attributes.at("user:tag").text, "rock");
+  EXPECT_EQ(o.attributes.at("user:tint").v.size(), 3u);
+  EXPECT_EQ(o.surface.attributes.size(), 3u);  // what attribute() sees
+  EXPECT_EQ(o.surface.attributes.at("user:tag").text, "rock");
+  using J = nlohmann::json;
+  expect_error(
+      [](J& j) {
+        j["objects"][0]["attributes"] = {{"layer", 1}};
+      },
+      "objects[0].attributes.layer: an attribute is named category:name");
+  expect_error(
+      [](J& j) {
+        j["objects"][0]["attributes"] = {{"user:", 1}};
+      },
+      "objects[0].attributes.user:: an attribute is named category:name");
+  expect_error(
+      [](J& j) {
+        j["objects"][0]["attributes"] = {{"user:x", {{"a", 1}}}};
+      },
+      "objects[0].attributes.user:x: must be a number, a string");
+  expect_error([](J& j) { j["objects"][0]["attributes"] = 5; },
+               "objects[0].attributes: must be an object");
+  expect_error(
+      [](J& j) {
+        for (int i = 0; i <= 256; ++i)
+          j["objects"][0]["attributes"]["user:a" + std::to_string(i)] = i;
+      },
+      "objects[0].attributes: at most 256 attributes");
+}
+
 TEST(Scene, CachePolicyAndRayOrderParse) {
   nlohmann::json j = nlohmann::json::parse(kMinimal);
   std::vector<Error> errs;

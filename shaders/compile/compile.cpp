@@ -240,6 +240,67 @@ void Lowerer::if_stmt(const Stmt& s) {
       });
 }
 
+namespace {
+/// Whether `e` gives a string a value or reads a string array's element:
+/// strings are known at compile time only, so a loop that does must run
+/// at compile time (unrolled_loop).
+bool uses_strings(const lang::Expr* e) {
+  if (!e) return false;
+  if (e->kind == ExprKind::kAssign && e->type == Type::kString) return true;
+  if (e->kind == ExprKind::kIndex && e->operands[0]->type == Type::kString) return true;
+  for (const lang::ExprPtr& o : e->operands)
+    if (uses_strings(o.get())) return true;
+  return false;
+}
+bool uses_strings(const Stmt* s) {
+  if (!s) return false;
+  for (const lang::StmtPtr& t : s->stmts)
+    if (uses_strings(t.get())) return true;
+  for (const lang::Declarator& d : s->declarators)
+    if (uses_strings(d.init.get()) || (s->decl_type == Type::kString && d.init)) return true;
+  return uses_strings(s->expr.get()) || uses_strings(s->step.get()) ||
+         uses_strings(s->then_stmt.get()) || uses_strings(s->else_stmt.get()) ||
+         uses_strings(s->init.get()) || uses_strings(s->body.get());
+}
+/// The most iterations unrolled_loop runs (the tape's size limit still holds).
+constexpr std::size_t kMaxUnrolledIterations = 4096;
+}  // namespace
+
+/// A loop over strings runs at compile time: while its condition (with the
+/// break and return flags) is a constant, each iteration's body is lowered
+/// in turn, so that a counter indexes a string array with a known value.
+void Lowerer::unrolled_loop(const Stmt& s, Symbol* broken, Symbol* continued,
+                            const std::vector<const Symbol*>& stop) {
+  for (std::size_t iteration = 0;; ++iteration) {
+    loc_ = s.loc;
+    Reg c = s.expr ? expr(*s.expr)[0] : k(1.0);
+    for (const Symbol* f : stop) c = op(Op::kAnd, c, op(Op::kNot, read(f, loc_)[0]));
+    if (!b_.is_constant(c)) {
+      throw LowerError{s.loc,
+                       "this loop gives a string a value, so it runs at compile time, but whether "
+                       "it goes on is not known then (a condition on varying values)"};
+    }
+    if (b_.constant_value(c) == 0.0) return;
+    if (iteration == kMaxUnrolledIterations) {
+      throw LowerError{s.loc,
+                       "this loop gives a string a value, so it runs at compile time, and "
+                       "it did not end within " +
+                           std::to_string(kMaxUnrolledIterations) + " iterations"};
+    }
+    write(continued, scalar(k(0.0)));
+    exits_.push_back(broken);
+    exits_.push_back(continued);
+    stmt(*s.body);
+    exits_.pop_back();
+    exits_.pop_back();
+    if (s.kind == StmtKind::kFor && s.step) {
+      Reg go = op(Op::kNot, read(broken, s.loc)[0]);
+      branch(
+          go, [&] { expr(*s.step); }, [] {});
+    }
+  }
+}
+
 /// while and for: break and continue become flags, the loop runs while its
 /// condition holds and neither its break flag nor an enclosing return is set.
 void Lowerer::loop_stmt(const Stmt& s) {
@@ -251,6 +312,13 @@ void Lowerer::loop_stmt(const Stmt& s) {
   loops_.push_back({broken, continued});
   std::vector<const Symbol*> stop = exits_;
   stop.push_back(broken);
+  if (uses_strings(s.body.get()) || uses_strings(s.expr.get()) || uses_strings(s.step.get())) {
+    unrolled_loop(s, broken, continued, stop);
+    loops_.pop_back();
+    env_.erase(broken);
+    env_.erase(continued);
+    return;
+  }
   loop([&] { return s.expr ? expr(*s.expr)[0] : k(1.0); },
        [&] {
          write(continued, scalar(k(0.0)));

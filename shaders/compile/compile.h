@@ -44,6 +44,9 @@ struct ParamValue {
 
 struct CompileOptions {
   std::map<std::string, ParamValue, std::less<>> params;
+  /// What attribute(name, v) finds: the object's "attributes" of the scene
+  /// (docs/scene-format.md).
+  std::map<std::string, ParamValue, std::less<>> attributes;
   /// Named spaces as current(world)-to-space matrices: "object", "shader",
   /// "camera". Missing ones are the identity.
   std::map<std::string, Matrix4, std::less<>> to_space;

@@ -380,6 +380,65 @@ TEST(Compile, ParametersAreFoldedIntoTheTape) {
   EXPECT_DOUBLE_EQ(p[2], 0.0);
 }
 
+TEST(Compile, AttributeReadsTheObjectsUserAttributes) {
+  const char* src = R"(displacement a() {
+      float layer = -1, found = attribute("user:layer", layer);
+      color tint = 0; float ft = attribute("user:tint", tint);
+      string tag = "x"; float fs = attribute("user:tag", tag);
+      float wrong = 5, fw = attribute("user:tag", wrong);   /* a string into a float */
+      float none = 9, fn = attribute("user:nothing", none);
+      P += (found + layer * 10 + ft * 100 + comp(tint, 1) * 1000 + fs * 10000 +
+            (tag == "rock" ? 100000 : 0) + fw + wrong + fn + none) * N; })";
+  CompileOptions co;
+  co.attributes["user:layer"] = ParamValue{{2.0}, {}};
+  co.attributes["user:tint"] = ParamValue{{1.0, 0.5, 0.0}, {}};
+  co.attributes["user:tag"] = ParamValue{{}, "rock"};
+  lang::Diagnostics d;
+  auto sh = compile_shader("a.sl", src, lang::stock_library(), d, co);
+  ASSERT_TRUE(sh) << d.to_string();
+  geo::ShapeParams shape;
+  tape::Evaluator<double> ev(sh->bound);
+  auto p = displaced<double>(ev, sh->bound, shape, 0.5, 0.5, 0.5, 0.5);
+  EXPECT_DOUBLE_EQ(p[2], 1 + 20 + 100 + 500 + 10000 + 100000 + 0 + 5 + 0 + 9);
+  // Without attributes every call answers 0 and leaves its output alone.
+  auto bare = compile_shader("a.sl", src, lang::stock_library(), d, CompileOptions{});
+  ASSERT_TRUE(bare);
+  tape::Evaluator<double> eb(bare->bound);
+  auto q = displaced<double>(eb, bare->bound, shape, 0.5, 0.5, 0.5, 0.5);
+  EXPECT_DOUBLE_EQ(q[2], -10 + 5 + 9);
+}
+
+TEST(Compile, ALoopOverStringsRunsAtCompileTime) {
+  // MOSAICdisplace.sl's form: a counter indexes a string array, and the body
+  // runs for the names that are set; break and continue still count.
+  const char* src = R"(displacement m(string names[4] = {"a", "", "c", "d"}) {
+      uniform float i; string name = ""; float sum = 0;
+      for (i = 0; i < 4; i += 1) {
+        name = names[i];
+        if (name == "") continue;
+        if (name == "d") break;
+        sum += (name == "a" ? 1 : 10) * (i + 1);
+      }
+      P += sum * N; })";
+  CompiledShader sh = compile_or_die("m.sl", src);
+  geo::ShapeParams shape;
+  tape::Evaluator<double> ev(sh.bound);
+  auto p = displaced<double>(ev, sh.bound, shape, 0.5, 0.5, 0.5, 0.5);
+  EXPECT_DOUBLE_EQ(p[2], 1 * 1 + 10 * 3);
+  // A condition on varying values cannot run at compile time.
+  lang::Diagnostics d;
+  auto bad = compile_shader("b.sl", R"(displacement b(string names[2] = {"a", "b"}) {
+      float i = 0; string name = "";
+      while (i < u * 2) { name = names[0]; i += 1; }
+      P += i * N; })",
+                            lang::stock_library(), d);
+  EXPECT_FALSE(bad);
+  EXPECT_NE(d.to_string().find("b.sl:3:7: error: this loop gives a string a value, so it runs at "
+                               "compile time, but whether it goes on is not known then"),
+            std::string::npos)
+      << d.to_string();
+}
+
 TEST(Compile, RunawayLoopIsABudgetErrorNamingTheShader) {
   CompiledShader sh = compile_or_die(
       "spin.sl", "displacement spin() { float x = 1; while (x > 0) { x = x + 1; } P += x * N; }");

@@ -69,6 +69,8 @@ Lowerer::BuiltinLowering Lowerer::special_lowering(BuiltinId id) {
   static const std::array kSpecial = {
       Special{BuiltinId::kLog, &Lowerer::log_call},
       Special{BuiltinId::kTexture, &Lowerer::texture_call},
+      Special{BuiltinId::kTextureinfo, &Lowerer::textureinfo},
+      Special{BuiltinId::kAttribute, &Lowerer::attribute},
       Special{BuiltinId::kAtan, &Lowerer::atan_call},
       Special{BuiltinId::kMin, &Lowerer::min_max},
       Special{BuiltinId::kMax, &Lowerer::min_max},
@@ -551,6 +553,31 @@ Value Lowerer::area(const Expr& e, const std::vector<Value>& a) {
   }
   Value c = cross(scale(pu, du), scale(pv, dv));
   return scalar(op(Op::kSqrt, length_sq(c)));
+}
+
+/// attribute(name, v): the object's attribute `name` (CompileOptions::attributes)
+/// when it exists and fits v's type (a string; a number for a float; 1 or 3
+/// numbers for a triple): v set, 1. Otherwise 0, and v is left alone.
+Value Lowerer::attribute(const Expr& e, const std::vector<Value>& a) {
+  auto it = opt_.attributes.find(a[0].text);
+  if (it == opt_.attributes.end()) return scalar(k(0.0));
+  const ParamValue& p = it->second;
+  const Type out = e.operands[1]->type;
+  Value v;
+  if (out == Type::kString) {
+    if (!p.v.empty()) return scalar(k(0.0));
+    v.text = p.text;
+  } else if (out == Type::kFloat && p.v.size() == 1) {
+    v = scalar(k(p.v[0]));
+  } else if (lang::is_triple(out) && p.v.size() == 1) {
+    v = broadcast(k(p.v[0]));
+  } else if (lang::is_triple(out) && p.v.size() == 3) {
+    for (double x : p.v) v.r.push_back(k(x));
+  } else {
+    return scalar(k(0.0));
+  }
+  assign(*e.operands[1], v);
+  return scalar(k(1.0));
 }
 
 }  // namespace relief::shading::detail

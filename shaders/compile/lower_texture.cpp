@@ -93,4 +93,31 @@ Value Lowerer::texture_call(const Expr& e, const std::vector<Value>& a) {
   return v;
 }
 
+/// textureinfo(name, item, v): "channels" (a float) and "type" (a string,
+/// "texture") of a texture the scene binds; 1 and v set. A name the scene
+/// cannot bind (empty, missing, unreadable, or a check without textures), an
+/// item not supported ("resolution" is a float[2], and arrays are not outputs
+/// of built-ins; the matrices) or an output of the wrong type: 0, and v is
+/// left alone.
+Value Lowerer::textureinfo(const Expr& e, const std::vector<Value>& a) {
+  const std::string& name = a[0].text;
+  const std::string& item = a[1].text;
+  const Type out = e.operands[2]->type;
+  texture::Slot slot;
+  std::string error;
+  if (name.empty() || !opt_.textures || !opt_.textures(name, slot, error) || !slot.map)
+    return scalar(k(0.0));
+  if (item == "channels" && out == Type::kFloat) {
+    assign(*e.operands[2], scalar(k(double(slot.map->channels()))));
+    return scalar(k(1.0));
+  }
+  if (item == "type" && out == Type::kString) {
+    Value v;
+    v.text = "texture";
+    assign(*e.operands[2], v);
+    return scalar(k(1.0));
+  }
+  return scalar(k(0.0));
+}
+
 }  // namespace relief::shading::detail

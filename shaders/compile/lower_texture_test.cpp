@@ -87,6 +87,32 @@ TEST(Texture, EmptyNameReadsZeroAndNoResolverReadsZero) {
   EXPECT_EQ(eval_at(s2->bound, "P", 2, 0.5, 0.5), 0.0);
 }
 
+TEST(Texture, TextureinfoAnswersChannelsAndTypeOfABoundTexture) {
+  // P.z = found * 10 + channels; the type sets a float too when it is "texture".
+  const char* src = R"(displacement t(string m = "") {
+      float channels = -1, found = textureinfo(m, "channels", channels);
+      string kind = "none";
+      float typed = textureinfo(m, "type", kind);
+      float res = 7, resolution = textureinfo(m, "resolution", res);
+      P += (found * 10 + channels + (kind == "texture" ? 100 : 0) + typed * 1000 +
+            resolution * 10000 + res * 0.5) * N; })";
+  auto co = with_textures(noise_map(4, 4, 3, 2));
+  co.params["m"] = ParamValue{{}, "tex/a.tif"};
+  auto s = compile(src, co);
+  ASSERT_TRUE(s);
+  EXPECT_EQ(eval_at(s->bound, "P", 2, 0.5, 0.5), 10 + 3 + 100 + 1000 + 0 + 3.5);
+  // A missing file, no name, or no resolver (shader check): 0, the outputs kept.
+  for (const char* name : {"missing.tif", ""}) {
+    co.params["m"] = ParamValue{{}, name};
+    auto m = compile(src, co);
+    ASSERT_TRUE(m) << name;
+    EXPECT_EQ(eval_at(m->bound, "P", 2, 0.5, 0.5), -1 + 3.5) << name;
+  }
+  auto none = compile(src, CompileOptions{});
+  ASSERT_TRUE(none);
+  EXPECT_EQ(eval_at(none->bound, "P", 2, 0.5, 0.5), -1 + 3.5);
+}
+
 TEST(Texture, Errors) {
   auto co = with_textures(noise_map(2, 2, 1, 2));
   std::string err;

@@ -322,6 +322,8 @@ class Lowerer {
   void declaration(const Stmt& s);
   void if_stmt(const Stmt& s);
   void loop_stmt(const Stmt& s);
+  void unrolled_loop(const Stmt& s, Symbol* broken, Symbol* continued,
+                     const std::vector<const Symbol*>& stop);
   void return_stmt(const Stmt& s);
 
   // ---- expressions (compile.cpp) ----
@@ -379,6 +381,8 @@ class Lowerer {
 
   // ---- textures (lower_texture.cpp) ----
   Value texture_call(const Expr& e, const std::vector<Value>& a);
+  Value textureinfo(const Expr& e, const std::vector<Value>& a);
+  Value attribute(const Expr& e, const std::vector<Value>& a);
 
   // ---- noise (lower_noise.cpp) ----
   Value noise_call(const Expr& e, const std::vector<Value>& a);

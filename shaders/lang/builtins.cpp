@@ -132,6 +132,16 @@ const Entry kEntries[] = {
     {BuiltinId::kRandom, "random", kDiscontinuous | kNoise, {"float()", "%()"}},
     {BuiltinId::kArraylength, "arraylength", P, {"float(@[])", "float(string[])"}},
     {BuiltinId::kRotate, "rotate", P, {"point(point,float,point,point)"}},
+    // Queries answered at compile time: 1 and the output set, or 0 and the
+    // output left alone (docs/shading-language.md).
+    {BuiltinId::kAttribute,
+     "attribute",
+     0,
+     {"float(string,output @)", "float(string,output string)"}},
+    {BuiltinId::kTextureinfo,
+     "textureinfo",
+     0,
+     {"float(string,string,output @)", "float(string,string,output string)"}},
 };
 
 [[noreturn]] void bad(std::string_view sig) {

@@ -89,6 +89,8 @@ enum class BuiltinId : std::uint16_t {
   kRandom,
   kArraylength,
   kRotate,
+  kAttribute,
+  kTextureinfo,
   kCount,
 };
 

@@ -1031,7 +1031,11 @@ class Checker {
       e->type = Type::kError;
       return;
     }
-    if (from == Type::kVoid || conversion_cost(from, target) < 0) {
+    // An explicit cast also takes a color to a point, vector or normal and
+    // back, component by component (`vector(Cs)`), as RenderMan compilers do;
+    // only the implicit conversions keep colors and spatial triples apart.
+    const bool triple_cast = is_triple(from) && is_triple(target);
+    if (from == Type::kVoid || (conversion_cost(from, target) < 0 && !triple_cast)) {
       error(e->loc, "cannot cast " + tname(from) + " to " + tname(target));
       e->type = Type::kError;
       return;

@@ -609,8 +609,17 @@ TEST(CheckerError, Tuples) {
 }
 
 TEST(CheckerError, BadCasts) {
-  EXPECT_EQ(errors("surface s() { point q = point(Cs); }"),
-            one("1:25: cannot cast 'color' to 'point'"));
+  EXPECT_EQ(errors("surface s() { float f = float(Cs); }"),
+            one("1:25: cannot cast 'color' to 'float'"));
+  // Only an explicit cast takes a color to a spatial triple.
+  EXPECT_EQ(errors("surface s() { point q = Cs; }"),
+            one("1:25: cannot convert 'color' to 'point' in initialization of 'q'"));
+}
+
+TEST(Checker, AnExplicitCastTakesAColorToASpatialTripleAndBack) {
+  // RenderMan compilers accept these (MOSAICdisplace.sl: vector(Nor) * 2 - vector(1)).
+  EXPECT_TRUE(
+      errors("surface s() { vector v = vector(Cs) * 2 - vector(1); color c = color(P); }").empty());
 }
 
 TEST(CheckerError, IlluminanceRules) {
