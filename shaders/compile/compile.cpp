@@ -287,17 +287,22 @@ void Lowerer::unrolled_loop(const Stmt& s, Symbol* broken, Symbol* continued,
                        "it did not end within " +
                            std::to_string(kMaxUnrolledIterations) + " iterations"};
     }
-    write(continued, scalar(k(0.0)));
-    exits_.push_back(broken);
-    exits_.push_back(continued);
-    stmt(*s.body);
-    exits_.pop_back();
-    exits_.pop_back();
-    if (s.kind == StmtKind::kFor && s.step) {
-      Reg go = op(Op::kNot, read(broken, s.loc)[0]);
-      branch(
-          go, [&] { expr(*s.step); }, [] {});
-    }
+    loop_iteration(s, broken, continued);
+  }
+}
+
+/// One pass of a loop's body and, unless it broke out, its step.
+void Lowerer::loop_iteration(const Stmt& s, Symbol* broken, Symbol* continued) {
+  write(continued, scalar(k(0.0)));
+  exits_.push_back(broken);
+  exits_.push_back(continued);
+  stmt(*s.body);
+  exits_.pop_back();
+  exits_.pop_back();
+  if (s.kind == StmtKind::kFor && s.step) {
+    Reg go = op(Op::kNot, read(broken, s.loc)[0]);
+    branch(
+        go, [&] { expr(*s.step); }, [] {});
   }
 }
 
@@ -314,26 +319,10 @@ void Lowerer::loop_stmt(const Stmt& s) {
   stop.push_back(broken);
   if (uses_strings(s.body.get()) || uses_strings(s.expr.get()) || uses_strings(s.step.get())) {
     unrolled_loop(s, broken, continued, stop);
-    loops_.pop_back();
-    env_.erase(broken);
-    env_.erase(continued);
-    return;
+  } else {
+    loop([&] { return s.expr ? expr(*s.expr)[0] : k(1.0); },
+         [&] { loop_iteration(s, broken, continued); }, stop);
   }
-  loop([&] { return s.expr ? expr(*s.expr)[0] : k(1.0); },
-       [&] {
-         write(continued, scalar(k(0.0)));
-         exits_.push_back(broken);
-         exits_.push_back(continued);
-         stmt(*s.body);
-         exits_.pop_back();
-         exits_.pop_back();
-         if (s.kind == StmtKind::kFor && s.step) {
-           Reg go = op(Op::kNot, read(broken, s.loc)[0]);
-           branch(
-               go, [&] { expr(*s.step); }, [] {});
-         }
-       },
-       stop);
   loops_.pop_back();
   env_.erase(broken);
   env_.erase(continued);

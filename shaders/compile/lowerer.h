@@ -324,6 +324,7 @@ class Lowerer {
   void loop_stmt(const Stmt& s);
   void unrolled_loop(const Stmt& s, Symbol* broken, Symbol* continued,
                      const std::vector<const Symbol*>& stop);
+  void loop_iteration(const Stmt& s, Symbol* broken, Symbol* continued);
   void return_stmt(const Stmt& s);
 
   // ---- expressions (compile.cpp) ----
