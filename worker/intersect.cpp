@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 #include <numbers>
 #include <unordered_map>
@@ -920,7 +919,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     // the depth limit. Where the sampling cannot tell, the cell is split.
     const double tolerance = s_.tolerance_px * footprint;
     if (!small && !wall && !spurious && c.box.discontinuous && c.parent_flagged &&
-        c.depth < s_.max_depth && c.grand_size - size <= tolerance &&
+        size < fp::kInf && c.depth < s_.max_depth && c.grand_size - size <= tolerance &&
         jump_seen(c.u0, c.u1, c.v0, c.v1, size, tolerance)) {
       Hit h;
       WallCrossing crossing = sample_jump_cell(r, {c.u0, c.u1, c.v0, c.v1}, c.t0,
@@ -1222,17 +1221,23 @@ WallCrossing Intersector::sample_jump_cell(const Ray& r, const std::array<double
   h.wall = through_jump;
   if (!through_jump) {
     // Past a crossing of the surface itself, Newton from the crossing puts
-    // the hit on the surface rather than up to the bracket's thousandth of a
-    // footprint behind it; a root more than a step away is another one, and
-    // the crossing stays. Either way the first point where the ray meets the
-    // surface may lie anywhere from the box's entry (a sliver thinner than a
-    // step), as for a leaf's Newton root.
+    // the hit on the surface; a root more than a step away is another one.
+    // Without it (at a jump's foot Newton may go to the other side) the
+    // crossing is the hit: the ray's height over the surface changes sign
+    // within the bracket (a thousandth of a footprint), where the surface's
+    // height changes by at most the tolerance and its tangential part is
+    // within it, so the surface lies within two tolerances and the bracket.
+    // Either way the first point where the ray meets the surface may lie
+    // anywhere from the box's entry (a sliver thinner than a step), as for a
+    // leaf's Newton root.
     Hit n = h;
     if (refine(r, cell[0], cell[1], cell[2], cell[3], n, h.u, h.v) &&
         std::fabs(n.t - h.t) * dir_length <= tolerance) {
-      n.first_error = n.error + std::max(0.0, n.t - entry) * dir_length;
       h = n;
+    } else {
+      h.error = std::min(h.error, 2.0 * tolerance + kWallPrecision * tolerance / s_.tolerance_px);
     }
+    h.first_error = h.error + std::max(0.0, h.t - entry) * dir_length;
     return crossing;
   }
   // Through the wall: its normal (wall_normal) is fitted over a cell about

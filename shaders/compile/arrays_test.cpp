@@ -529,23 +529,17 @@ TEST(Builtins, ColourSpacesHsvAndHsl) {
 
 TEST(Strings, AStringSetUnderAConditionDecidedAtRunTimeIsAnError) {
   // The tape has no string registers: such a value cannot be kept, and once
-  // it was silently dropped (name read "a" at u = 0.7). A loop that sets a
-  // string runs at compile time, so its condition must be known then.
-  struct Case {
-    const char* src;
-    const char* error;
-  };
-  for (Case c :
-       {Case{"displacement d() { string name = \"a\"; if (u > 0.5) name = \"b\";\n"
-             "  P += name == \"b\" ? N : 0; }",
-             "the string 'name' is given a value under a condition"},
-        Case{"displacement d() { string name = \"a\"; float i;\n"
-             "  for (i = 0; i < u * 4; i += 1) name = \"b\"; P += name == \"b\" ? N : 0; }",
-             "2:3: error: this loop gives a string a value, so it runs at compile time, "
-             "but whether it goes on is not known then"}}) {
+  // it was silently dropped (name read "a" at u = 0.7).
+  for (const char* src :
+       {"displacement d() { string name = \"a\"; if (u > 0.5) name = \"b\";\n"
+        "  P += name == \"b\" ? N : 0; }",
+        "displacement d() { string name = \"a\"; float i;\n"
+        "  for (i = 0; i < u * 4; i += 1) name = \"b\"; P += name == \"b\" ? N : 0; }"}) {
     std::string errors;
-    EXPECT_FALSE(try_compile(c.src, {}, errors)) << c.src;
-    EXPECT_NE(errors.find(c.error), std::string::npos) << errors;
+    EXPECT_FALSE(try_compile(src, {}, errors)) << src;
+    EXPECT_NE(errors.find("the string 'name' is given a value under a condition"),
+              std::string::npos)
+        << errors;
   }
   // Set alike on both sides, or under a constant condition: kept.
   CompiledShader sh = compile_or_die(

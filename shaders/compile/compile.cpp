@@ -266,11 +266,29 @@ bool uses_strings(const Stmt* s) {
 constexpr std::size_t kMaxUnrolledIterations = 4096;
 }  // namespace
 
+/// Whether the loop's first test (its condition, with the break and return
+/// flags) is known at compile time; the test's writes are undone. A loop over
+/// strings whose first test is not known stays a tape loop, as before: it
+/// compiles when its strings do not change from one iteration to the next.
+bool Lowerer::condition_known(const Stmt& s, const std::vector<const Symbol*>& stop) {
+  const Env before = env_;
+  Reg c = s.expr ? expr(*s.expr)[0] : k(1.0);
+  for (const Symbol* f : stop) c = op(Op::kAnd, c, op(Op::kNot, read(f, loc_)[0]));
+  env_ = before;
+  return b_.is_constant(c);
+}
+
 /// A loop over strings runs at compile time: while its condition (with the
 /// break and return flags) is a constant, each iteration's body is lowered
 /// in turn, so that a counter indexes a string array with a known value.
 void Lowerer::unrolled_loop(const Stmt& s, Symbol* broken, Symbol* continued,
                             const std::vector<const Symbol*>& stop) {
+  const Env before = env_;
+  // The body's locals end with the loop, as loop() ends them.
+  auto end_locals = [&] {
+    for (auto it = env_.begin(); it != env_.end();)
+      it = before.count(it->first) ? std::next(it) : env_.erase(it);
+  };
   for (std::size_t iteration = 0;; ++iteration) {
     loc_ = s.loc;
     Reg c = s.expr ? expr(*s.expr)[0] : k(1.0);
@@ -280,7 +298,7 @@ void Lowerer::unrolled_loop(const Stmt& s, Symbol* broken, Symbol* continued,
                        "this loop gives a string a value, so it runs at compile time, but whether "
                        "it goes on is not known then (a condition on varying values)"};
     }
-    if (b_.constant_value(c) == 0.0) return;
+    if (b_.constant_value(c) == 0.0) return end_locals();
     if (iteration == kMaxUnrolledIterations) {
       throw LowerError{s.loc,
                        "this loop gives a string a value, so it runs at compile time, and "
@@ -317,7 +335,8 @@ void Lowerer::loop_stmt(const Stmt& s) {
   loops_.push_back({broken, continued});
   std::vector<const Symbol*> stop = exits_;
   stop.push_back(broken);
-  if (uses_strings(s.body.get()) || uses_strings(s.expr.get()) || uses_strings(s.step.get())) {
+  if ((uses_strings(s.body.get()) || uses_strings(s.expr.get()) || uses_strings(s.step.get())) &&
+      condition_known(s, stop)) {
     unrolled_loop(s, broken, continued, stop);
   } else {
     loop([&] { return s.expr ? expr(*s.expr)[0] : k(1.0); },

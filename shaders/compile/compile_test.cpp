@@ -425,11 +425,12 @@ TEST(Compile, ALoopOverStringsRunsAtCompileTime) {
   tape::Evaluator<double> ev(sh.bound);
   auto p = displaced<double>(ev, sh.bound, shape, 0.5, 0.5, 0.5, 0.5);
   EXPECT_DOUBLE_EQ(p[2], 1 * 1 + 10 * 3);
-  // A condition on varying values cannot run at compile time.
+  // One that runs at compile time must stay decidable: a break on a varying
+  // condition makes the next test unknown.
   lang::Diagnostics d;
-  auto bad = compile_shader("b.sl", R"(displacement b(string names[2] = {"a", "b"}) {
-      float i = 0; string name = "";
-      while (i < u * 2) { name = names[0]; i += 1; }
+  auto bad = compile_shader("b.sl", R"(displacement b(string names[3] = {"a", "b", "c"}) {
+      float i; string name = "";
+      for (i = 0; i < 3; i += 1) { name = names[i]; if (u > 0.5) break; }
       P += i * N; })",
                             lang::stock_library(), d);
   EXPECT_FALSE(bad);
@@ -437,6 +438,15 @@ TEST(Compile, ALoopOverStringsRunsAtCompileTime) {
                                "compile time, but whether it goes on is not known then"),
             std::string::npos)
       << d.to_string();
+  // A loop whose first test is varying stays a tape loop, as before: it may
+  // read strings that do not change (a constant index, a local string).
+  CompiledShader kept = compile_or_die("k.sl", R"(displacement k(string names[2] = {"a", "b"}) {
+      float i = 0, acc = 0;
+      while (i < u * 4) { string sp = "shader"; acc += names[0] == "a" ? 1 : 0; i += 1; }
+      P += acc * N; })");
+  tape::Evaluator<double> ek(kept.bound);
+  auto q = displaced<double>(ek, kept.bound, shape, 0.6, 0.6, 0.5, 0.5);
+  EXPECT_DOUBLE_EQ(q[2], 3.0);  // i = 0, 1, 2 < 2.4
 }
 
 TEST(Compile, RunawayLoopIsABudgetErrorNamingTheShader) {

@@ -325,6 +325,7 @@ class Lowerer {
   void unrolled_loop(const Stmt& s, Symbol* broken, Symbol* continued,
                      const std::vector<const Symbol*>& stop);
   void loop_iteration(const Stmt& s, Symbol* broken, Symbol* continued);
+  bool condition_known(const Stmt& s, const std::vector<const Symbol*>& stop);
   void return_stmt(const Stmt& s);
 
   // ---- expressions (compile.cpp) ----
