@@ -248,6 +248,21 @@ bool uses_strings(const lang::Expr* e) {
   if (!e) return false;
   if (e->kind == ExprKind::kAssign && e->type == Type::kString) return true;
   if (e->kind == ExprKind::kIndex && e->operands[0]->type == Type::kString) return true;
+  if (e->kind == ExprKind::kTernary && e->type == Type::kString) return true;
+  if (e->kind == ExprKind::kCall) {
+    // A string output argument (attribute("user:tag", s), a function's
+    // output string parameter). A function's own string locals are new at
+    // every call and need no unrolling.
+    for (std::size_t i = 0; i < e->operands.size(); ++i) {
+      if (e->operands[i]->type != Type::kString) continue;
+      if (e->function) {
+        if (i < e->function->params.size() && e->function->params[i].is_output) return true;
+      } else if (e->builtin != lang::BuiltinId::kCount && e->overload >= 0) {
+        const auto& params = lang::builtin(e->builtin).overloads[std::size_t(e->overload)].params;
+        if (i < params.size() && params[i].cls == lang::ParamClass::kOutput) return true;
+      }
+    }
+  }
   for (const lang::ExprPtr& o : e->operands)
     if (uses_strings(o.get())) return true;
   return false;

@@ -438,6 +438,18 @@ TEST(Compile, ALoopOverStringsRunsAtCompileTime) {
                                "compile time, but whether it goes on is not known then"),
             std::string::npos)
       << d.to_string();
+  // A string set through an output argument counts too.
+  CompileOptions co;
+  co.attributes["user:tag"] = ParamValue{{}, "rock"};
+  lang::Diagnostics da;
+  auto out = compile_shader("o.sl", R"(displacement o() {
+      float i, n = 0; string tag = "";
+      for (i = 0; i < 3; i += 1) { n += attribute("user:tag", tag) * (tag == "rock" ? 1 : 0); }
+      P += n * N; })",
+                            lang::stock_library(), da, co);
+  ASSERT_TRUE(out) << da.to_string();
+  tape::Evaluator<double> eo(out->bound);
+  EXPECT_DOUBLE_EQ(displaced<double>(eo, out->bound, shape, 0.5, 0.5, 0.5, 0.5)[2], 3.0);
   // A loop whose first test is varying stays a tape loop, as before: it may
   // read strings that do not change (a constant index, a local string).
   CompiledShader kept = compile_or_die("k.sl", R"(displacement k(string names[2] = {"a", "b"}) {
