@@ -180,6 +180,9 @@ struct Expr {
   Type target = Type::kError;  ///< kConstruct / kConvert / kCast
   std::string space;           ///< kConstruct / kCast: coordinate or color space, "" = none
   bool has_space = false;      ///< kCast: a space string was written
+  /// kConvert written as a cast (`vector(Cs)`): it may take a colour to a
+  /// spatial triple and back, which no implicit conversion does.
+  bool explicit_cast = false;
   /// A whole array (see the top of this file): its length (0: a function's
   /// `name[]` parameter, whose length each inlined call knows); -1 otherwise.
   int array_size = -1;

@@ -1041,7 +1041,10 @@ class Checker {
       return;
     }
     ExprPtr inner = std::move(operand);
-    if (inner->type != target) wrap_convert(inner, target);
+    if (inner->type != target) {
+      wrap_convert(inner, target);
+      inner->explicit_cast = true;
+    }
     e = std::move(inner);
   }
 

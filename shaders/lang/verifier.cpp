@@ -228,8 +228,8 @@ class Verifier {
   void convert(const Expr& e) {
     if (!arity(e, 1)) return;
     const Expr& from = *e.operands[0];
-    // A triple to another is a cast the checker allows explicitly.
-    const bool triple_cast = is_triple(from.type) && is_triple(e.type);
+    // A colour to a spatial triple and back only as a cast written so.
+    const bool triple_cast = e.explicit_cast && is_triple(from.type) && is_triple(e.type);
     if (from.type == e.type || (conversion_cost(from.type, e.type) < 0 && !triple_cast)) {
       fail("bad conversion " + dump(e));
     }
