@@ -41,7 +41,7 @@ double ns_per_eval(const tape::Tape& tape, int iterations) {
         u = parameter<T>(u0, u0 + 0.01, 0);
         v = parameter<T>(v0, v0 + 0.01, 1);
       }
-      AffineSymbols::Evaluation symbols;  // the patch's symbols stay its own
+      SymbolScope<T> symbols;  // the patch's symbols stay its own
       auto sp = geo::evaluate(patch, u, v);
       geo::bind_globals(ev, in, sp, u, v, {0, 0, 0});
       symbols.inputs_ready();

@@ -63,7 +63,7 @@ void tape_bench(benchmark::State& state, const char* file, bool sphere) {
   tape::Evaluator<T> ev(sh.bound);
   geo::ShapeParams shape;
   if (sphere) shape.type = geo::ShapeParams::Type::kSphere;
-  AffineSymbols::Evaluation symbols;  // the surface's symbols stay its own
+  SymbolScope<T> symbols;  // the surface's symbols stay its own
   T u = parameter<T>(kU0, kU1, 0), v = parameter<T>(kV0, kV1, 1);
   auto sp = geo::evaluate(shape, u, v);
   geo::bind_globals(ev, sp, u, v, {0, 0, 0});

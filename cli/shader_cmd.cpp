@@ -128,7 +128,7 @@ nlohmann::json bounds_in(const shading::CompiledShader& sh, const geo::ShapePara
   tape::EvalOptions eo;
   eo.shader_name = sh.name;
   tape::Evaluator<T> ev(sh.bound, eo);
-  AffineSymbols::Evaluation symbols;  // the surface's symbols stay its own
+  SymbolScope<T> symbols;  // the surface's symbols stay its own
   T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
   geo::SurfacePoint<T> sp = geo::evaluate(shape, u, v);
   geo::bind_globals(ev, sp, u, v, {0, 0, 0});

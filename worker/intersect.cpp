@@ -275,7 +275,7 @@ Box eval_box(tape::Evaluator<T>& ev, const geo::GlobalInputs& in, const geo::Cel
              const std::vector<tape::Reg>& P, double u0, double u1, double v0, double v1,
              std::array<double, 2>* split, LinearModel* model = nullptr) {
   if (model) model->valid = false;
-  AffineSymbols::Evaluation symbols;  // the surface's symbols stay its own
+  SymbolScope<T> symbols;  // the surface's symbols stay its own
   T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
   auto sp = surface.at(u, v);
   geo::bind_globals(ev, in, sp, u, v, {0, 0, 0});
@@ -841,13 +841,14 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       continue;
     }
     double footprint = r.footprint0 + r.footprint1 * std::max(c.t0, 0.0);
+    const double tolerance = s_.tolerance_px * footprint;  // in object units, at this cell
     // The flat-cell rule: near the leaves, a cell whose linear model puts
     // every root within the tolerance along the ray needs no more splits;
     // one whose model puts none in the ray's range holds no hit. Cells read
     // from the cache have no model: they are evaluated again (the decision
     // is the cell's, not the cache's).
     if (s_.domain != BoundsDomain::kInterval && !c.box.discontinuous && !c.box.maybe_nan &&
-        size <= kFlatCellLeaves * s_.tolerance_px * footprint) {
+        size <= kFlatCellLeaves * tolerance) {
       if (c.model == kNoModel || !models[c.model].valid) {
         if (c.model == kNoModel) c.model = new_model();
         node(c.u0, c.u1, c.v0, c.v1, &models[c.model]);
@@ -888,7 +889,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
         continue;
       }
     }
-    bool small = size <= s_.tolerance_px * footprint;
+    bool small = size <= tolerance;
     // Discontinuity rule: a flagged box that stopped shrinking (by 10% over
     // two binary splits, one split of each parameter) is a wall, once its
     // thinnest extent is within the tolerance. The jump keeps the largest
@@ -896,8 +897,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     // small the box's entry can lie far in front of the wall (with interval
     // bounds the nail's shaft came out as the square prism of coarse boxes).
     bool wall = c.box.discontinuous && c.parent_flagged &&
-                size > kStillShrinkRatio * c.grand_size &&
-                c.box.thickness() <= s_.tolerance_px * footprint;
+                size > kStillShrinkRatio * c.grand_size && c.box.thickness() <= tolerance;
     // A flag can be spurious: mod() jumps at every period, yet a function of
     // it may be continuous (the spike field's radius), and its bound then
     // stays far wider than the surface however small the cell. A wall is
@@ -906,7 +906,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     // otherwise the cell's hit must come from Newton, or there is none.
     bool spurious = false;
     if (!small && c.box.discontinuous && (wall || c.depth >= s_.max_depth) &&
-        !jump_seen(c.u0, c.u1, c.v0, c.v1, size, s_.tolerance_px * footprint)) {
+        !jump_seen(c.u0, c.u1, c.v0, c.v1, size, tolerance)) {
       spurious = true;
       wall = false;
     }
@@ -917,7 +917,6 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
     // axis-aligned boxes stay as tall as the jump however thin the cells,
     // and a ray passing near one (ufo's dome edge) met hundreds of them at
     // the depth limit. Where the sampling cannot tell, the cell is split.
-    const double tolerance = s_.tolerance_px * footprint;
     if (!small && !wall && !spurious && c.box.discontinuous && c.parent_flagged &&
         size < fp::kInf && c.depth < s_.max_depth && c.grand_size - size <= tolerance &&
         jump_seen(c.u0, c.u1, c.v0, c.v1, size, tolerance)) {
@@ -964,7 +963,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       // (A small cell is neither a wall's nor a spurious one's; a flagged
       // one keeps the wall rules.)
       const bool finer = small && !h.refined && !c.box.discontinuous && c.depth < s_.max_depth &&
-                         size > s_.tolerance_px * footprint / kFinerLeaves;
+                         size > tolerance / kFinerLeaves;
       if (!finer) {
         stats.count_leaf(c.depth, s_.max_depth);
         // A leaf without Newton's root (a wall's never has one) is sampled
@@ -1030,7 +1029,7 @@ std::optional<Hit> Intersector::traverse(const Ray& ray, IntersectStats& stats, 
       stats.cache_misses += 2;
       // A cell within a few leaf sizes of its leaves is seldom shared by the
       // next ray: a bounded kClock pool does not store its children.
-      if (c.node != kNone && !(size <= cache->admit_leaves() * s_.tolerance_px * footprint)) {
+      if (c.node != kNone && !(size <= cache->admit_leaves() * tolerance)) {
         // The current ray's blocks are never evicted, so the handles on the
         // heap stay valid; checked all the same.
         if (cache->make_room()) {
@@ -1211,7 +1210,6 @@ WallCrossing Intersector::sample_jump_cell(const Ray& r, const std::array<double
     n.t = nearest[0];
     if (!refine(r, cell[0], cell[1], cell[2], cell[3], n, nearest[1], nearest[2]) || n.t > t1)
       return crossing;
-    n.wall = false;
     n.first_error = n.error + std::max(0.0, n.t - entry) * dir_length;
     h = n;
     return WallCrossing::kCrossed;

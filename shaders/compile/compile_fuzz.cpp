@@ -18,7 +18,7 @@ bool run_cell(const relief::tape::Tape& t, relief::tape::Evaluator<T>& ev, const
               double du) {
   using namespace relief;
   geo::ShapeParams shape;
-  AffineSymbols::Evaluation symbols;  // the patch's symbols stay its own
+  SymbolScope<T> symbols;  // the patch's symbols stay its own
   auto sp = geo::evaluate(shape, u, v);
   geo::bind_globals(ev, sp, u, v, {0, 0, -1});
   symbols.inputs_ready();

@@ -106,7 +106,7 @@ TEST(RslCorpus, EveryShaderCompilesOrFailsAsRecorded) {
 template <class T>
 std::array<T, 3> displaced(tape::Evaluator<T>& ev, const tape::Tape& t, const geo::ShapeParams& sh,
                            double u0, double u1, double v0, double v1) {
-  AffineSymbols::Evaluation symbols;  // the surface's symbols stay its own
+  SymbolScope<T> symbols;  // the surface's symbols stay its own
   T u = parameter<T>(u0, u1, 0), v = parameter<T>(v0, v1, 1);
   auto sp = geo::evaluate(sh, u, v);
   geo::bind_globals(ev, sp, u, v, {0, 0, 0});

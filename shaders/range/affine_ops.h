@@ -22,6 +22,18 @@ template <int K>
 struct is_affine_form<AffineK<K>> : std::true_type {};
 template <class T>
 concept AffineForm = is_affine_form<T>::value;
+/// Whether T names its rounding errors by fresh symbols (AffineSymbols).
+template <class T>
+inline constexpr bool takes_fresh_symbols_v =
+    is_affine_form<T>::value && !std::is_same_v<T, ReducedAffine>;
+/// One evaluation's symbol scope: AffineSymbols::Evaluation for the domains
+/// that take fresh symbols, nothing for the others.
+struct NoSymbolScope {
+  void inputs_ready() const {}
+};
+template <class T>
+using SymbolScope =
+    std::conditional_t<takes_fresh_symbols_v<T>, AffineSymbols::Evaluation, NoSymbolScope>;
 
 namespace affine_detail {
 template <AffineForm A>

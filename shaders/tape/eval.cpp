@@ -119,7 +119,7 @@ void Evaluator<T>::run() {
 
 template <class T>
 EvalStatus Evaluator<T>::run_all() {
-  if constexpr (is_affine_form<T>::value && !std::is_same_v<T, ReducedAffine>) {
+  if constexpr (takes_fresh_symbols_v<T>) {
     AffineSymbols::restart();  // after the inputs' own (AffineSymbols::Evaluation)
     load_constants();          // non-point constants carry fresh symbols
   }
